@@ -1,0 +1,50 @@
+"""Env names → constructors, with one clear error for an unknown name."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+
+def _point_mass(**kw: Any):
+    from envs.point_mass import PointMass
+
+    return PointMass(**kw)
+
+
+def _point_mass_friction(**kw: Any):
+    from envs.point_mass import PointMassFriction
+
+    return PointMassFriction(**kw)
+
+
+def _half_cheetah_vel(**kw: Any):
+    from envs.mjx_vel import HalfCheetahVel
+
+    return HalfCheetahVel(**kw)
+
+
+def _ant_vel(**kw: Any):
+    from envs.mjx_vel import AntVel
+
+    return AntVel(**kw)
+
+
+_REGISTRY: dict[str, Callable[..., Any]] = {
+    "point_mass": _point_mass,
+    "point_mass_friction": _point_mass_friction,
+    "half_cheetah_vel": _half_cheetah_vel,
+    "ant_vel": _ant_vel,
+}
+
+
+def names() -> list[str]:
+    """Every registered env name."""
+    return list(_REGISTRY)
+
+
+def make(name: str, **kwargs: Any):
+    """Builds the env called ``name``; ``kwargs`` override its dataclass fields."""
+    if name not in _REGISTRY:
+        raise ValueError(f"unknown env {name!r}; valid envs: {', '.join(names())}")
+    return _REGISTRY[name](**kwargs)

@@ -1,0 +1,1 @@
+"""Experiment suite: CLI (``python -m experiments.run``), presets, reports."""

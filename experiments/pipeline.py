@@ -1,0 +1,401 @@
+"""The experiment pipeline: demos → meta-training → k-shot adaptation → reoptimisation.
+
+RNG scheme (documented so results can be reproduced by hand):
+  * data key ``PRNGKey(data_seed)``: ``fold_in(·, 0)`` samples the tasks (the first
+    ``n_train_tasks`` train, the rest test), ``fold_in(·, 1)`` trains the experts,
+    ``fold_in(·, 2)`` rolls out the demonstrations;
+  * seed key ``PRNGKey(s)`` for learning seed s = 0..seeds−1: ``fold_in(·, 10)`` expert
+    training under ``--algo expert``, ``fold_in(·, 11)`` meta-training init, ``fold_in(·, 12)``
+    meta-training iterations (split into one key per chunk), ``fold_in(·, 13)`` adaptation,
+    ``fold_in(·, 14)`` reoptimisation. Each algorithm folds in its index in ``ALL_ALGOS`` too.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from pathlib import Path
+from typing import Any
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from envs import make as make_env
+from experiments.presets import ALL_ALGOS, ConfigError, ExperimentConfig
+from metairl_jax import algorithms
+from metairl_jax.airl import base_reward
+from metairl_jax.demos import collect_demos, load_demos, save_demos, task_dict, tasks_from_meta
+from metairl_jax.evaluate import normalized_score
+from metairl_jax.expert import expert_policy, make_expert
+from metairl_jax.parallel import sharded
+from metairl_jax.types import Demos
+
+ALGO_CHOICES = ("expert", *ALL_ALGOS, "all")
+
+
+def data_key(cfg: ExperimentConfig, stream: int) -> jax.Array:
+    return jax.random.fold_in(jax.random.PRNGKey(cfg.data_seed), stream)
+
+
+def seed_keys(cfg: ExperimentConfig, stream: int, algo_index: int = 0) -> jax.Array:
+    """``[seeds, 2]`` keys for one stream of every learning seed."""
+    return jnp.stack(
+        [
+            jax.random.fold_in(jax.random.fold_in(jax.random.PRNGKey(s), stream), algo_index)
+            for s in range(cfg.seeds)
+        ]
+    )
+
+
+def build_env(cfg: ExperimentConfig):
+    kwargs = {}
+    if cfg.friction_range is not None:
+        if cfg.env != "point_mass_friction":
+            raise ConfigError("--friction-range applies to point_mass_friction only")
+        kwargs["friction_range"] = tuple(cfg.friction_range)
+    return make_env(cfg.env, **kwargs)
+
+
+def _positive(name: str, v: int) -> None:
+    if not isinstance(v, int) or v <= 0:
+        raise ConfigError(f"{name} must be a positive integer, got {v!r}")
+
+
+def validate(cfg: ExperimentConfig, algos: tuple[str, ...]) -> None:
+    """Checks the config before anything is compiled; raises ``ConfigError`` naming the fix."""
+    for name in ("seeds", "n_train_tasks", "train_demos", "chunk"):
+        _positive(name.replace("n_train_tasks", "tasks"), getattr(cfg, name))
+    if "expert" not in algos:
+        _positive("test tasks", cfg.n_test_tasks)
+    if not cfg.shots or any((not isinstance(k, int)) or k <= 0 for k in cfg.shots):
+        raise ConfigError(f"shots must be positive integers, got {cfg.shots!r}")
+    if cfg.friction_range is not None:
+        lo, hi = cfg.friction_range
+        if not (0 < lo <= hi <= 1):
+            raise ConfigError(
+                f"friction range ({lo}, {hi}) must satisfy 0 < low <= high <= 1, e.g. 0.1,1"
+            )
+    for label, e in (("expert", cfg.expert), ("reopt", cfg.reopt)):
+        _positive(f"{label}.iterations", e.iterations)
+        _check_ppo(label, e.ppo, recurrent=False, episode_steps=True)
+    m = cfg.meta
+    for name in (
+        "meta_iterations",
+        "inner_iterations",
+        "meta_batch",
+        "adapt_timesteps",
+        "eval_every",
+        "eval_episodes",
+        "episodes_per_trial",
+        "rnn_trials",
+    ):
+        _positive(f"meta.{name}", getattr(m, name))
+    _check_ppo("meta.airl", m.airl.ppo, recurrent=False, episode_steps=True)
+    if "meta_rnn" in algos and m.rnn_trials % m.rnn_minibatches:
+        raise ConfigError(
+            f"meta.rnn_trials={m.rnn_trials} is not divisible by meta.rnn_minibatches="
+            f"{m.rnn_minibatches} (Meta-RNN minibatches whole trials)"
+        )
+    _positive("meta.airl.disc_updates", m.airl.disc_updates)
+    _positive("meta.airl.disc_batch", m.airl.disc_batch)
+    if m.meta_batch > cfg.n_train_tasks:
+        raise ConfigError(
+            f"meta.meta_batch={m.meta_batch} exceeds the {cfg.n_train_tasks} training tasks"
+        )
+    for name in ("reward_step", "policy_step"):
+        v = getattr(m, name)
+        if not 0 < v <= 1:
+            raise ConfigError(f"meta.{name}={v} must be in (0, 1]")
+    if m.meta_airl_policy not in ("task_specific", "random"):
+        raise ConfigError("meta.meta_airl_policy must be task_specific or random")
+    if any(k not in cfg.shots for k in cfg.reoptimize_shots) and cfg.reoptimize:
+        raise ConfigError(
+            f"reoptimize_shots {cfg.reoptimize_shots} must be a subset of shots {cfg.shots}"
+        )
+
+
+def _check_ppo(label, ppo, recurrent: bool, episode_steps: bool) -> None:
+    _positive(f"{label}.ppo.n_envs", ppo.n_envs)
+    _positive(f"{label}.ppo.num_minibatches", ppo.num_minibatches)
+    _positive(f"{label}.ppo.update_epochs", ppo.update_epochs)
+    if ppo.lr <= 0:
+        raise ConfigError(f"{label}.ppo.lr must be positive, got {ppo.lr}")
+
+
+def check_budget_divisible(cfg: ExperimentConfig, env) -> None:
+    """PPO minibatches must split each batch exactly."""
+    for label, ppo in (
+        ("expert", cfg.expert.ppo),
+        ("reopt", cfg.reopt.ppo),
+        ("meta.airl", cfg.meta.airl.ppo),
+    ):
+        steps = ppo.n_envs * env.episode_length
+        if steps % ppo.num_minibatches:
+            raise ConfigError(
+                f"{label}: a batch of {steps} steps ({ppo.n_envs} envs × {env.episode_length}) "
+                f"is not divisible into {ppo.num_minibatches} minibatches"
+            )
+
+
+# ----------------------------------------------------------------------------- data
+
+
+@dataclasses.dataclass
+class Data:
+    """Training/test tasks, their demonstrations and reference losses (host arrays)."""
+
+    train_tasks: Any
+    test_tasks: Any
+    train_demos: Demos
+    test_demos: Demos
+    meta: dict
+
+    def test_reference(self) -> tuple[np.ndarray, np.ndarray]:
+        """(zero-action loss, reference loss) per test task: the analytic optimum where the
+        env has one, else the expert's loss."""
+        n = self.meta["n_train"]
+        return (
+            np.asarray(self.meta["zero_action_loss"][n:]),
+            np.asarray(self.meta["reference_loss"][n:]),
+        )
+
+
+def _take(tree, sl):
+    return jax.tree.map(lambda x: x[sl], tree)
+
+
+def _flat_runs(keys: jax.Array, tasks, n_tasks: int):
+    """Seeds × tasks flattened into one run axis (seed-major): ``(keys [S·n], tasks [S·n])``."""
+    S = keys.shape[0]
+    flat_keys = jax.vmap(lambda k: jax.random.split(k, n_tasks))(keys).reshape(S * n_tasks, 2)
+    flat_tasks = jax.tree.map(lambda x: jnp.concatenate([x] * S, 0), tasks)
+    return flat_keys, flat_tasks
+
+
+def train_experts(cfg: ExperimentConfig, env, tasks, keys, progress=None, mesh=None):
+    """PPO experts for ``keys [S]`` × ``tasks [n]`` in chunks of one jitted, vmapped call
+    (the seed × task runs flattened into one axis, sharded over the devices of ``mesh``).
+
+    Returns ``(states [S, n], final losses [S, n], curve [S, n, iterations])``.
+    """
+    init, chunk, final_loss = make_expert(cfg.expert, env)
+    n_tasks = jax.tree.leaves(tasks)[0].shape[0]
+    S = keys.shape[0]
+    run_keys, run_tasks = _flat_runs(keys, tasks, n_tasks)
+    states = jax.jit(jax.vmap(init))(jax.vmap(lambda k: jax.random.fold_in(k, 0))(run_keys))
+    n_chunk = max(1, math.ceil(cfg.expert.iterations / 10))
+    run_chunk = sharded(
+        jax.vmap(lambda s, t, k, n: chunk(s, t, k, n), in_axes=(0, 0, 0, None)),
+        3,
+        mesh,
+        static_argnums=(3,),
+    )
+    curves, done, c = [], 0, 0
+    steps_per_it = cfg.expert.steps_per_iteration(env) * S * n_tasks
+    while done < cfg.expert.iterations:
+        n = min(n_chunk, cfg.expert.iterations - done)
+        ks = jax.vmap(jax.random.fold_in, in_axes=(0, None))(run_keys, 1000 + c)
+        t0 = time.perf_counter()
+        states, m = run_chunk(states, run_tasks, ks, n)
+        loss = float(m["loss"][..., -1].mean())
+        dt = time.perf_counter() - t0
+        curves.append(np.asarray(m["loss"]))
+        done += n
+        c += 1
+        if progress is not None:
+            progress(n, n * steps_per_it / dt, {"loss": loss})
+    k_eval = jax.vmap(lambda k: jax.random.fold_in(k, 2))(run_keys)
+    final = sharded(jax.vmap(final_loss), 3, mesh)(states, run_tasks, k_eval)
+    unflat = lambda x: x.reshape(S, n_tasks, *x.shape[1:])  # noqa: E731
+    return (
+        jax.tree.map(unflat, states),
+        np.asarray(unflat(final)),
+        unflat(np.concatenate(curves, axis=-1)),
+    )
+
+
+def expert_demos(cfg: ExperimentConfig, env, states, tasks, n_demos: int, key, mesh=None) -> Demos:
+    """Deterministic (mean-action) demos of one expert per task: leaves ``[n, K, T, ...]``."""
+    policy = expert_policy(cfg.expert, env)
+    n_tasks = jax.tree.leaves(tasks)[0].shape[0]
+    fn = sharded(jax.vmap(lambda pv, t, k: collect_demos(policy, pv, env, t, k, n_demos)), 3, mesh)
+    return fn(states.policy, tasks, jax.random.split(key, n_tasks))
+
+
+def reference_losses(env, tasks, expert_loss: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    zero = np.asarray(env.zero_action_loss(tasks))
+    if hasattr(env, "optimal_loss"):
+        ref = np.asarray(env.optimal_loss(tasks))
+    else:
+        ref = expert_loss
+    return zero, ref
+
+
+def make_data(cfg: ExperimentConfig, env, out: Path, progress=None, log=print, mesh=None) -> Data:
+    """Samples tasks, trains one expert per task (data seed), rolls out and saves demos."""
+    tasks = env.sample_tasks(data_key(cfg, 0), cfg.n_tasks)
+    states, final, _ = train_experts(cfg, env, tasks, data_key(cfg, 1)[None], progress, mesh)
+    expert_loss = final[0]
+    demos = expert_demos(
+        cfg, env, _take(states, 0), tasks, cfg.demos_per_task, data_key(cfg, 2), mesh
+    )
+    zero, ref = reference_losses(env, tasks, expert_loss)
+    meta = {
+        "env": env.name,
+        "seed": cfg.data_seed,
+        "n_train": cfg.n_train_tasks,
+        "tasks": task_dict(tasks),
+        "expert_loss": expert_loss.tolist(),
+        "optimal_loss": ref.tolist() if hasattr(env, "optimal_loss") else None,
+        "reference_loss": ref.tolist(),
+        "zero_action_loss": zero.tolist(),
+    }
+    save_demos(out / "demos", demos, meta)
+    log(
+        f"experts: normalised score min {normalized_score(expert_loss, zero, ref).min():.3f}, "
+        f"demos saved to {out / 'demos.npz'}"
+    )
+    return split_data(cfg, tasks, demos, meta)
+
+
+def split_data(cfg: ExperimentConfig, tasks, demos: Demos, meta: dict) -> Data:
+    n = cfg.n_train_tasks
+    return Data(
+        train_tasks=_take(tasks, slice(0, n)),
+        test_tasks=_take(tasks, slice(n, n + cfg.n_test_tasks)),
+        train_demos=_take(demos, (slice(0, n), slice(0, cfg.train_demos))),
+        test_demos=_take(demos, (slice(n, n + cfg.n_test_tasks), slice(0, cfg.test_demos))),
+        meta=meta,
+    )
+
+
+def read_data(cfg: ExperimentConfig, env, path: str) -> Data:
+    """Loads ``--demos PATH`` and checks it covers the config's tasks and shots."""
+    demos, meta = load_demos(path, env)
+    tasks = tasks_from_meta(env, meta)
+    n_train = meta.get("n_train", cfg.n_train_tasks)
+    if n_train != cfg.n_train_tasks or meta["n_tasks"] < cfg.n_tasks:
+        raise ConfigError(
+            f"demo file {path} has {meta['n_tasks']} tasks ({n_train} for training); the config "
+            f"needs {cfg.n_train_tasks} training + {cfg.n_test_tasks} test tasks "
+            "(set --tasks/--test-tasks to match)"
+        )
+    if meta["n_demos"] < cfg.demos_per_task:
+        raise ConfigError(
+            f"demo file {path} has {meta['n_demos']} demos per task; k up to {cfg.test_demos} "
+            f"and {cfg.train_demos} per training task need {cfg.demos_per_task} "
+            "(lower --shots or --set train_demos=N)"
+        )
+    for key in ("reference_loss", "zero_action_loss"):
+        if not isinstance(meta.get(key), list) or len(meta[key]) != meta["n_tasks"]:
+            raise ConfigError(f"demo metadata of {path} lacks {key!r} for every task")
+    return split_data(cfg, tasks, demos, meta)
+
+
+# ----------------------------------------------------------------------------- algorithms
+
+
+def meta_train_steps(spec, cfg: ExperimentConfig, env) -> int:
+    """Env steps one seed spends in meta-training."""
+    if not spec.meta_trains:
+        return 0
+    m = cfg.meta
+    acfg = algorithms.airl_config_for(spec, m)
+    return m.meta_iterations * m.meta_batch * m.inner_iterations * acfg.steps_per_iteration(env)
+
+
+class MetaTrainer:
+    """Meta-training of all seeds of one algorithm, chunk by chunk (one jitted call each)."""
+
+    def __init__(self, algo: str, cfg: ExperimentConfig, env, data: Data, mesh=None):
+        self.algo, self.cfg, self.env, self.data, self.mesh = algo, cfg, env, data, mesh
+        self.spec = algorithms.get(algo)
+        self.index = ALL_ALGOS.index(algo)
+        n_tasks = cfg.n_train_tasks
+        init = jax.vmap(lambda k: algorithms.init_meta_state(self.spec, cfg.meta, env, k, n_tasks))
+        self._init = jax.jit(init)
+        self._chunks: dict[int, Any] = {}
+
+    def init(self):
+        return self._init(seed_keys(self.cfg, 11, self.index))
+
+    def chunk_fn(self, n: int):
+        if n not in self._chunks:
+            fn = algorithms.make_meta_chunk(self.spec, self.cfg.meta, self.env, n)
+            self._chunks[n] = sharded(jax.vmap(fn, in_axes=(0, 0, None, None)), 2, self.mesh)
+        return self._chunks[n]
+
+    def chunk_keys(self, chunk_index: int) -> jax.Array:
+        base = seed_keys(self.cfg, 12, self.index)
+        return jax.vmap(lambda k: jax.random.fold_in(k, chunk_index))(base)
+
+    def run_chunk(self, ms, chunk_index: int, n: int):
+        return self.chunk_fn(n)(
+            ms, self.chunk_keys(chunk_index), self.data.train_tasks, self.data.train_demos
+        )
+
+
+def _runs_index(cfg: ExperimentConfig, n_inner: int):
+    """Seed, test-task and inner (k) index of every flattened run, seed-major."""
+    S, P = cfg.seeds, cfg.n_test_tasks
+    grid = np.indices((S, P, n_inner)).reshape(3, -1)
+    return grid[0], grid[1], grid[2]
+
+
+def _run_keys(cfg: ExperimentConfig, stream: int, algo: str, n_inner: int) -> jax.Array:
+    keys = seed_keys(cfg, stream, ALL_ALGOS.index(algo))
+    P = cfg.n_test_tasks
+    return jax.vmap(lambda k: jax.random.split(k, P * n_inner))(keys).reshape(-1, 2)
+
+
+def _unflat(cfg: ExperimentConfig, n_inner: int, tree):
+    return jax.tree.map(
+        lambda x: x.reshape(cfg.seeds, cfg.n_test_tasks, n_inner, *x.shape[1:]), tree
+    )
+
+
+def adapt_all(algo: str, cfg: ExperimentConfig, env, data: Data, meta_states, mesh=None):
+    """k-shot adaptation of every seed × test task × k: one jitted call, the runs flattened
+    into one vmapped axis and sharded over the devices of ``mesh``.
+
+    Returns ``(airl_states, results)`` with leading axes ``[S, P, n_shots]``.
+    """
+    spec = algorithms.get(algo)
+    adapt = algorithms.make_adapt(spec, cfg.meta, env)
+    s_i, p_i, k_i = _runs_index(cfg, len(cfg.shots))
+    run_ms = _take(meta_states, s_i)
+    run_tasks = _take(data.test_tasks, p_i)
+    run_demos = _take(data.test_demos, p_i)
+    run_shots = jnp.asarray(cfg.shots)[k_i]
+    keys = _run_keys(cfg, 13, algo, len(cfg.shots))
+    fn = sharded(jax.vmap(adapt), 5, mesh)
+    states, res = fn(run_ms, run_tasks, run_demos, run_shots, keys)
+    return _unflat(cfg, len(cfg.shots), states), _unflat(cfg, len(cfg.shots), res)
+
+
+def reoptimize_all(algo: str, cfg: ExperimentConfig, env, data: Data, airl_states, mesh=None):
+    """A fresh PPO on each learned (base) reward of the chosen k's.
+
+    Returns the ground-truth losses, ``[S, P, R]``.
+    """
+    spec = algorithms.get(algo)
+    acfg = algorithms.airl_config_for(spec, cfg.meta)
+    idx = [cfg.shots.index(k) for k in cfg.reoptimize_shots]
+    R = len(idx)
+    s_i, p_i, r_i = _runs_index(cfg, R)
+    k_i = np.asarray(idx)[r_i]
+    rvars = jax.tree.map(lambda x: x[s_i, p_i, k_i], airl_states.reward)
+    init, chunk, final_loss = make_expert(
+        cfg.reopt, env, reward_fn=lambda rv, traj: base_reward(acfg, rv, traj)
+    )
+
+    def one(key, task, rv):
+        k1, k2, k3 = jax.random.split(key, 3)
+        state, _ = chunk(init(k1), task, k2, cfg.reopt.iterations, rv)
+        return final_loss(state, task, k3)
+
+    keys = _run_keys(cfg, 14, algo, R)
+    out = sharded(jax.vmap(one), 3, mesh)(keys, _take(data.test_tasks, p_i), rvars)
+    return np.asarray(_unflat(cfg, R, out))

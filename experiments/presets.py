@@ -1,0 +1,207 @@
+"""Experiment presets: ``quick`` (minutes on a laptop CPU) and ``paper`` (the paper's budgets).
+
+Every field of ``ExperimentConfig`` (nested ones with dots) can be overridden from the CLI with
+``--set meta.inner_iterations=5 --set expert.iterations=200`` and the resolved config is written
+to ``config.json`` in the run folder.
+"""
+
+from __future__ import annotations
+
+import ast
+import dataclasses
+import json
+import typing
+from typing import Any
+
+from metairl_jax.airl import AIRLConfig
+from metairl_jax.algorithms import MetaConfig
+from metairl_jax.expert import ExpertConfig
+from metairl_jax.ppo import PPOConfig
+
+ALL_ALGOS = ("airl", "meta_airl", "policy_meta_airl", "meta_rnn")
+
+
+@dataclasses.dataclass(frozen=True)
+class ExperimentConfig:
+    """Everything one run needs besides the algorithm names and the output folder.
+
+    Task sets and demonstrations come from ``data_seed`` (shared by every algorithm and seed,
+    so comparisons are on identical data); ``seeds`` learning seeds are a vmapped axis.
+    """
+
+    env: str = "point_mass"
+    preset: str = "quick"
+    n_train_tasks: int = 10
+    n_test_tasks: int = 3
+    train_demos: int = 10
+    shots: tuple[int, ...] = (1, 2, 4, 8)
+    seeds: int = 5
+    data_seed: int = 0
+    friction_range: tuple[float, float] | None = None  # PointMassFriction only
+    expert: ExpertConfig = ExpertConfig()
+    meta: MetaConfig = MetaConfig()
+    reoptimize: bool = True
+    reoptimize_shots: tuple[int, ...] = (1,)  # Table 1 runs a fresh PPO on these k's rewards
+    reopt: ExpertConfig = ExpertConfig(iterations=150)
+    chunk: int = 5  # meta-iterations per jitted call (progress and checkpoint granularity)
+
+    @property
+    def test_demos(self) -> int:
+        return max(self.shots)
+
+    @property
+    def demos_per_task(self) -> int:
+        return max(self.train_demos, self.test_demos)
+
+    @property
+    def n_tasks(self) -> int:
+        return self.n_train_tasks + self.n_test_tasks
+
+
+_QUICK_META = MetaConfig(
+    airl=AIRLConfig(),
+    meta_iterations=30,
+    inner_iterations=10,
+    meta_batch=1,
+    reward_step=0.5,
+    policy_step=0.5,
+    adapt_timesteps=200_000,
+    eval_every=10,
+)
+
+# The paper's budgets (shared/PAPER.md): batch 10,000 timesteps, 10 inner AIRL iterations,
+# test-task interaction capped at 1e6 timesteps, 10 demos per training task (100 for MuJoCo).
+_PAPER_META = MetaConfig(
+    airl=AIRLConfig(ppo=PPOConfig(n_envs=100, lr=3e-3, update_epochs=4, num_minibatches=20)),
+    meta_iterations=100,
+    inner_iterations=10,
+    meta_batch=1,
+    reward_step=0.5,
+    policy_step=0.5,
+    adapt_timesteps=1_000_000,
+    eval_every=10,
+    rnn_trials=50,
+    rnn_minibatches=5,
+)
+
+PRESETS: dict[str, dict[str, ExperimentConfig]] = {
+    "quick": {
+        "point_mass": ExperimentConfig(env="point_mass", preset="quick", meta=_QUICK_META),
+        "point_mass_friction": ExperimentConfig(
+            env="point_mass_friction", preset="quick", meta=_QUICK_META
+        ),
+    },
+    "paper": {
+        "point_mass": ExperimentConfig(
+            env="point_mass",
+            preset="paper",
+            n_train_tasks=20,
+            n_test_tasks=5,
+            shots=(1, 2, 4, 8, 16),
+            meta=_PAPER_META,
+            reoptimize_shots=(1, 16),
+        ),
+        "point_mass_friction": ExperimentConfig(
+            env="point_mass_friction",
+            preset="paper",
+            n_train_tasks=20,
+            n_test_tasks=5,
+            shots=(1, 2, 4, 8, 16),
+            meta=_PAPER_META,
+            reoptimize_shots=(1, 16),
+        ),
+    },
+}
+
+
+class ConfigError(ValueError):
+    """A config value that cannot be used; the message names it and the fix."""
+
+
+def preset(name: str, env: str) -> ExperimentConfig:
+    if name not in PRESETS:
+        raise ConfigError(f"unknown preset {name!r}; valid presets: {', '.join(PRESETS)}")
+    if env not in PRESETS[name]:
+        raise ConfigError(
+            f"preset {name!r} has no config for env {env!r}; it covers: {', '.join(PRESETS[name])}"
+        )
+    return PRESETS[name][env]
+
+
+def _coerce(value: str, annotation: Any, current: Any) -> Any:
+    try:
+        parsed = ast.literal_eval(value)
+    except (ValueError, SyntaxError):
+        parsed = value  # bare strings
+    if isinstance(current, bool):
+        if not isinstance(parsed, bool):
+            raise ConfigError(f"expected True or False, got {value!r}")
+        return parsed
+    if isinstance(current, int) and not isinstance(current, bool):
+        if not isinstance(parsed, int) or isinstance(parsed, bool):
+            raise ConfigError(f"expected an integer, got {value!r}")
+        return parsed
+    if isinstance(current, float):
+        if not isinstance(parsed, int | float) or isinstance(parsed, bool):
+            raise ConfigError(f"expected a number, got {value!r}")
+        return float(parsed)
+    if isinstance(current, tuple) or (current is None and "tuple" in str(annotation)):
+        if isinstance(parsed, int | float):
+            parsed = (parsed,)
+        if not isinstance(parsed, tuple | list):
+            raise ConfigError(f"expected a tuple like (1, 2), got {value!r}")
+        return tuple(parsed)
+    if isinstance(current, str):
+        return str(parsed)
+    return parsed
+
+
+def override(cfg, dotted: str, value: str):
+    """``cfg`` with the (possibly nested) field ``dotted`` set from the string ``value``."""
+    head, _, rest = dotted.partition(".")
+    fields = {f.name: f for f in dataclasses.fields(cfg)}
+    if head not in fields:
+        raise ConfigError(
+            f"unknown config field {dotted!r} in {type(cfg).__name__}; fields: {', '.join(fields)}"
+        )
+    current = getattr(cfg, head)
+    if rest:
+        if not dataclasses.is_dataclass(current):
+            raise ConfigError(f"config field {head!r} has no sub-fields (got {dotted!r})")
+        return dataclasses.replace(cfg, **{head: override(current, rest, value)})
+    if dataclasses.is_dataclass(current):
+        raise ConfigError(f"config field {dotted!r} is a group; set one of its fields")
+    hints = typing.get_type_hints(type(cfg))
+    try:
+        new = _coerce(value, hints.get(head), current)
+    except ConfigError as e:
+        raise ConfigError(f"--set {dotted}={value}: {e}") from None
+    return dataclasses.replace(cfg, **{head: new})
+
+
+def to_dict(cfg) -> dict:
+    return dataclasses.asdict(cfg)
+
+
+def to_json(cfg) -> str:
+    return json.dumps(to_dict(cfg), indent=1, sort_keys=True)
+
+
+def _rebuild(cls, data: dict):
+    hints = typing.get_type_hints(cls)
+    kw = {}
+    for f in dataclasses.fields(cls):
+        if f.name not in data:
+            continue
+        v = data[f.name]
+        t = hints[f.name]
+        if dataclasses.is_dataclass(t):
+            v = _rebuild(t, v)
+        elif isinstance(v, list):
+            v = tuple(v)
+        kw[f.name] = v
+    return cls(**kw)
+
+
+def from_dict(data: dict) -> ExperimentConfig:
+    return _rebuild(ExperimentConfig, data)

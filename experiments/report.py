@@ -1,0 +1,250 @@
+"""Figure 3, Table 1 and a markdown report, rebuilt from a run folder's results alone.
+
+``python -m experiments.report runs/NAME [runs/OTHER ...]`` (several folders: one panel per env).
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from metairl_jax.fileio import atomic_write, atomic_write_text
+
+LABELS = {
+    "airl": "AIRL (single task)",
+    "meta_airl": "Meta-AIRL",
+    "policy_meta_airl": "PolicyMetaAIRL",
+    "meta_rnn": "Meta-RNN",
+}
+ENV_LABELS = {
+    "point_mass": "PointMass",
+    "point_mass_friction": "PointMassFriction",
+    "half_cheetah_vel": "HalfCheetahVel",
+    "ant_vel": "AntVel",
+}
+
+
+def load(run_dir: str | Path) -> dict:
+    path = Path(run_dir) / "results.json"
+    if not path.is_file():
+        raise FileNotFoundError(f"{path} not found: not a finished run folder")
+    return json.loads(path.read_text())
+
+
+def _mean(xs):
+    return float(np.mean(xs))
+
+
+def loss_table(res: dict) -> str:
+    """Markdown: test-task loss per algorithm and k — mean ± std over seeds, best of seeds."""
+    shots = res["config"]["shots"]
+    ref = _mean(res["experts"]["reference_loss"][res["experts"]["n_train"] :])
+    head = "| algorithm | " + " | ".join(f"k={k}" for k in shots) + " |"
+    lines = [head, "|---|" + "---|" * len(shots)]
+    for algo in res["algos"]:
+        cells = []
+        for k in shots:
+            e = res["summary"][algo].get(str(k), {}).get("loss")
+            cells.append(
+                "—" if e is None else f"{e['mean']:.2f} ± {e['std']:.2f} (best {e['best']:.2f})"
+            )
+        lines.append(f"| {LABELS.get(algo, algo)} | " + " | ".join(cells) + " |")
+    lines.append(
+        "| reference (optimum / expert) | " + " | ".join(f"{ref:.2f}" for _ in shots) + " |"
+    )
+    return "\n".join(lines) + "\n"
+
+
+def score_table(res: dict) -> str:
+    shots = res["config"]["shots"]
+    lines = [
+        "| algorithm | " + " | ".join(f"k={k}" for k in shots) + " |",
+        "|---|" + "---|" * len(shots),
+    ]
+    for algo in res["algos"]:
+        cells = []
+        for k in shots:
+            e = res["summary"][algo].get(str(k), {}).get("score")
+            cells.append(
+                "—" if e is None else f"{e['mean']:.3f} ± {e['std']:.3f} (best {e['best']:.3f})"
+            )
+        lines.append(f"| {LABELS.get(algo, algo)} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def table1(res: dict) -> str:
+    """The paper's Table 1: ground-truth loss of a fresh PPO trained on each learned reward."""
+    shots = [k for k in res["config"]["reoptimize_shots"]] if res["config"]["reoptimize"] else []
+    ref = _mean(res["experts"]["reference_loss"][res["experts"]["n_train"] :])
+    env = ENV_LABELS.get(res["env"], res["env"])
+    lines = [
+        f"Reoptimised loss on {env} (fresh PPO on the learned reward; mean ± std over "
+        "seeds, best in brackets)",
+        "",
+        "| algorithm | " + " | ".join(f"k={k}" for k in shots) + " |",
+        "|---|" + "---|" * len(shots),
+        "| ground truth (PPO expert reference) | " + " | ".join(f"{ref:.2f}" for _ in shots) + " |",
+    ]
+    for algo in res["algos"]:
+        cells = []
+        for k in shots:
+            e = res["summary"][algo].get(str(k), {}).get("reopt_loss")
+            cells.append(
+                "—" if e is None else f"{e['mean']:.2f} ± {e['std']:.2f} ({e['best']:.2f})"
+            )
+        lines.append(f"| {LABELS.get(algo, algo)} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def figure3(results: list[dict], path: Path) -> None:
+    """Loss vs k, one line per algorithm (band: ± std over seeds; marker: best of seeds),
+    dashed: the reference (optimum or PPO expert); one panel per env."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, len(results), figsize=(5.2 * len(results), 4), squeeze=False)
+    for ax, res in zip(axes[0], results, strict=True):
+        shots = res["config"]["shots"]
+        for algo in res["algos"]:
+            s = res["summary"][algo]
+            m = np.array([s[str(k)]["loss"]["mean"] for k in shots])
+            sd = np.array([s[str(k)]["loss"]["std"] for k in shots])
+            best = np.array([s[str(k)]["loss"]["best"] for k in shots])
+            (line,) = ax.plot(shots, m, marker="o", label=LABELS.get(algo, algo))
+            ax.fill_between(shots, m - sd, m + sd, alpha=0.2, color=line.get_color())
+            ax.plot(shots, best, ls="none", marker="*", ms=9, color=line.get_color())
+        ref = _mean(res["experts"]["reference_loss"][res["experts"]["n_train"] :])
+        ax.axhline(ref, ls="--", color="k", lw=1, label="optimal / PPO expert")
+        ax.set_xscale("log", base=2)
+        ax.set_xticks(shots, [str(k) for k in shots])
+        ax.set_xlabel("k (expert trajectories on the test task)")
+        ax.set_ylabel("loss (− ground-truth return)")
+        ax.set_title(
+            f"{ENV_LABELS.get(res['env'], res['env'])}: mean ± std over "
+            f"{res['config']['seeds']} seeds, ★ best"
+        )
+        ax.grid(alpha=0.3)
+    axes[0][0].legend(fontsize=8)
+    fig.tight_layout()
+    atomic_write(path, lambda f: fig.savefig(f, format="png", dpi=120))
+    plt.close(fig)
+
+
+def curves_figure(res: dict, path: Path) -> None:
+    """Adaptation learning curves (deterministic loss vs test-task env steps), per algorithm."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    shots = res["config"]["shots"]
+    fig, axes = plt.subplots(1, len(shots), figsize=(4 * len(shots), 3.4), squeeze=False)
+    for ax, k in zip(axes[0], shots, strict=True):
+        for algo in res["algos"]:
+            c = res["curves"][algo]
+            ax.plot(c["steps"], c["loss"][str(k)], label=LABELS.get(algo, algo))
+        ax.set_title(f"k = {k}")
+        ax.set_xlabel("test-task env steps")
+        ax.set_yscale("log")
+        ax.grid(alpha=0.3)
+    axes[0][0].set_ylabel("loss (mean over seeds and test tasks)")
+    axes[0][0].legend(fontsize=8)
+    fig.tight_layout()
+    atomic_write(path, lambda f: fig.savefig(f, format="png", dpi=110))
+    plt.close(fig)
+
+
+def report_md(res: dict, timing: dict | None) -> str:
+    env = ENV_LABELS.get(res["env"], res["env"])
+    cfg = res["config"]
+    parts = [f"# {env}: meta-IRL results ({res['preset']} preset)", ""]
+    if timing:
+        mach = timing.get("machine", {})
+        parts += [
+            f"Machine: {mach.get('platform', '?')}, {mach.get('cpu_count', '?')} CPUs, "
+            f"jax {mach.get('jax', '?')} on {mach.get('backend', '?')} "
+            f"({mach.get('device_kind', '?')}).",
+            "",
+        ]
+        parts += [
+            "| algorithm | meta-train s | adapt s | reopt s | env steps | env steps/s |",
+            "|---|---|---|---|---|---|",
+        ]
+        for algo, t in timing.get("algos", {}).items():
+            parts.append(
+                f"| {LABELS.get(algo, algo)} | {t['meta_train_s']:.1f} | "
+                f"{t['adapt_s']:.1f} | {t['reopt_s']:.1f} | {t['env_steps']:,} | "
+                f"{t['env_steps'] / max(t['wall_s'], 1e-9):,.0f} |"
+            )
+        parts.append("")
+    parts += [
+        f"{cfg['n_train_tasks']} training tasks, {cfg['n_test_tasks']} held-out test tasks, "
+        f"{cfg['seeds']} seeds, test-task interaction {cfg['meta']['adapt_timesteps']:,} "
+        "steps.",
+        "",
+        "![Figure 3](figure3.png)",
+        "",
+        "## Loss (lower is better)",
+        "",
+        loss_table(res),
+        "## Normalised score (1 = reference, 0 = zero action)",
+        "",
+        score_table(res),
+        "## Table 1: reoptimisation",
+        "",
+        table1(res),
+        "![Adaptation curves](curves.png)",
+        "",
+    ]
+    if "meta_rnn" in res["algos"]:
+        s = res["summary"]["meta_rnn"]
+        parts += [
+            "## Meta-RNN: first vs last episode of the evaluation trial",
+            "",
+            "| k | first-episode loss | last-episode loss |",
+            "|---|---|---|",
+        ]
+        for k in cfg["shots"]:
+            e = s[str(k)]
+            parts.append(
+                f"| {k} | {e['first_episode_loss']['mean']:.2f} | "
+                f"{e['last_episode_loss']['mean']:.2f} |"
+            )
+        parts.append("")
+    return "\n".join(parts)
+
+
+def build(run_dir: str | Path) -> None:
+    run_dir = Path(run_dir)
+    res = load(run_dir)
+    tpath = run_dir / "timing.json"
+    timing = json.loads(tpath.read_text()) if tpath.is_file() else None
+    figure3([res], run_dir / "figure3.png")
+    curves_figure(res, run_dir / "curves.png")
+    atomic_write_text(run_dir / "table1.md", table1(res))
+    atomic_write_text(run_dir / "report.md", report_md(res, timing))
+
+
+def main(argv=None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    if not argv:
+        print("usage: python -m experiments.report RUN_DIR [RUN_DIR ...]", file=sys.stderr)
+        return 2
+    try:
+        for d in argv:
+            build(d)
+        if len(argv) > 1:
+            figure3([load(d) for d in argv], Path(argv[0]) / "figure3_all.png")
+    except (FileNotFoundError, KeyError, json.JSONDecodeError) as e:
+        print(f"error: cannot build the report: {e}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,697 @@
+"""Command line: ``python -m experiments.run --algo {expert,airl,meta_airl,policy_meta_airl,
+meta_rnn,all} [--env ...] [--preset quick|paper] [--out runs/NAME]``.
+
+With no flags but ``--algo meta_rnn`` it runs PointMassFriction on the quick preset (the env
+where a contextual policy can infer the task); other algorithms default to PointMass.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import dataclasses
+import io
+import json
+import logging
+import math
+import os
+import platform
+import shutil
+import sys
+import time
+import warnings
+from pathlib import Path
+
+RESULTS_VERSION = 1
+
+# On the CPU, one XLA host device per core: every batched stage shards its runs over them
+# (metairl_jax/parallel.py). Must be set before jax is imported; an explicit XLA_FLAGS wins.
+if "xla_force_host_platform_device_count" not in os.environ.get("XLA_FLAGS", ""):
+    os.environ["XLA_FLAGS"] = (
+        os.environ.get("XLA_FLAGS", "")
+        + f" --xla_force_host_platform_device_count={os.cpu_count() or 1}"
+    ).strip()
+
+
+class RunError(RuntimeError):
+    """The run cannot go on (NaN, interrupted state); results so far are kept."""
+
+
+def _quiet() -> None:
+    """Silences the libraries' import-time chatter (see shared/STACK.md)."""
+    warnings.filterwarnings("ignore", message=".*warp.*")
+    warnings.filterwarnings("ignore", category=DeprecationWarning)
+    warnings.filterwarnings("ignore", category=UserWarning, module="brax")
+    logging.getLogger("absl").setLevel(logging.ERROR)
+    logging.getLogger("jax._src.xla_bridge").setLevel(logging.ERROR)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    from experiments.pipeline import ALGO_CHOICES
+
+    p = argparse.ArgumentParser(
+        prog="python -m experiments.run",
+        description="Meta-IRL experiments: expert demos, meta-training, k-shot adaptation, "
+        "reoptimisation; results.json/csv, figure and tables in the run folder.",
+    )
+    p.add_argument(
+        "--algo",
+        default="meta_rnn",
+        help=f"what to run: {', '.join(ALGO_CHOICES)} (all = the four meta-IRL "
+        "algorithms; expert = PPO experts and demos only). Default: meta_rnn",
+    )
+    p.add_argument(
+        "--env",
+        default=None,
+        help="environment (point_mass, point_mass_friction, half_cheetah_vel, "
+        "ant_vel). Default: point_mass_friction for meta_rnn, else point_mass",
+    )
+    p.add_argument(
+        "--preset",
+        default="quick",
+        help="budget preset: quick (minutes on a laptop CPU) or paper. Default quick",
+    )
+    p.add_argument(
+        "--out",
+        default=None,
+        help="run folder (default runs/ALGO-ENV-PRESET); refused if it holds a run, "
+        "unless --overwrite",
+    )
+    p.add_argument(
+        "--seeds",
+        type=int,
+        default=None,
+        help="learning seeds, run as one vmapped axis (default: the preset's, 5)",
+    )
+    p.add_argument(
+        "--tasks",
+        type=int,
+        default=None,
+        help="training tasks (for --algo expert: tasks to train experts on)",
+    )
+    p.add_argument(
+        "--test-tasks",
+        type=int,
+        default=None,
+        help="held-out test tasks (default: the preset's; 0 with --algo expert)",
+    )
+    p.add_argument(
+        "--shots",
+        default=None,
+        help="comma-separated k values: expert demos available on a test task, e.g. 1,2,4,8",
+    )
+    p.add_argument(
+        "--demos",
+        default=None,
+        help="an integer: expert demos per training task (with --algo expert: per "
+        "task); or a PATH to a demo set (PATH.npz + PATH.json) to use instead of "
+        "training experts",
+    )
+    p.add_argument(
+        "--data-seed",
+        type=int,
+        default=None,
+        help="seed of the task sets, experts and demos (shared by all algorithms)",
+    )
+    p.add_argument(
+        "--friction-range",
+        default=None,
+        help="point_mass_friction: κ range LOW,HIGH with 0 < LOW <= HIGH <= 1",
+    )
+    p.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="FIELD=VALUE",
+        help="override any config field, dotted for nested ones, e.g. "
+        "--set meta.inner_iterations=5 --set meta.airl.ppo.lr=1e-3 (repeatable)",
+    )
+    p.add_argument(
+        "--resume",
+        default=None,
+        metavar="RUN_DIR",
+        help="continue the killed run in RUN_DIR with its stored config",
+    )
+    p.add_argument("--overwrite", action="store_true", help="replace an existing run folder")
+    p.add_argument(
+        "--devices",
+        type=int,
+        default=None,
+        help="devices to shard seeds/tasks/runs over (default: all; on the CPU one per core)",
+    )
+    p.add_argument("--no-report", action="store_true", help="skip the figure and tables")
+    p.add_argument("--debug", action="store_true", help="show full tracebacks on errors")
+    return p
+
+
+def _int_list(text: str, name: str) -> tuple[int, ...]:
+    from experiments.presets import ConfigError
+
+    try:
+        vals = tuple(int(v) for v in text.split(",") if v.strip())
+    except ValueError:
+        raise ConfigError(f"{name} must be comma-separated integers, got {text!r}") from None
+    if not vals:
+        raise ConfigError(f"{name} is empty")
+    return vals
+
+
+def config_from_args(args):
+    """Preset + flags + ``--set`` overrides → (ExperimentConfig, algos, demo path or None)."""
+    from experiments.pipeline import ALGO_CHOICES
+    from experiments.presets import ALL_ALGOS, ConfigError, override, preset
+
+    if args.algo not in ALGO_CHOICES:
+        raise ConfigError(f"unknown algo {args.algo!r}; valid: {', '.join(ALGO_CHOICES)}")
+    algos = ALL_ALGOS if args.algo == "all" else (args.algo,)
+    env = args.env or ("point_mass_friction" if args.algo == "meta_rnn" else "point_mass")
+    from envs import names
+
+    if env not in names():
+        raise ConfigError(f"unknown env {env!r}; valid envs: {', '.join(names())}")
+    cfg = preset(args.preset, env)
+    rep: dict = {}
+    if args.seeds is not None:
+        rep["seeds"] = args.seeds
+    if args.tasks is not None:
+        rep["n_train_tasks"] = args.tasks
+    if args.test_tasks is not None:
+        rep["n_test_tasks"] = args.test_tasks
+    elif args.algo == "expert":
+        rep["n_test_tasks"] = 0
+    if args.shots is not None:
+        rep["shots"] = _int_list(args.shots, "--shots")
+        rep["reoptimize_shots"] = tuple(k for k in cfg.reoptimize_shots if k in rep["shots"]) or (
+            rep["shots"][0],
+        )
+    if args.data_seed is not None:
+        rep["data_seed"] = args.data_seed
+    if args.friction_range is not None:
+        lo_hi = args.friction_range.split(",")
+        try:
+            lo, hi = (float(v) for v in lo_hi)
+        except ValueError:
+            raise ConfigError(
+                f"--friction-range must be LOW,HIGH (two numbers), got {args.friction_range!r}"
+            ) from None
+        rep["friction_range"] = (lo, hi)
+    demo_path = None
+    if args.demos is not None:
+        try:
+            rep["train_demos"] = int(args.demos)
+        except ValueError:
+            demo_path = args.demos
+    cfg = dataclasses.replace(cfg, **rep)
+    if args.algo == "expert" and args.shots is None:
+        cfg = dataclasses.replace(cfg, shots=(cfg.train_demos,), reoptimize_shots=())
+    for item in args.set:
+        if "=" not in item:
+            raise ConfigError(f"--set takes FIELD=VALUE, got {item!r}")
+        k, v = item.split("=", 1)
+        cfg = override(cfg, k.strip(), v.strip())
+    return cfg, algos, demo_path
+
+
+class Log:
+    """Lines to stderr and to ``run.log`` in the run folder."""
+
+    def __init__(self, path: Path):
+        self.path = path
+        self.f = open(path, "a")  # noqa: SIM115
+
+    def __call__(self, msg: str) -> None:
+        line = f"[{time.strftime('%H:%M:%S')}] {msg}"
+        print(line, file=sys.stderr, flush=True)
+        self.f.write(line + "\n")
+        self.f.flush()
+
+
+def machine_info() -> dict:
+    import jax
+
+    return {
+        "platform": platform.platform(),
+        "python": platform.python_version(),
+        "cpu_count": os.cpu_count(),
+        "jax": jax.__version__,
+        "backend": jax.default_backend(),
+        "devices": [str(d) for d in jax.devices()],
+        "device_kind": jax.devices()[0].device_kind,
+    }
+
+
+def prepare_out(args, cfg_json_default: str) -> Path:
+    from experiments.presets import ConfigError
+
+    out = Path(args.out or cfg_json_default)
+    if out.exists() and any(out.iterdir()):
+        if not args.overwrite:
+            raise ConfigError(
+                f"run folder {out} already holds files; pass --overwrite to replace it or "
+                f"--resume {out} to continue it"
+            )
+        if not (out / "config.json").exists():
+            raise ConfigError(
+                f"refusing to --overwrite {out}: it holds files but no config.json, so it "
+                "is not a run folder; choose another --out"
+            )
+        shutil.rmtree(out)
+    out.mkdir(parents=True, exist_ok=True)
+    return out
+
+
+def _finite(metrics: dict) -> bool:
+    import numpy as np
+
+    return all(bool(np.all(np.isfinite(np.asarray(v)))) for v in metrics.values())
+
+
+def _bar(total: int, desc: str):
+    from tqdm import tqdm
+
+    return tqdm(
+        total=total,
+        desc=desc,
+        unit="it",
+        file=sys.stderr,
+        dynamic_ncols=True,
+        disable=os.environ.get("METAIRL_NO_BAR") == "1",
+    )
+
+
+def run_algo(
+    algo, cfg, env, data, out: Path, log: Log, resume: bool, mesh=None
+) -> tuple[list, dict]:
+    """Meta-trains (chunked, checkpointed), adapts and reoptimises one algorithm."""
+    import jax
+    import numpy as np
+
+    from experiments import pipeline
+    from metairl_jax.checkpoint import Checkpointer
+
+    trainer = pipeline.MetaTrainer(algo, cfg, env, data, mesh)
+    ms = trainer.init()
+    spec = trainer.spec
+    m = cfg.meta
+    n_chunks = math.ceil(m.meta_iterations / cfg.chunk) if spec.meta_trains else 0
+    ckpt = Checkpointer(out / "checkpoints" / algo)
+    start = 0
+    latest = ckpt.latest_step() if resume else None
+    if latest is not None:
+        ms = ckpt.restore(latest, ms)
+        start = latest
+        log(f"{algo}: resumed meta-training after chunk {start}/{n_chunks}")
+    t_meta = time.perf_counter()
+    steps_per_chunk_it = pipeline.meta_train_steps(spec, cfg, env) / max(m.meta_iterations, 1)
+    bar = _bar(m.meta_iterations, f"{algo} meta-train")
+    bar.update(min(start * cfg.chunk, m.meta_iterations))
+    for c in range(start, n_chunks):
+        n = min(cfg.chunk, m.meta_iterations - c * cfg.chunk)
+        t0 = time.perf_counter()
+        new_ms, metrics = trainer.run_chunk(ms, c, n)
+        metrics = jax.tree.map(np.asarray, metrics)
+        dt = time.perf_counter() - t0
+        if not _finite(metrics):
+            bad = [k for k, v in metrics.items() if not np.all(np.isfinite(v))]
+            raise RunError(
+                f"{algo}: NaN/inf in {', '.join(bad)} during meta-iterations "
+                f"{c * cfg.chunk}-{c * cfg.chunk + n}; last good checkpoint: chunk {c} in "
+                f"{ckpt.directory} (results of finished algorithms are in {out}/results.json)"
+            )
+        ms = new_ms
+        ckpt.save(c + 1, ms)
+        sps = n * steps_per_chunk_it * cfg.seeds / dt
+        loss, dl = float(metrics["loss"][:, -1].mean()), float(metrics["disc_loss"][:, -1].mean())
+        bar.set_postfix(steps_s=f"{sps:,.0f}", loss=f"{loss:.2f}", disc=f"{dl:.3f}")
+        bar.update(n)
+        log_fn = log if (c + 1) % max(1, n_chunks // 10) == 0 or c + 1 == n_chunks else None
+        if log_fn:
+            log_fn(
+                f"{algo} meta-iter {min((c + 1) * cfg.chunk, m.meta_iterations)}/"
+                f"{m.meta_iterations}: loss {loss:.3f} disc_loss {dl:.3f} "
+                f"env steps/s {sps:,.0f}"
+            )
+    bar.close()
+    ckpt.close()
+    meta_s = time.perf_counter() - t_meta
+    from metairl_jax import algorithms
+
+    n_adapt = algorithms.adapt_iterations(spec, m, env)
+    adapt_steps = n_adapt * algorithms.airl_config_for(spec, m).steps_per_iteration(env)
+    n_runs = cfg.seeds * cfg.n_test_tasks * len(cfg.shots)
+    log(f"{algo}: adapting {n_runs} runs (seeds × test tasks × k) × {adapt_steps:,} steps")
+    t0 = time.perf_counter()
+    states, res = pipeline.adapt_all(algo, cfg, env, data, ms, mesh)
+    res = jax.tree.map(np.asarray, res)
+    adapt_s = time.perf_counter() - t0
+    log(f"{algo}: adapted in {adapt_s:.1f}s ({n_runs * adapt_steps / adapt_s:,.0f} env steps/s)")
+    reopt = None
+    reopt_s = 0.0
+    if cfg.reoptimize and cfg.reoptimize_shots:
+        t0 = time.perf_counter()
+        reopt = pipeline.reoptimize_all(algo, cfg, env, data, states, mesh)
+        reopt_s = time.perf_counter() - t0
+        log(f"{algo}: reoptimised PPO on learned rewards in {reopt_s:.1f}s")
+    rows = build_rows(
+        algo,
+        cfg,
+        env,
+        data,
+        res,
+        reopt,
+        meta_steps=pipeline.meta_train_steps(spec, cfg, env),
+        adapt_steps=adapt_steps,
+    )
+    timing = {
+        "meta_train_s": meta_s,
+        "adapt_s": adapt_s,
+        "reopt_s": reopt_s,
+        "wall_s": meta_s + adapt_s + reopt_s,
+        "env_steps": cfg.seeds * (pipeline.meta_train_steps(spec, cfg, env)) + n_runs * adapt_steps,
+    }
+    curves = {
+        "steps": res["curve_steps"][0, 0, 0].tolist(),
+        "loss": {
+            str(k): res["curve"][:, :, i].mean(axis=(0, 1)).tolist()
+            for i, k in enumerate(cfg.shots)
+        },
+    }
+    return rows, {"timing": timing, "curves": curves}
+
+
+def build_rows(algo, cfg, env, data, res, reopt, meta_steps: int, adapt_steps: int) -> list:
+
+    from metairl_jax.evaluate import normalized_score
+
+    zero, ref = data.test_reference()
+    rows = []
+    for s in range(cfg.seeds):
+        for p in range(cfg.n_test_tasks):
+            for i, k in enumerate(cfg.shots):
+                loss = float(res["loss"][s, p, i])
+                ep = res["episode_losses"][s, p, i]
+                row = {
+                    "env": cfg.env,
+                    "algo": algo,
+                    "k": k,
+                    "seed": s,
+                    "test_task": p,
+                    "loss": loss,
+                    "score": float(normalized_score(loss, zero[p], ref[p])),
+                    "zero_shot_loss": float(res["curve"][s, p, i, 0]),
+                    "first_episode_loss": float(ep[0]),
+                    "last_episode_loss": float(ep[-1]),
+                    "reference_loss": float(ref[p]),
+                    "zero_action_loss": float(zero[p]),
+                    "reopt_loss": None,
+                    "reopt_score": None,
+                    "env_steps": meta_steps + adapt_steps,
+                }
+                if reopt is not None and k in cfg.reoptimize_shots:
+                    r = float(reopt[s, p, cfg.reoptimize_shots.index(k)])
+                    row["reopt_loss"] = r
+                    row["reopt_score"] = float(normalized_score(r, zero[p], ref[p]))
+                rows.append(row)
+    return rows
+
+
+def summarize(rows: list, cfg) -> dict:
+    """Per algo × k: over seeds of the test-task mean — mean, std, best (lowest loss)."""
+    import numpy as np
+
+    out: dict = {}
+    for algo in sorted({r["algo"] for r in rows}):
+        out[algo] = {}
+        for k in cfg.shots:
+            sel = [r for r in rows if r["algo"] == algo and r["k"] == k]
+            if not sel:
+                continue
+            entry = {}
+            for field in (
+                "loss",
+                "score",
+                "reopt_loss",
+                "reopt_score",
+                "first_episode_loss",
+                "last_episode_loss",
+                "zero_shot_loss",
+            ):
+                if any(r[field] is None for r in sel):
+                    continue
+                per_seed = np.array(
+                    [np.mean([r[field] for r in sel if r["seed"] == s]) for s in range(cfg.seeds)]
+                )
+                best = per_seed.max() if "score" in field else per_seed.min()
+                entry[field] = {
+                    "mean": float(per_seed.mean()),
+                    "std": float(per_seed.std()),
+                    "best": float(best),
+                }
+            out[algo][str(k)] = entry
+    return out
+
+
+def write_results(out: Path, cfg, algos, data, rows, extras, timing_extra=None) -> None:
+    from experiments.presets import to_dict
+    from metairl_jax.fileio import atomic_write, atomic_write_json
+
+    zero, ref = data.test_reference()
+    results = {
+        "format_version": RESULTS_VERSION,
+        "env": cfg.env,
+        "preset": cfg.preset,
+        "algos": list(algos),
+        "config": to_dict(cfg),
+        "experts": {
+            "expert_loss": data.meta["expert_loss"],
+            "reference_loss": data.meta["reference_loss"],
+            "zero_action_loss": data.meta["zero_action_loss"],
+            "n_train": data.meta["n_train"],
+        },
+        "rows": rows,
+        "curves": {a: e["curves"] for a, e in extras.items()},
+        "summary": summarize(rows, cfg),
+    }
+    atomic_write_json(out / "results.json", results)
+    timing = {a: e["timing"] for a, e in extras.items()}
+    atomic_write_json(
+        out / "timing.json", {"machine": machine_info(), "algos": timing, **(timing_extra or {})}
+    )
+    if rows:
+        buf = io.StringIO()
+        fields = list(rows[0]) + ["wall_s"]
+        w = csv.DictWriter(buf, fieldnames=fields)
+        w.writeheader()
+        for r in rows:
+            w.writerow({**r, "wall_s": round(timing[r["algo"]]["wall_s"], 3)})
+        atomic_write(out / "results.csv", lambda f: f.write(buf.getvalue().encode()))
+
+
+def run_expert_only(cfg, env, out: Path, log: Log, mesh=None) -> None:
+    """``--algo expert``: experts for seeds × tasks in one jitted call, demos, results.json."""
+    import numpy as np
+
+    from experiments import pipeline
+    from metairl_jax.demos import save_demos, task_dict
+    from metairl_jax.evaluate import normalized_score
+    from metairl_jax.fileio import atomic_write_json
+
+    tasks = env.sample_tasks(pipeline.data_key(cfg, 0), cfg.n_tasks)
+    bar = _bar(cfg.expert.iterations, f"experts ({cfg.seeds} seeds × {cfg.n_tasks} tasks)")
+    last = {}
+
+    def progress(n, sps, m):
+        last.update(m, sps=sps)
+        bar.set_postfix(steps_s=f"{sps:,.0f}", loss=f"{m['loss']:.2f}")
+        bar.update(n)
+
+    t0 = time.perf_counter()
+    states, final, curves = pipeline.train_experts(
+        cfg, env, tasks, pipeline.seed_keys(cfg, 10), progress, mesh
+    )
+    bar.close()
+    wall = time.perf_counter() - t0
+    zero, ref = pipeline.reference_losses(env, tasks, final.min(0))
+    demos = pipeline.expert_demos(
+        cfg,
+        env,
+        pipeline._take(states, 0),
+        tasks,
+        cfg.demos_per_task,
+        pipeline.data_key(cfg, 2),
+        mesh,
+    )
+    meta = {
+        "env": env.name,
+        "seed": cfg.data_seed,
+        "n_train": cfg.n_train_tasks,
+        "tasks": task_dict(tasks),
+        "expert_loss": final[0].tolist(),
+        "optimal_loss": ref.tolist() if hasattr(env, "optimal_loss") else None,
+        "reference_loss": ref.tolist(),
+        "zero_action_loss": zero.tolist(),
+    }
+    save_demos(out / "demos", demos, meta)
+    score = normalized_score(final, zero[None], ref[None])
+    per_task = [
+        {
+            "task": i,
+            **{k: v[i] for k, v in task_dict(tasks).items()},
+            "optimal_loss": float(ref[i]),
+            "zero_action_loss": float(zero[i]),
+            "expert_loss": [float(x) for x in final[:, i]],
+            "normalized_score": [float(x) for x in score[:, i]],
+        }
+        for i in range(cfg.n_tasks)
+    ]
+    from experiments.presets import to_dict
+
+    steps = cfg.seeds * cfg.n_tasks * cfg.expert.iterations * cfg.expert.steps_per_iteration(env)
+    atomic_write_json(
+        out / "results.json",
+        {
+            "format_version": RESULTS_VERSION,
+            "env": cfg.env,
+            "algos": ["expert"],
+            "config": to_dict(cfg),
+            "experts": per_task,
+            "summary": {"min_score": float(score.min()), "mean_score": float(score.mean())},
+            "loss_curve": np.asarray(curves).mean(axis=(0, 1)).tolist(),
+        },
+    )
+    atomic_write_json(
+        out / "timing.json",
+        {
+            "machine": machine_info(),
+            "wall_s": wall,
+            "env_steps": steps,
+            "steps_per_s": steps / wall,
+        },
+    )
+    log(
+        f"experts: {cfg.seeds} seeds × {cfg.n_tasks} tasks in {wall:.1f}s "
+        f"({steps / wall:,.0f} env steps/s); normalised score min {score.min():.3f} "
+        f"mean {score.mean():.3f}; demos in {out / 'demos.npz'}"
+    )
+
+
+def run(args) -> int:
+    _quiet()
+    from experiments import pipeline
+    from experiments.presets import ConfigError, from_dict, to_dict
+    from metairl_jax.fileio import atomic_write_json
+
+    resume = args.resume is not None
+    if resume:
+        out = Path(args.resume)
+        cfg_path = out / "config.json"
+        if not cfg_path.is_file():
+            raise ConfigError(f"--resume {out}: no config.json there (not a run folder)")
+        try:
+            stored = json.loads(cfg_path.read_text())
+            cfg = from_dict(stored["config"])
+            algos = tuple(stored["algos"])
+            demo_path = stored.get("demos")
+        except (json.JSONDecodeError, KeyError, TypeError) as e:
+            raise ConfigError(f"--resume {out}: config.json is unreadable ({e})") from None
+    else:
+        cfg, algos, demo_path = config_from_args(args)
+    pipeline.validate(cfg, algos)
+    try:
+        env = pipeline.build_env(cfg)
+    except ValueError as e:
+        raise ConfigError(str(e)) from None
+    pipeline.check_budget_divisible(cfg, env)
+    # A user's demo file is checked before anything is written or compiled.
+    data = pipeline.read_data(cfg, env, demo_path) if demo_path is not None else None
+    if not resume:
+        out = prepare_out(args, f"runs/{args.algo}-{cfg.env}-{cfg.preset}")
+        atomic_write_json(
+            out / "config.json", {"config": to_dict(cfg), "algos": list(algos), "demos": demo_path}
+        )
+    from metairl_jax.parallel import make_mesh
+
+    try:
+        mesh = make_mesh(getattr(args, "devices", None))
+    except ValueError as e:
+        raise ConfigError(str(e)) from None
+    log = Log(out / "run.log")
+    log(
+        f"run folder {out}: algos {', '.join(algos)} on {cfg.env} ({cfg.preset} preset), "
+        f"{cfg.seeds} seeds, {mesh.size} {mesh.devices.flat[0].platform} device(s)"
+    )
+    if algos == ("expert",):
+        run_expert_only(cfg, env, out, log, mesh)
+        return 0
+    t_data = time.perf_counter()
+    if data is not None:
+        log(f"demos read from {demo_path}")
+    elif resume and (out / "demos.npz").exists():
+        data = pipeline.read_data(cfg, env, str(out / "demos"))
+        log("demos reloaded from the run folder")
+    else:
+        bar = _bar(cfg.expert.iterations, f"experts ({cfg.n_tasks} tasks)")
+
+        def progress(n, sps, m):
+            bar.set_postfix(steps_s=f"{sps:,.0f}", loss=f"{m['loss']:.2f}")
+            bar.update(n)
+
+        data = pipeline.make_data(cfg, env, out, progress, log, mesh)
+        bar.close()
+    data_s = time.perf_counter() - t_data
+    rows, extras = [], {}
+    if resume and (out / "results.json").exists():
+        prev = json.loads((out / "results.json").read_text())
+        rows = prev["rows"]
+        prev_timing = json.loads((out / "timing.json").read_text())["algos"]
+        extras = {a: {"curves": prev["curves"][a], "timing": prev_timing[a]} for a in prev["algos"]}
+    for algo in algos:
+        if algo in extras:
+            log(f"{algo}: already finished, kept")
+            continue
+        algo_rows, extra = run_algo(algo, cfg, env, data, out, log, resume, mesh)
+        rows += algo_rows
+        extras[algo] = extra
+        write_results(out, cfg, tuple(extras), data, rows, extras, {"data_s": data_s})
+        s = summarize(algo_rows, cfg)[algo]
+        log(
+            f"{algo}: "
+            + ", ".join(
+                f"k={k} loss {v['loss']['mean']:.2f}±{v['loss']['std']:.2f} "
+                f"score {v['score']['mean']:.3f} (best {v['score']['best']:.3f})"
+                for k, v in s.items()
+            )
+        )
+    if not args.no_report:
+        from experiments import report
+
+        report.build(out)
+        log(f"report: {out / 'report.md'}, {out / 'figure3.png'}, {out / 'table1.md'}")
+    log(f"done: {out / 'results.json'}")
+    return 0
+
+
+def main(argv=None) -> int:
+    args = build_parser().parse_args(argv)
+    from experiments.presets import ConfigError
+    from metairl_jax.checkpoint import CheckpointError
+    from metairl_jax.demos import DemoFileError
+
+    try:
+        return run(args)
+    except (ConfigError, DemoFileError, CheckpointError, RunError) as e:
+        if args.debug:
+            raise
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(
+            "interrupted: finished results and checkpoints are kept; continue with "
+            f"--resume {args.resume or args.out or 'RUN_DIR'}",
+            file=sys.stderr,
+        )
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

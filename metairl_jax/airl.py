@@ -1,0 +1,275 @@
+"""Adversarial IRL (Fu et al. 2018): discriminator, learned reward, one AIRL iteration.
+
+Discriminator D(s,a,s') = exp f / (exp f + π(a|s)) with the shaped
+f(s,a,s') = g(s,a) + γ·(1 − terminated)·h(s') − h(s). Its logit is f − log π(a|s), trained by
+binary cross-entropy with expert = 1.
+
+Policy reward (documented choice): ``f`` itself, with the entropy term left to PPO's entropy
+bonus — as imitation's AIRL does. ``AIRLConfig.entropy_in_reward=True`` switches to
+``f − log π`` (= log D − log(1 − D)), the form in the AIRL paper; then set PPO's ent_coef to 0
+so entropy is not counted twice.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any
+
+import jax
+import jax.numpy as jnp
+import optax
+from flax import struct
+
+from metairl_jax.networks import RewardNet
+from metairl_jax.policy import PolicyVars, make_policy
+from metairl_jax.ppo import PPOConfig, PPOState, init_ppo_state, ppo_update
+from metairl_jax.rollout import episode_returns, rollout
+from metairl_jax.types import Demos, RunningStats, Transition
+
+
+@dataclasses.dataclass(frozen=True)
+class AIRLConfig:
+    """One AIRL iteration: a batch of ``ppo.n_envs`` trials of ``episodes_per_trial`` episodes,
+    ``disc_updates`` discriminator steps on ``disc_batch`` policy + ``disc_batch`` expert
+    transitions, then one PPO update on the learned reward."""
+
+    ppo: PPOConfig = PPOConfig(n_envs=20, lr=3e-3, update_epochs=4, num_minibatches=8)
+    disc_updates: int = 10
+    disc_batch: int = 256
+    disc_lr: float = 3e-3
+    reward_hidden: tuple[int, ...] = (32, 32)
+    use_state: bool = True
+    use_action: bool = True
+    use_next_state: bool = False
+    entropy_in_reward: bool = False
+    policy_kind: str = "mlp"
+    episodes_per_trial: int = 1
+    init_log_std: float = -0.5
+
+    def steps_per_iteration(self, env) -> int:
+        return self.ppo.n_envs * self.episodes_per_trial * env.episode_length
+
+
+@struct.dataclass
+class RewardVars:
+    params: Any
+    obs_stats: RunningStats
+
+
+@struct.dataclass
+class AIRLState:
+    policy: PPOState
+    reward: RewardVars
+    reward_opt: Any
+
+
+def reward_net(cfg: AIRLConfig) -> RewardNet:
+    return RewardNet(cfg.reward_hidden, cfg.use_state, cfg.use_action, cfg.use_next_state)
+
+
+def make_airl_policy(cfg: AIRLConfig, env):
+    return make_policy(cfg.policy_kind, env.observation_size, env.action_size, cfg.init_log_std)
+
+
+def init_reward(cfg: AIRLConfig, env, key: jax.Array) -> RewardVars:
+    o, a = jnp.zeros((env.observation_size,)), jnp.zeros((env.action_size,))
+    return RewardVars(reward_net(cfg).init(key, o, a, o), RunningStats.create(env.observation_size))
+
+
+def disc_optimizer(cfg: AIRLConfig) -> optax.GradientTransformation:
+    return optax.adam(cfg.disc_lr)
+
+
+def init_airl_state(cfg: AIRLConfig, pvars: PolicyVars, rvars: RewardVars) -> AIRLState:
+    """Fresh optimiser states around given policy and reward variables."""
+    return AIRLState(init_ppo_state(cfg.ppo, pvars), rvars, disc_optimizer(cfg).init(rvars.params))
+
+
+def shaped_reward(cfg: AIRLConfig, params, obs_stats, obs, action, next_obs, terminated):
+    """``(f, g)``: shaped reward f = g + γ(1 − terminated)h(s') − h(s), and the base reward g.
+
+    The potential of a terminal state is defined as 0 (h(s') masked), as in imitation; a
+    *truncated* step is not terminal, so its h(s') stays.
+    """
+    g, h, h_next = reward_net(cfg).apply(
+        params, obs_stats.normalize(obs), action, obs_stats.normalize(next_obs)
+    )
+    f = g + cfg.ppo.gamma * (1.0 - terminated.astype(g.dtype)) * h_next - h
+    return f, g
+
+
+def discriminator_logits(f: jax.Array, log_pi: jax.Array) -> jax.Array:
+    """log D − log(1 − D) = f − log π(a|s)."""
+    return f - log_pi
+
+
+def discriminator_loss(params, obs_stats, cfg: AIRLConfig, policy_mb: dict, expert_mb: dict):
+    """Binary cross-entropy, expert label 1, each side weighted ½.
+
+    Each minibatch is a dict of ``obs, action, next_obs, terminated, log_pi`` (``[M, ...]``).
+    """
+
+    def logits(mb):
+        f, _ = shaped_reward(
+            cfg, params, obs_stats, mb["obs"], mb["action"], mb["next_obs"], mb["terminated"]
+        )
+        return discriminator_logits(f, mb["log_pi"])
+
+    l_pi, l_ex = logits(policy_mb), logits(expert_mb)
+    loss = 0.5 * (jax.nn.softplus(-l_ex).mean() + jax.nn.softplus(l_pi).mean())
+    acc = 0.5 * ((l_ex > 0).mean() + (l_pi < 0).mean())
+    return loss, acc
+
+
+def policy_reward(cfg: AIRLConfig, rvars: RewardVars, traj: Transition) -> jax.Array:
+    """The generator's reward for a ``[T, N]`` batch (see the module docstring)."""
+    f, _ = shaped_reward(
+        cfg, rvars.params, rvars.obs_stats, traj.obs, traj.action, traj.next_obs, traj.terminated
+    )
+    return f - traj.log_prob if cfg.entropy_in_reward else f
+
+
+def base_reward(cfg: AIRLConfig, rvars: RewardVars, traj: Transition) -> jax.Array:
+    """g(s, a[, s']): the learned reward without shaping (imitation's ``reward_test``), used to
+    reoptimise a fresh policy."""
+    _, g = shaped_reward(
+        cfg, rvars.params, rvars.obs_stats, traj.obs, traj.action, traj.next_obs, traj.terminated
+    )
+    return g
+
+
+def demo_log_probs(policy, pvars: PolicyVars, demos: Demos) -> jax.Array:
+    """log π(a_E | context) for ``[K, T]`` demos; each demo is the first episode of a trial."""
+    obs, act = jnp.swapaxes(demos.obs, 0, 1), jnp.swapaxes(demos.action, 0, 1)
+    prev_a = jnp.concatenate([jnp.zeros_like(act[:1]), act[:-1]], 0)
+    prev_d = jnp.zeros(obs.shape[:2]).at[0].set(1.0)
+    log_prob, _, _ = policy.evaluate(pvars.params, pvars.obs_stats, obs, act, prev_a, prev_d)
+    return jnp.swapaxes(log_prob, 0, 1)
+
+
+def _flat(x):
+    return x.reshape(-1, *x.shape[2:])
+
+
+def airl_iteration(
+    cfg: AIRLConfig,
+    policy,
+    env,
+    state: AIRLState,
+    task: Any,
+    demos: Demos,
+    n_demos: jax.Array,
+    key: jax.Array,
+    update_reward: jax.Array | bool = True,
+) -> tuple[AIRLState, dict]:
+    """Collect a batch, update the discriminator, then PPO on the learned reward.
+
+    Args:
+      demos: ``[K, T]`` expert demonstrations of ``task``; only the first ``n_demos`` are used
+        (a traced int, so every k of the k-shot protocol shares one compiled function).
+      update_reward: ``False`` keeps the reward frozen (policy-only phase of Meta-AIRL's
+        fine-tuning); may be traced.
+    """
+    k_roll, k_disc, k_ppo = jax.random.split(key, 3)
+    pvars = state.policy.policy
+    traj = rollout(policy, pvars, env, task, k_roll, cfg.ppo.n_envs, cfg.episodes_per_trial)
+
+    pol = {
+        "obs": _flat(traj.obs),
+        "action": _flat(traj.action),
+        "next_obs": _flat(traj.next_obs),
+        "terminated": _flat(traj.terminated),
+        "log_pi": _flat(traj.log_prob),
+    }
+    ex = {
+        "obs": _flat(demos.obs),
+        "action": _flat(demos.action),
+        "next_obs": _flat(demos.next_obs),
+        "terminated": _flat(demos.terminated),
+        "log_pi": _flat(demo_log_probs(policy, pvars, demos)),
+    }
+    n_pol = pol["obs"].shape[0]
+    n_ex = n_demos * demos.obs.shape[1]  # demos are [K, T]: the first n_demos rows, flattened
+    opt = disc_optimizer(cfg)
+    grad_fn = jax.value_and_grad(discriminator_loss, has_aux=True)
+    k_stats, k_disc = jax.random.split(k_disc)
+    ex_idx = jax.random.randint(k_stats, (cfg.disc_batch,), 0, n_ex)
+    obs_stats = state.reward.obs_stats.update(jnp.concatenate([pol["obs"], ex["obs"][ex_idx]], 0))
+
+    def disc_step(c, k):
+        params, opt_state = c
+        k_p, k_e = jax.random.split(k)
+        p_mb = jax.tree.map(lambda x: x[jax.random.randint(k_p, (cfg.disc_batch,), 0, n_pol)], pol)
+        e_mb = jax.tree.map(lambda x: x[jax.random.randint(k_e, (cfg.disc_batch,), 0, n_ex)], ex)
+        (loss, acc), grads = grad_fn(params, obs_stats, cfg, p_mb, e_mb)
+        updates, opt_state = opt.update(grads, opt_state, params)
+        return (optax.apply_updates(params, updates), opt_state), (loss, acc)
+
+    (r_params, r_opt), (d_loss, d_acc) = jax.lax.scan(
+        disc_step,
+        (state.reward.params, state.reward_opt),
+        jax.random.split(k_disc, cfg.disc_updates),
+    )
+    updated = (RewardVars(r_params, obs_stats), r_opt)
+    rvars, r_opt = jax.tree.map(
+        lambda new, old: jnp.where(update_reward, new, old),
+        updated,
+        (state.reward, state.reward_opt),
+    )
+    rewards = policy_reward(cfg, rvars, traj)
+    ppo_state, ppo_metrics = ppo_update(cfg.ppo, policy, state.policy, traj, rewards, k_ppo)
+    ep_loss = -episode_returns(traj, env.episode_length).mean(axis=1)
+    metrics = {
+        "loss": ep_loss[-1],
+        "disc_loss": d_loss[-1],
+        "disc_acc": d_acc[-1],
+        "learned_reward": rewards.mean(),
+        **ppo_metrics,
+    }
+    return AIRLState(ppo_state, rvars, r_opt), metrics
+
+
+def airl_iterations(
+    cfg: AIRLConfig,
+    policy,
+    env,
+    state: AIRLState,
+    task: Any,
+    demos: Demos,
+    n_demos: jax.Array,
+    key: jax.Array,
+    n: int,
+    frozen_reward_iterations: jax.Array | int = 0,
+    start: jax.Array | int = 0,
+) -> tuple[AIRLState, dict]:
+    """``n`` AIRL iterations as a ``lax.scan``; vmappable over tasks, demos and keys.
+
+    Iterations with global index ``start + i < frozen_reward_iterations`` keep the reward
+    frozen. Metrics are stacked ``[n]``.
+    """
+
+    def body(s, xs):
+        i, k = xs
+        return airl_iteration(
+            cfg, policy, env, s, task, demos, n_demos, k, start + i >= frozen_reward_iterations
+        )
+
+    return jax.lax.scan(body, state, (jnp.arange(n), jax.random.split(key, n)))
+
+
+__all__ = [
+    "AIRLConfig",
+    "AIRLState",
+    "PPOConfig",
+    "RewardVars",
+    "airl_iteration",
+    "airl_iterations",
+    "base_reward",
+    "discriminator_logits",
+    "discriminator_loss",
+    "init_airl_state",
+    "init_reward",
+    "make_airl_policy",
+    "policy_reward",
+    "shaped_reward",
+]

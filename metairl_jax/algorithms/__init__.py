@@ -1,0 +1,39 @@
+"""The meta-IRL algorithms, by name."""
+
+from metairl_jax.algorithms import airl, meta_airl, meta_rnn, policy_meta_airl
+from metairl_jax.algorithms.base import (
+    AlgorithmSpec,
+    MetaConfig,
+    MetaState,
+    adapt_iterations,
+    airl_config_for,
+    init_meta_state,
+    make_adapt,
+    make_meta_chunk,
+    meta_train,
+)
+
+ALGORITHMS: dict[str, AlgorithmSpec] = {
+    m.SPEC.name: m.SPEC for m in (airl, meta_airl, policy_meta_airl, meta_rnn)
+}
+
+
+def get(name: str) -> AlgorithmSpec:
+    if name not in ALGORITHMS:
+        raise ValueError(f"unknown algorithm {name!r}; valid: {', '.join(ALGORITHMS)}")
+    return ALGORITHMS[name]
+
+
+__all__ = [
+    "ALGORITHMS",
+    "AlgorithmSpec",
+    "MetaConfig",
+    "MetaState",
+    "adapt_iterations",
+    "airl_config_for",
+    "get",
+    "init_meta_state",
+    "make_adapt",
+    "make_meta_chunk",
+    "meta_train",
+]

@@ -1,0 +1,268 @@
+"""What the four algorithms share: one Reptile meta-trainer and one k-shot adapter.
+
+The algorithms differ only in *what is transferred* (``AlgorithmSpec``):
+
+| algo             | policy | policy meta-training  | reward  | test-time start     |
+|------------------|--------|-----------------------|---------|---------------------|
+| airl             | MLP    | none                  | none    | fresh φ, fresh θ    |
+| meta_airl        | MLP    | per task, or random   | Reptile | φ_G, fresh θ (¼ φ frozen) |
+| policy_meta_airl | MLP    | Reptile (β)           | Reptile | φ_G, θ_G            |
+| meta_rnn         | GRU    | continuous (β = 1)    | Reptile | φ_G, θ              |
+
+A meta-iteration samples a meta-batch of B training tasks, runs M AIRL iterations on each as
+one ``vmap`` (from the transferred starting points, fresh optimiser states), then takes the
+Reptile step towards the meta-batch mean. B = 1 is the paper's Algorithm 1/2.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any
+
+import jax
+import jax.numpy as jnp
+from flax import struct
+
+from metairl_jax.airl import (
+    AIRLConfig,
+    RewardVars,
+    airl_iterations,
+    init_airl_state,
+    init_reward,
+    make_airl_policy,
+)
+from metairl_jax.evaluate import policy_loss
+from metairl_jax.policy import PolicyVars
+from metairl_jax.reptile import interpolate, meta_batch_mean
+from metairl_jax.types import Demos
+
+POLICY_TRANSFERS = ("none", "global", "task_specific", "random")
+
+
+@dataclasses.dataclass(frozen=True)
+class AlgorithmSpec:
+    name: str
+    policy_kind: str = "mlp"
+    policy_transfer: str = "global"  # one of POLICY_TRANSFERS
+    transfer_reward: bool = True
+    transfer_policy: bool = True  # start test-time adaptation from the meta-learned policy
+    continuous_policy: bool = False  # β := 1 (Meta-RNN: θ trained continuously across tasks)
+    frozen_reward_fraction: float = 0.0  # Meta-AIRL fine-tuning: policy-only phase first
+
+    @property
+    def meta_trains(self) -> bool:
+        return self.transfer_reward or self.policy_transfer != "none"
+
+
+@dataclasses.dataclass(frozen=True)
+class MetaConfig:
+    """Meta-training and adaptation budgets (see experiments/presets.py for the presets)."""
+
+    airl: AIRLConfig = AIRLConfig()
+    meta_iterations: int = 100
+    inner_iterations: int = 10
+    meta_batch: int = 1
+    reward_step: float = 0.5  # α
+    policy_step: float = 0.5  # β
+    adapt_timesteps: int = 100_000
+    eval_every: int = 5  # adaptation iterations between two points of the learning curve
+    eval_episodes: int = 8
+    meta_airl_policy: str = "task_specific"  # or "random"
+    # Meta-RNN's batches are trials: rnn_trials trials of episodes_per_trial episodes each,
+    # minibatched over whole trials for back-propagation through time.
+    episodes_per_trial: int = 2
+    rnn_trials: int = 16
+    rnn_minibatches: int = 1  # BPTT cost on the CPU is per minibatch: one scan per epoch
+
+
+@struct.dataclass
+class MetaState:
+    """Meta-learned variables of one seed.
+
+    ``policy`` is the global policy θ_G, or for Meta-AIRL's task-specific variant the stacked
+    per-training-task policies (leading axis n_tasks).
+    """
+
+    reward: RewardVars
+    policy: PolicyVars
+    iteration: jax.Array
+
+
+def _tree_take(tree, idx):
+    return jax.tree.map(lambda x: x[idx], tree)
+
+
+def _broadcast(tree, n: int):
+    return jax.tree.map(lambda x: jnp.broadcast_to(x, (n, *x.shape)), tree)
+
+
+def resolve_spec(spec: AlgorithmSpec, cfg: MetaConfig) -> AlgorithmSpec:
+    if spec.name == "meta_airl":
+        return dataclasses.replace(spec, policy_transfer=cfg.meta_airl_policy)
+    return spec
+
+
+def airl_config_for(spec: AlgorithmSpec, cfg: MetaConfig) -> AIRLConfig:
+    """Meta-RNN runs trials (``cfg.episodes_per_trial`` episodes each); the others episodes."""
+    a = dataclasses.replace(cfg.airl, policy_kind=spec.policy_kind, episodes_per_trial=1)
+    if spec.policy_kind == "gru":
+        ppo = dataclasses.replace(a.ppo, n_envs=cfg.rnn_trials, num_minibatches=cfg.rnn_minibatches)
+        a = dataclasses.replace(a, ppo=ppo, episodes_per_trial=cfg.episodes_per_trial)
+    return a
+
+
+def init_meta_state(spec: AlgorithmSpec, cfg: MetaConfig, env, key, n_tasks: int) -> MetaState:
+    spec = resolve_spec(spec, cfg)
+    acfg = airl_config_for(spec, cfg)
+    policy = make_airl_policy(acfg, env)
+    k_r, k_p = jax.random.split(key)
+    if spec.policy_transfer == "task_specific":
+        pvars = jax.vmap(policy.init)(jax.random.split(k_p, n_tasks))
+    else:
+        pvars = policy.init(k_p)
+    return MetaState(init_reward(acfg, env, k_r), pvars, jnp.zeros((), jnp.int32))
+
+
+def make_meta_chunk(spec: AlgorithmSpec, cfg: MetaConfig, env, n_iterations: int):
+    """``chunk(meta_state, key, tasks, demos) -> (meta_state, metrics [n_iterations])``.
+
+    ``tasks``/``demos`` are the training set (leading axis n_tasks). Jit it, vmap it over
+    seeds (meta_state and key batched, the training set shared).
+    """
+    spec = resolve_spec(spec, cfg)
+    acfg = airl_config_for(spec, cfg)
+    policy = make_airl_policy(acfg, env)
+    B, M = cfg.meta_batch, cfg.inner_iterations
+    beta = 1.0 if spec.continuous_policy else cfg.policy_step
+
+    def meta_iteration(ms: MetaState, key, tasks, demos: Demos):
+        n_tasks = demos.obs.shape[0]
+        k_task, k_init, k_inner = jax.random.split(key, 3)
+        ids = jax.random.choice(k_task, n_tasks, (B,), replace=B > n_tasks)
+        if spec.policy_transfer == "global":
+            pvars = _broadcast(ms.policy, B)
+        elif spec.policy_transfer == "task_specific":
+            pvars = _tree_take(ms.policy, ids)
+        else:  # random (and "none", which never meta-trains the policy)
+            pvars = jax.vmap(policy.init)(jax.random.split(k_init, B))
+        states = jax.vmap(lambda p, r: init_airl_state(acfg, p, r))(pvars, _broadcast(ms.reward, B))
+        n_demos = demos.obs.shape[1]
+
+        def inner(state, task, task_demos, k):
+            return airl_iterations(acfg, policy, env, state, task, task_demos, n_demos, k, M)
+
+        states, metrics = jax.vmap(inner)(
+            states, _tree_take(tasks, ids), _tree_take(demos, ids), jax.random.split(k_inner, B)
+        )
+        local_pol = states.policy.policy
+        reward = interpolate(ms.reward, meta_batch_mean(states.reward), cfg.reward_step)
+        if spec.policy_transfer == "global":
+            pol = interpolate(ms.policy, meta_batch_mean(local_pol), beta)
+        elif spec.policy_transfer == "task_specific":
+            pol = jax.tree.map(lambda all_, new: all_.at[ids].set(new), ms.policy, local_pol)
+        else:
+            pol = ms.policy
+        if not spec.transfer_reward:
+            reward = ms.reward
+        # Metrics of the last inner iteration, averaged over the meta-batch.
+        metrics = jax.tree.map(lambda m: m[:, -1].mean(), metrics)
+        return MetaState(reward, pol, ms.iteration + 1), metrics
+
+    def chunk(ms: MetaState, key, tasks, demos):
+        def body(m, k):
+            return meta_iteration(m, k, tasks, demos)
+
+        return jax.lax.scan(body, ms, jax.random.split(key, n_iterations))
+
+    return chunk
+
+
+def adapt_iterations(spec: AlgorithmSpec, cfg: MetaConfig, env) -> int:
+    """Test-time AIRL iterations: the most whole ``eval_every`` blocks within the cap."""
+    per_iter = airl_config_for(resolve_spec(spec, cfg), cfg).steps_per_iteration(env)
+    return (cfg.adapt_timesteps // per_iter) // cfg.eval_every * cfg.eval_every
+
+
+def make_adapt(spec: AlgorithmSpec, cfg: MetaConfig, env):
+    """``adapt(meta_state, task, demos [K, T], n_demos, key) -> (AIRLState, results)``.
+
+    Runs AIRL on the test task for ``adapt_iterations(spec, cfg, env)`` iterations (the
+    interaction cap), from the transferred reward/policy or fresh ones. ``results``:
+      * ``loss``: final deterministic ground-truth loss (the trial's last episode for GRUs),
+      * ``episode_losses``: ``[episodes_per_trial]`` losses of the final evaluation,
+      * ``curve``: ``[n_points]`` deterministic loss every ``eval_every`` iterations, the first
+        point before any adaptation (zero-shot),
+      * ``curve_steps``: env steps at each curve point,
+      * ``train_loss``: ``[iterations]`` stochastic batch losses.
+    """
+    spec = resolve_spec(spec, cfg)
+    acfg = airl_config_for(spec, cfg)
+    policy = make_airl_policy(acfg, env)
+    per_iter = acfg.steps_per_iteration(env)
+    n_iter = adapt_iterations(spec, cfg, env)
+    if n_iter <= 0:
+        raise ValueError(
+            f"adapt_timesteps={cfg.adapt_timesteps} is below one evaluation interval "
+            f"({cfg.eval_every} iterations × {acfg.steps_per_iteration(env)} steps)"
+        )
+    n_points = n_iter // cfg.eval_every
+    frozen = int(round(spec.frozen_reward_fraction * n_iter))
+
+    def evaluate(pvars, key, task):
+        return policy_loss(
+            policy, pvars, env, task, key, cfg.eval_episodes, acfg.episodes_per_trial
+        )
+
+    def adapt(ms: MetaState, task, demos: Demos, n_demos, key):
+        k_p, k_r, k_run, k_eval0, k_evals = jax.random.split(key, 5)
+        reward = ms.reward if spec.transfer_reward else init_reward(acfg, env, k_r)
+        if spec.transfer_policy and spec.policy_transfer in ("global",):
+            pvars = ms.policy
+        else:
+            pvars = policy.init(k_p)
+        state = init_airl_state(acfg, pvars, reward)
+        loss0 = evaluate(state.policy.policy, k_eval0, task)
+
+        def block(s, xs):
+            j, k = xs
+            k_it, k_ev = jax.random.split(k)
+            s, m = airl_iterations(
+                acfg,
+                policy,
+                env,
+                s,
+                task,
+                demos,
+                n_demos,
+                k_it,
+                cfg.eval_every,
+                frozen,
+                j * cfg.eval_every,
+            )
+            return s, (evaluate(s.policy.policy, k_ev, task), m["loss"])
+
+        state, (ep_losses, train_loss) = jax.lax.scan(
+            block, state, (jnp.arange(n_points), jax.random.split(k_run, n_points))
+        )
+        curve = jnp.concatenate([loss0[-1:], ep_losses[:, -1]])
+        per = per_iter * cfg.eval_every
+        results = {
+            "loss": ep_losses[-1, -1],
+            "episode_losses": ep_losses[-1],
+            "curve": curve,
+            "curve_steps": jnp.arange(n_points + 1) * per,
+            "train_loss": train_loss.reshape(-1),
+        }
+        return state, results
+
+    return adapt
+
+
+def meta_train(spec: AlgorithmSpec, cfg: MetaConfig, env, tasks: Any, demos: Demos, key):
+    """Whole meta-training of one seed in one call (tests, small runs); the CLI instead runs
+    ``make_meta_chunk`` chunk by chunk to report progress and checkpoint."""
+    k_init, k_run = jax.random.split(key)
+    ms = init_meta_state(spec, cfg, env, k_init, demos.obs.shape[0])
+    if not spec.meta_trains:
+        return ms, {}
+    return make_meta_chunk(spec, cfg, env, cfg.meta_iterations)(ms, k_run, tasks, demos)

@@ -1,0 +1,178 @@
+"""Expert demonstrations: roll out trained experts, save/load as ``.npz`` + JSON, validated.
+
+File format (version 1), two files side by side:
+  * ``NAME.npz`` — arrays ``obs [n_tasks, K, T, obs]``, ``action [n_tasks, K, T, act]``,
+    ``next_obs [n_tasks, K, T, obs]``, ``terminated [n_tasks, K, T]`` (float32 / bool),
+    loaded with ``allow_pickle=False`` (object arrays are refused, never unpickled);
+  * ``NAME.json`` — ``format_version``, ``env``, ``observation_size``, ``action_size``,
+    ``episode_length``, ``n_tasks``, ``n_demos``, ``seed``, ``tasks`` (task parameters as
+    lists), ``expert_loss``, ``optimal_loss``, ``zero_action_loss`` (lists, one per task).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import zipfile
+from pathlib import Path
+from typing import Any
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from metairl_jax.fileio import atomic_write
+from metairl_jax.policy import PolicyVars
+from metairl_jax.rollout import rollout
+from metairl_jax.types import Demos
+
+FORMAT_VERSION = 1
+_ARRAYS = ("obs", "action", "next_obs", "terminated")
+
+
+class DemoFileError(ValueError):
+    """A demonstration file that cannot be used; the message names the problem."""
+
+
+def collect_demos(policy, pvars: PolicyVars, env, task, key, n_demos: int, deterministic=True):
+    """``n_demos`` expert episodes of one task: ``Demos`` with leaves ``[n_demos, T, ...]``."""
+    traj = rollout(policy, pvars, env, task, key, n_demos, 1, deterministic)
+    sw = lambda x: jnp.swapaxes(x, 0, 1)  # noqa: E731
+    return Demos(sw(traj.obs), sw(traj.action), sw(traj.next_obs), sw(traj.terminated))
+
+
+def _tolist(x) -> Any:
+    return np.asarray(x).tolist()
+
+
+def save_demos(path: str | os.PathLike, demos: Demos, meta: dict) -> tuple[Path, Path]:
+    """Writes ``path.npz`` and ``path.json`` atomically (leaves ``[n_tasks, K, T, ...]``)."""
+    base = Path(path).with_suffix("")
+    arrays = {k: np.asarray(getattr(demos, k)) for k in _ARRAYS}
+    arrays["terminated"] = arrays["terminated"].astype(bool)
+    n_tasks, k, t = arrays["obs"].shape[:3]
+    meta = {
+        "format_version": FORMAT_VERSION,
+        "n_tasks": n_tasks,
+        "n_demos": k,
+        "episode_length": t,
+        "observation_size": arrays["obs"].shape[-1],
+        "action_size": arrays["action"].shape[-1],
+        **{key: _tolist(v) if hasattr(v, "shape") else v for key, v in meta.items()},
+    }
+    npz, js = base.with_suffix(".npz"), base.with_suffix(".json")
+    atomic_write(npz, lambda f: np.savez(f, **arrays))
+    atomic_write(js, lambda f: f.write(json.dumps(meta, indent=1).encode()))
+    return npz, js
+
+
+def load_demos(path: str | os.PathLike, env=None) -> tuple[Demos, dict]:
+    """Loads and validates a demo file pair; raises ``DemoFileError`` naming the problem.
+
+    Checks: both files exist; JSON parses with every metadata key; format version; env name,
+    sizes and episode length match ``env`` (if given); every array present, numeric (no
+    object arrays: nothing is unpickled), of the shape the metadata states, and finite.
+    """
+    base = Path(path).with_suffix("")
+    npz, js = base.with_suffix(".npz"), base.with_suffix(".json")
+    for p in (npz, js):
+        if not p.is_file():
+            raise DemoFileError(f"demo file {p} not found (a demo set is NAME.npz + NAME.json)")
+    try:
+        meta = json.loads(js.read_text())
+    except (json.JSONDecodeError, UnicodeDecodeError) as e:
+        raise DemoFileError(f"demo metadata {js} is not valid JSON: {e}") from None
+    if not isinstance(meta, dict):
+        raise DemoFileError(f"demo metadata {js} must be a JSON object")
+    need = (
+        "format_version",
+        "env",
+        "n_tasks",
+        "n_demos",
+        "episode_length",
+        "observation_size",
+        "action_size",
+    )
+    missing = [k for k in need if k not in meta]
+    if missing:
+        raise DemoFileError(f"demo metadata {js} lacks keys: {', '.join(missing)}")
+    if meta["format_version"] != FORMAT_VERSION:
+        raise DemoFileError(
+            f"demo file {npz} has format version {meta['format_version']}, "
+            f"this version reads {FORMAT_VERSION}"
+        )
+    if env is not None:
+        if meta["env"] != env.name:
+            raise DemoFileError(f"demo file {npz} is for env {meta['env']!r}, not {env.name!r}")
+        for key, want in (
+            ("observation_size", env.observation_size),
+            ("action_size", env.action_size),
+            ("episode_length", env.episode_length),
+        ):
+            if meta[key] != want:
+                raise DemoFileError(f"demo file {npz}: {key} is {meta[key]}, env has {want}")
+    if not zipfile.is_zipfile(npz):
+        raise DemoFileError(f"demo file {npz} is not a readable .npz archive")
+    try:
+        with np.load(npz, allow_pickle=False) as data:
+            arrays = {}
+            for k in _ARRAYS:
+                if k not in data.files:
+                    raise DemoFileError(f"demo file {npz} lacks array {k!r}")
+                arrays[k] = data[k]
+    except DemoFileError:
+        raise
+    except ValueError as e:  # object arrays would need pickle: refused
+        raise DemoFileError(f"demo file {npz} holds a non-numeric (pickled) array: {e}") from None
+    except (OSError, zipfile.BadZipFile, EOFError) as e:
+        raise DemoFileError(f"demo file {npz} is not a readable .npz archive: {e}") from None
+    n, k, t = meta["n_tasks"], meta["n_demos"], meta["episode_length"]
+    shapes = {
+        "obs": (n, k, t, meta["observation_size"]),
+        "action": (n, k, t, meta["action_size"]),
+        "next_obs": (n, k, t, meta["observation_size"]),
+        "terminated": (n, k, t),
+    }
+    for name, shape in shapes.items():
+        a = arrays[name]
+        if a.shape != shape:
+            raise DemoFileError(f"demo file {npz}: {name} has shape {a.shape}, expected {shape}")
+        if name == "terminated":
+            if a.dtype != bool:
+                raise DemoFileError(f"demo file {npz}: terminated must be bool, not {a.dtype}")
+            continue
+        if not np.issubdtype(a.dtype, np.floating):
+            raise DemoFileError(f"demo file {npz}: {name} must be floating point, not {a.dtype}")
+        if not np.all(np.isfinite(a)):
+            raise DemoFileError(f"demo file {npz}: {name} has NaN or inf values")
+    demos = Demos(
+        jnp.asarray(arrays["obs"], jnp.float32),
+        jnp.asarray(arrays["action"], jnp.float32),
+        jnp.asarray(arrays["next_obs"], jnp.float32),
+        jnp.asarray(arrays["terminated"]),
+    )
+    return demos, meta
+
+
+def tasks_from_meta(env, meta: dict):
+    """Rebuilds the task pytree stored in demo metadata (``tasks``: field → list)."""
+    template = env.sample_tasks(jax.random.PRNGKey(0), 1)
+    stored = meta.get("tasks")
+    if not isinstance(stored, dict):
+        raise DemoFileError("demo metadata lacks the 'tasks' parameters")
+    fields = {}
+    for name in template.__dataclass_fields__:
+        if name not in stored:
+            raise DemoFileError(f"demo metadata 'tasks' lacks field {name!r}")
+        arr = np.asarray(stored[name], np.float32)
+        want = (meta["n_tasks"], *getattr(template, name).shape[1:])
+        if arr.shape != want:
+            raise DemoFileError(
+                f"demo metadata task field {name!r} has shape {arr.shape}, expected {want}"
+            )
+        fields[name] = jnp.asarray(arr)
+    return type(template)(**fields)
+
+
+def task_dict(task) -> dict:
+    return {k: _tolist(getattr(task, k)) for k in task.__dataclass_fields__}

@@ -1,0 +1,38 @@
+"""Ground-truth loss of a policy, normalised scores, and the k-shot protocol's metrics."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import jax
+import jax.numpy as jnp
+
+from metairl_jax.policy import PolicyVars
+from metairl_jax.rollout import episode_returns, rollout
+
+
+def policy_loss(
+    policy,
+    pvars: PolicyVars,
+    env,
+    task: Any,
+    key: jax.Array,
+    n_episodes: int = 8,
+    episodes_per_trial: int = 1,
+    deterministic: bool = True,
+) -> jax.Array:
+    """Ground-truth loss (minus the episode return) of each episode of a trial.
+
+    Runs ``n_episodes`` trials of ``episodes_per_trial`` episodes with the mean action
+    (``deterministic``) and averages over trials.
+
+    Returns:
+      ``[episodes_per_trial]`` losses; for feed-forward policies use element ``-1`` (= the only).
+    """
+    traj = rollout(policy, pvars, env, task, key, n_episodes, episodes_per_trial, deterministic)
+    return -episode_returns(traj, env.episode_length).mean(axis=1)
+
+
+def normalized_score(loss: jax.Array, zero_loss: jax.Array, ref_loss: jax.Array) -> jax.Array:
+    """(L_zero − L) / (L_zero − L_ref): 1 = as good as the reference, 0 = the zero action."""
+    return (zero_loss - loss) / jnp.maximum(zero_loss - ref_loss, 1e-8)

@@ -1,0 +1,90 @@
+"""PPO experts on the ground-truth reward: ``jit(vmap(vmap(train)))(seed_keys, tasks)``.
+
+The same trainer reoptimises a fresh policy on a learned reward (the paper's Table 1) when
+given ``reward_fn(reward_vars, traj) -> [T, N]``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any
+
+import jax
+
+from metairl_jax.evaluate import policy_loss
+from metairl_jax.policy import MLPPolicy
+from metairl_jax.ppo import PPOConfig, PPOState, init_ppo_state, ppo_update
+from metairl_jax.rollout import episode_returns, rollout
+
+
+@dataclasses.dataclass(frozen=True)
+class ExpertConfig:
+    """PPO expert: ``iterations`` batches of ``ppo.n_envs`` whole episodes each."""
+
+    # Tuned on PointMass(+Friction): every one of 8 tasks reaches a normalised score >= 0.98
+    # (benchmarks/results/expert_sweep.txt); lr decays linearly to 0 over the budget.
+    ppo: PPOConfig = PPOConfig(n_envs=32, lr=3e-3, update_epochs=4, num_minibatches=8)
+    iterations: int = 300
+    eval_episodes: int = 8
+    init_log_std: float = -0.5
+
+    @property
+    def annealed_ppo(self) -> PPOConfig:
+        return dataclasses.replace(self.ppo, anneal_iterations=self.iterations)
+
+    def steps_per_iteration(self, env) -> int:
+        return self.ppo.n_envs * env.episode_length
+
+
+def expert_policy(cfg: ExpertConfig, env) -> MLPPolicy:
+    return MLPPolicy(env.observation_size, env.action_size, init_log_std=cfg.init_log_std)
+
+
+def make_expert(cfg: ExpertConfig, env, reward_fn=None):
+    """Builds the pieces of a chunked PPO run, each jittable and vmappable.
+
+    Returns:
+      ``(init(key) -> PPOState, chunk(state, task, key, n, reward_vars=None) -> (state,
+      metrics [n]), final_loss(state, task, key) -> deterministic loss)``.
+    """
+    policy = expert_policy(cfg, env)
+    ppo_cfg = cfg.annealed_ppo
+
+    def init(key):
+        return init_ppo_state(ppo_cfg, policy.init(key))
+
+    def iteration(state: PPOState, task: Any, key: jax.Array, reward_vars):
+        k_roll, k_upd = jax.random.split(key)
+        traj = rollout(policy, state.policy, env, task, k_roll, ppo_cfg.n_envs)
+        rewards = traj.reward if reward_fn is None else reward_fn(reward_vars, traj)
+        state, metrics = ppo_update(ppo_cfg, policy, state, traj, rewards, k_upd)
+        metrics["loss"] = -episode_returns(traj, env.episode_length).mean()
+        return state, metrics
+
+    def chunk(state: PPOState, task: Any, key: jax.Array, n: int, reward_vars=None):
+        def body(s, k):
+            return iteration(s, task, k, reward_vars)
+
+        return jax.lax.scan(body, state, jax.random.split(key, n))
+
+    def final_loss(state: PPOState, task: Any, key: jax.Array):
+        return policy_loss(policy, state.policy, env, task, key, cfg.eval_episodes)[-1]
+
+    return init, chunk, final_loss
+
+
+def make_expert_train(cfg: ExpertConfig, env, reward_fn=None):
+    """``train(key, task, reward_vars=None) -> (PPOState, metrics)`` in one call.
+
+    ``metrics["loss"]`` is ``[iterations]`` (stochastic batch loss); ``metrics["eval_loss"]``
+    the final deterministic ground-truth loss.
+    """
+    init, chunk, final_loss = make_expert(cfg, env, reward_fn)
+
+    def train(key: jax.Array, task: Any, reward_vars=None):
+        k_init, k_iter, k_eval = jax.random.split(key, 3)
+        state, metrics = chunk(init(k_init), task, k_iter, cfg.iterations, reward_vars)
+        metrics["eval_loss"] = final_loss(state, task, k_eval)
+        return state, metrics
+
+    return train

@@ -1,0 +1,104 @@
+"""Shared fixtures: small envs and demos from the *analytic* optimum (no PPO needed)."""
+
+from __future__ import annotations
+
+import os
+import warnings
+
+import jax
+import jax.numpy as jnp
+import pytest
+
+os.environ.setdefault("METAIRL_NO_BAR", "1")
+warnings.filterwarnings("ignore")
+
+from envs import make  # noqa: E402
+from metairl_jax.types import Demos  # noqa: E402
+
+
+def optimal_demos(env, task, key, n_demos: int) -> Demos:
+    """``n_demos`` episodes of the analytic optimal action of one task: leaves ``[K, T, ...]``."""
+    a_star = env.optimal_action(task)
+
+    def episode(k):
+        s0 = env.reset(k, task)
+
+        def step(s, _):
+            s2 = env.step(s, a_star, task)
+            return s2, (s.obs, a_star, s2.obs, s2.terminated)
+
+        _, (o, a, o2, term) = jax.lax.scan(step, s0, None, length=env.episode_length)
+        return o, a, o2, term
+
+    o, a, o2, term = jax.vmap(episode)(jax.random.split(key, n_demos))
+    return Demos(o, a, o2, term)
+
+
+@pytest.fixture(scope="session")
+def point_mass():
+    return make("point_mass")
+
+
+@pytest.fixture(scope="session")
+def friction():
+    return make("point_mass_friction")
+
+
+@pytest.fixture(scope="session")
+def pm_tasks(point_mass):
+    return point_mass.sample_tasks(jax.random.PRNGKey(0), 4)
+
+
+def take(tree, i):
+    return jax.tree.map(lambda x: x[i], tree)
+
+
+def stacked_optimal_demos(env, tasks, key, n_demos):
+    n = jax.tree.leaves(tasks)[0].shape[0]
+    return jax.vmap(lambda t, k: optimal_demos(env, t, k, n_demos))(tasks, jax.random.split(key, n))
+
+
+@pytest.fixture
+def tiny_cli_args():
+    """Flags that make a CLI run take seconds."""
+    return [
+        "--seeds",
+        "2",
+        "--tasks",
+        "3",
+        "--test-tasks",
+        "2",
+        "--shots",
+        "1,2",
+        "--set",
+        "expert.iterations=10",
+        "--set",
+        "meta.meta_iterations=2",
+        "--set",
+        "meta.inner_iterations=2",
+        "--set",
+        "meta.adapt_timesteps=4000",
+        "--set",
+        "meta.eval_every=1",
+        "--set",
+        "reopt.iterations=2",
+        "--set",
+        "chunk=1",
+        "--set",
+        "meta.airl.ppo.n_envs=4",
+        "--set",
+        "meta.airl.ppo.num_minibatches=2",
+        "--set",
+        "expert.ppo.n_envs=4",
+        "--set",
+        "reopt.ppo.n_envs=4",
+        "--set",
+        "meta.rnn_trials=2",
+        "--set",
+        "meta.eval_episodes=2",
+        "--no-report",
+    ]
+
+
+def jnp_close(a, b, tol=1e-5):
+    return bool(jnp.allclose(a, b, atol=tol, rtol=tol))

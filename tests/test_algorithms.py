@@ -1,0 +1,112 @@
+"""Each algorithm's tiny run lowers the ground-truth loss; no re-tracing across chunks."""
+
+import dataclasses
+
+import chex
+import jax
+import numpy as np
+import pytest
+
+from conftest import stacked_optimal_demos, take
+from metairl_jax import algorithms
+from metairl_jax.airl import AIRLConfig
+from metairl_jax.ppo import PPOConfig
+
+SMALL = algorithms.MetaConfig(
+    airl=AIRLConfig(ppo=PPOConfig(n_envs=8, lr=3e-3, update_epochs=4, num_minibatches=4)),
+    meta_iterations=4,
+    inner_iterations=3,
+    adapt_timesteps=16_000,
+    eval_every=5,
+    eval_episodes=4,
+    rnn_trials=4,
+)
+
+
+@pytest.fixture(scope="module")
+def setup():
+    from envs import make
+
+    env = make("point_mass_friction")
+    tasks = env.sample_tasks(jax.random.PRNGKey(0), 5)
+    demos = stacked_optimal_demos(env, tasks, jax.random.PRNGKey(1), 4)
+    return env, take(tasks, slice(0, 4)), take(demos, slice(0, 4)), take(tasks, 4), take(demos, 4)
+
+
+@pytest.mark.parametrize("algo", list(algorithms.ALGORITHMS))
+def test_tiny_run_lowers_loss(setup, algo):
+    env, tr_t, tr_d, te_t, te_d = setup
+    spec = algorithms.get(algo)
+    ms, _ = jax.jit(lambda k: algorithms.meta_train(spec, SMALL, env, tr_t, tr_d, k))(
+        jax.random.PRNGKey(2)
+    )
+    adapt = jax.jit(algorithms.make_adapt(spec, SMALL, env))
+    _, res = adapt(ms, te_t, te_d, 2, jax.random.PRNGKey(3))
+    assert res["curve"].shape == (
+        SMALL.adapt_timesteps
+        // (algorithms.airl_config_for(spec, SMALL).steps_per_iteration(env) * 5)
+        + 1,
+    )
+    zero = float(env.zero_action_loss(te_t))
+    # adaptation lowers the loss from where it started, and ends well below zero-action
+    assert float(res["loss"]) < float(res["curve"][0]), res["curve"]
+    assert float(res["loss"]) < 0.8 * zero, (res["curve"], zero)
+
+
+def test_meta_rnn_evaluates_trials(setup):
+    env, tr_t, tr_d, te_t, te_d = setup
+    spec = algorithms.get("meta_rnn")
+    ms = algorithms.init_meta_state(spec, SMALL, env, jax.random.PRNGKey(0), 4)
+    _, res = jax.jit(algorithms.make_adapt(spec, SMALL, env))(
+        ms, te_t, te_d, 1, jax.random.PRNGKey(1)
+    )
+    assert res["episode_losses"].shape == (SMALL.episodes_per_trial,)
+    np.testing.assert_allclose(res["loss"], res["episode_losses"][-1])
+
+
+def test_task_specific_policies_indexed_by_task(setup):
+    env, tr_t, tr_d, *_ = setup
+    spec = algorithms.get("meta_airl")
+    cfg = dataclasses.replace(SMALL, meta_iterations=1)
+    ms0 = algorithms.init_meta_state(spec, cfg, env, jax.random.PRNGKey(0), 4)
+    chunk = jax.jit(algorithms.make_meta_chunk(spec, cfg, env, 1))
+    ms1, _ = chunk(ms0, jax.random.PRNGKey(1), tr_t, tr_d)
+    changed = [
+        any(
+            bool(np.any(a[i] != b[i]))
+            for a, b in zip(
+                jax.tree.leaves(ms0.policy.params), jax.tree.leaves(ms1.policy.params), strict=True
+            )
+        )
+        for i in range(4)
+    ]
+    assert sum(changed) == 1  # B = 1: exactly the sampled task's policy was trained
+
+
+@pytest.mark.parametrize("algo", ["policy_meta_airl", "meta_rnn"])
+def test_no_retrace_across_meta_iterations(setup, algo):
+    env, tr_t, tr_d, *_ = setup
+    spec = algorithms.get(algo)
+    cfg = dataclasses.replace(SMALL, inner_iterations=1)
+    chunk = algorithms.make_meta_chunk(spec, cfg, env, 1)
+
+    @jax.jit
+    @chex.assert_max_traces(n=1)
+    def step(ms, key):
+        return chunk(ms, key, tr_t, tr_d)
+
+    ms = algorithms.init_meta_state(spec, cfg, env, jax.random.PRNGKey(0), 4)
+    for i in range(3):
+        ms, _ = step(ms, jax.random.PRNGKey(i))
+    assert int(ms.iteration) == 3
+    chex.clear_trace_counter()
+
+
+def test_meta_batch_of_four(setup):
+    env, tr_t, tr_d, *_ = setup
+    spec = algorithms.get("policy_meta_airl")
+    cfg = dataclasses.replace(SMALL, meta_batch=4, inner_iterations=1, meta_iterations=1)
+    ms, m = jax.jit(lambda k: algorithms.meta_train(spec, cfg, env, tr_t, tr_d, k))(
+        jax.random.PRNGKey(0)
+    )
+    assert np.isfinite(np.asarray(m["loss"])).all()

@@ -1,0 +1,194 @@
+"""CLI behaviour: bad input → one clear line and exit 2; tiny runs write their outputs."""
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from experiments.run import main
+
+
+def _run_cli(args, capsys):
+    code = main(args)
+    err = capsys.readouterr().err
+    return code, err
+
+
+BAD = [
+    (["--algo", "nope"], "unknown algo 'nope'; valid: expert, airl"),
+    (["--env", "moon"], "unknown env 'moon'; valid envs: point_mass"),
+    (["--preset", "huge"], "unknown preset 'huge'; valid presets: quick, paper"),
+    (["--shots", "0,1"], "shots must be positive integers"),
+    (["--shots", "a,b"], "--shots must be comma-separated integers"),
+    (["--seeds", "0"], "seeds must be a positive integer"),
+    (["--seeds", "-3"], "seeds must be a positive integer"),
+    (["--tasks", "0"], "tasks must be a positive integer"),
+    (["--friction-range", "0,1"], "friction range (0.0, 1.0) must satisfy 0 < low <= high"),
+    (["--friction-range", "0.5,1.5"], "must satisfy 0 < low <= high <= 1"),
+    (["--friction-range", "x"], "--friction-range must be LOW,HIGH"),
+    (["--set", "meta.airl.ppo.n_envs=0"], "meta.airl.ppo.n_envs must be a positive integer"),
+    (
+        ["--set", "expert.ppo.n_envs=3", "--set", "expert.ppo.num_minibatches=7"],
+        "is not divisible into 7 minibatches",
+    ),
+    (["--set", "meta.bogus=1"], "unknown config field 'bogus'"),
+    (["--set", "seeds=many"], "expected an integer"),
+    (["--set", "nokey"], "--set takes FIELD=VALUE"),
+    (
+        ["--algo", "meta_rnn", "--set", "meta.rnn_trials=5", "--set", "meta.rnn_minibatches=2"],
+        "not divisible by meta.rnn_minibatches",
+    ),
+    (["--set", "meta.reward_step=0"], "meta.reward_step=0.0 must be in (0, 1]"),
+    (["--set", "meta.meta_batch=50"], "exceeds the 10 training tasks"),
+]
+
+
+@pytest.mark.parametrize("args, message", BAD)
+def test_bad_input_one_line_exit_2(args, message, capsys, tmp_path):
+    out = tmp_path / "run"
+    code, err = _run_cli(
+        [*args, "--env", "point_mass_friction", "--out", str(out)]
+        if "--env" not in args
+        else [*args, "--out", str(out)],
+        capsys,
+    )
+    assert code == 2
+    lines = [ln for ln in err.strip().splitlines() if ln]
+    assert len(lines) == 1, err
+    assert lines[0].startswith("error: ") and message in lines[0], lines[0]
+    assert "Traceback" not in err
+    assert not out.exists() or not any(out.iterdir())  # nothing written before validation
+
+
+def test_impossible_k_with_demo_file(tmp_path, capsys, tiny_cli_args):
+    run = tmp_path / "experts"
+    code, _ = _run_cli(
+        [
+            "--algo",
+            "expert",
+            "--env",
+            "point_mass",
+            "--tasks",
+            "3",
+            "--test-tasks",
+            "2",
+            "--demos",
+            "2",
+            "--seeds",
+            "1",
+            "--shots",
+            "2",
+            "--set",
+            "expert.iterations=2",
+            "--set",
+            "expert.ppo.n_envs=4",
+            "--out",
+            str(run),
+        ],
+        capsys,
+    )
+    assert code == 0
+    code, err = _run_cli(
+        [
+            "--algo",
+            "airl",
+            "--env",
+            "point_mass",
+            "--demos",
+            str(run / "demos"),
+            "--tasks",
+            "3",
+            "--test-tasks",
+            "2",
+            "--shots",
+            "1,8",
+            "--out",
+            str(tmp_path / "x"),
+        ],
+        capsys,
+    )
+    assert code == 2 and "has 2 demos per task" in err and err.count("\n") == 1
+
+
+def test_existing_run_folder_not_overwritten(tmp_path, capsys):
+    out = tmp_path / "run"
+    out.mkdir()
+    (out / "results.json").write_text('{"keep": true}')
+    (out / "config.json").write_text("{}")
+    code, err = _run_cli(["--algo", "airl", "--out", str(out)], capsys)
+    assert code == 2 and "--overwrite" in err
+    assert json.loads((out / "results.json").read_text()) == {"keep": True}
+
+
+def test_expert_cli_writes_demos_and_results(tmp_path, capsys):
+    out = tmp_path / "exp"
+    code, _ = _run_cli(
+        [
+            "--algo",
+            "expert",
+            "--env",
+            "point_mass",
+            "--tasks",
+            "3",
+            "--seeds",
+            "2",
+            "--demos",
+            "4",
+            "--set",
+            "expert.iterations=20",
+            "--set",
+            "expert.ppo.n_envs=8",
+            "--out",
+            str(out),
+        ],
+        capsys,
+    )
+    assert code == 0
+    res = json.loads((out / "results.json").read_text())
+    assert len(res["experts"]) == 3 and len(res["experts"][0]["expert_loss"]) == 2
+    for t in res["experts"]:
+        assert t["optimal_loss"] < t["zero_action_loss"]
+        assert all(s <= 1.01 for s in t["normalized_score"])
+    from envs import make
+    from metairl_jax.demos import load_demos
+
+    demos, meta = load_demos(out / "demos", make("point_mass"))
+    assert demos.obs.shape == (3, 4, 100, 2) and meta["n_train"] == 3
+
+
+@pytest.mark.parametrize("algo", ["policy_meta_airl", "meta_rnn"])
+def test_tiny_pipeline_run(tmp_path, capsys, tiny_cli_args, algo):
+    out = tmp_path / algo
+    code, err = _run_cli(["--algo", algo, "--out", str(out), *tiny_cli_args], capsys)
+    assert code == 0, err
+    res = json.loads((out / "results.json").read_text())
+    assert len(res["rows"]) == 2 * 2 * 2  # seeds × test tasks × k
+    row = res["rows"][0]
+    for key in ("loss", "score", "reopt_loss", "env_steps", "first_episode_loss"):
+        assert key in row
+    assert (out / "results.csv").read_text().count("\n") == 9
+    assert (out / "config.json").exists() and (out / "run.log").exists()
+    assert "meta-iter 2/2" in (out / "run.log").read_text()
+
+
+def test_help_explains_flags():
+    p = subprocess.run(
+        [sys.executable, "-m", "experiments.run", "--help"],
+        capture_output=True,
+        text=True,
+        check=True,
+    )
+    for flag in (
+        "--algo",
+        "--env",
+        "--preset",
+        "--shots",
+        "--seeds",
+        "--demos",
+        "--resume",
+        "--overwrite",
+        "--set",
+        "--friction-range",
+    ):
+        assert flag in p.stdout
