@@ -1,0 +1,112 @@
+"""MJX locomotion envs on the CPU: small batches, short scans."""
+
+import jax
+import jax.numpy as jnp
+import mujoco
+import numpy as np
+import pytest
+
+from envs import make
+from envs.mjx_vel import VelTask
+
+ENVS = ["half_cheetah_vel", "ant_vel"]
+
+
+@pytest.fixture(scope="module", params=ENVS)
+def env(request):
+    return make(request.param)
+
+
+@pytest.fixture(scope="module")
+def jitted(env):
+    return jax.jit(env.reset), jax.jit(env.step)
+
+
+def test_shapes_and_task_distribution(env, jitted):
+    reset, step = jitted
+    tasks = env.sample_tasks(jax.random.PRNGKey(0), 200)
+    lo, hi = env.goal_range
+    assert float(tasks.goal_velocity.min()) >= lo and float(tasks.goal_velocity.max()) <= hi
+    task = VelTask(jnp.asarray(1.0))
+    s = reset(jax.random.PRNGKey(1), task)
+    assert s.obs.shape == (env.observation_size,)
+    s2 = step(s, jnp.zeros(env.action_size), task)
+    assert s2.obs.shape == (env.observation_size,) and s2.reward.shape == ()
+    assert int(s2.t) == 1 and not bool(s2.terminated)
+
+
+def test_velocity_is_delta_x_over_dt_and_reward_formula(env, jitted):
+    reset, step = jitted
+    task = VelTask(jnp.asarray(0.7))
+    s = reset(jax.random.PRNGKey(2), task)
+    a = jnp.linspace(-1.5, 1.5, env.action_size)  # out-of-range entries are clipped
+    s2 = step(s, a, task)
+    v = (s2.physics.qpos[0] - s.physics.qpos[0]) / env.dt
+    np.testing.assert_allclose(s2.velocity, v, rtol=1e-5)
+    ac = np.clip(np.asarray(a), -1, 1)
+    expect = -abs(float(v) - 0.7) - env.ctrl_cost * float((ac**2).sum())
+    if env.contact_cost:
+        cf = np.clip(np.asarray(s2.obs[-14 * 6 :]), -1, 1)  # obs ends with clip(cfrc_ext)
+        expect -= env.contact_cost * float((cf**2).sum())
+    np.testing.assert_allclose(s2.reward, expect, rtol=1e-5, atol=1e-6)
+
+
+def test_mjx_matches_mujoco_for_20_steps(env, jitted):
+    """MJX against C MuJoCo on the same model, solver settings and controls, for 20 env steps
+    (100 physics steps).
+
+    Stated tolerance: (a) one-step agreement — MuJoCo restarted from MJX's state (and solver
+    warm start) each env step — to 1e-4 in qpos on at least 18 of the 20 steps: with a single
+    Newton iteration the step at a contact onset can differ by up to ~0.1 (float32 vs float64,
+    MJX's collision routines); (b) the open-loop trajectories agree to 2e-3 for 10 steps.
+    """
+    reset, step = jitted
+    task = VelTask(jnp.asarray(1.0))
+    s = reset(jax.random.PRNGKey(3), task)
+    m = env.mj_model
+    d_one, d_open = mujoco.MjData(m), mujoco.MjData(m)
+    d_open.qpos[:] = np.asarray(s.physics.qpos)
+    d_open.qvel[:] = np.asarray(s.physics.qvel)
+    ctrls = np.asarray(
+        jax.random.uniform(jax.random.PRNGKey(4), (20, env.action_size), minval=-1, maxval=1)
+    )
+    one_step, open_loop = [], []
+    for c in ctrls:
+        d_one.qpos[:] = np.asarray(s.physics.qpos)
+        d_one.qvel[:] = np.asarray(s.physics.qvel)
+        d_one.qacc_warmstart[:] = np.asarray(s.physics.qacc_warmstart)
+        s = step(s, jnp.asarray(c), task)
+        d_one.ctrl[:] = c
+        d_open.ctrl[:] = c
+        for _ in range(env.frame_skip):
+            mujoco.mj_step(m, d_one)
+            mujoco.mj_step(m, d_open)
+        one_step.append(np.abs(np.asarray(s.physics.qpos) - d_one.qpos).max())
+        open_loop.append(np.abs(np.asarray(s.physics.qpos) - d_open.qpos).max())
+    assert sum(e <= 1e-4 for e in one_step) >= 18, one_step
+    assert max(open_loop[:10]) <= 2e-3, open_loop
+
+
+def test_vmapped_tasks_equal_looped(env, jitted):
+    reset, step = jitted
+    tasks = VelTask(jnp.array([0.0, 1.0, 2.5]))
+    keys = jax.random.split(jax.random.PRNGKey(5), 3)
+    a = jnp.full((3, env.action_size), 0.5)
+    s = jax.jit(jax.vmap(env.reset))(keys, tasks)
+    s2 = jax.jit(jax.vmap(env.step))(s, a, tasks)
+    for i in range(3):
+        ti = VelTask(tasks.goal_velocity[i])
+        si2 = step(reset(keys[i], ti), a[i], ti)
+        np.testing.assert_allclose(s2.reward[i], si2.reward, rtol=1e-4, atol=1e-5)
+        np.testing.assert_allclose(s2.obs[i], si2.obs, rtol=1e-4, atol=1e-4)
+
+
+def test_custom_ant_model():
+    m = make("ant_vel").mj_model
+    gears = m.actuator_gear[:, 0]
+    assert np.allclose(gears, 30.0)
+    names = [mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, i) for i in range(m.ngeom)]
+    assert "left_eye" in names and "right_eye" in names
+    torso = names.index("torso_geom")
+    np.testing.assert_allclose(m.geom_friction[torso], [1.5, 0.5, 0.5])
+    assert m.opt.iterations == 1 and m.opt.ls_iterations == 4
