@@ -16,6 +16,7 @@ from collections.abc import Callable, Sequence
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 from jax.sharding import Mesh, NamedSharding
 from jax.sharding import PartitionSpec as P
 
@@ -42,7 +43,8 @@ def sharded(fn: Callable, n_batched: int, mesh: Mesh | None = None, static_argnu
     """Jits ``fn(*batched, *shared)`` — already vmapped over the leading axis of its first
     ``n_batched`` arguments — with that axis sharded over ``mesh``; the rest replicated.
 
-    Outputs must all carry the batch axis first; they come back unpadded.
+    Outputs must all carry the batch axis first; they come back unpadded, as host (numpy)
+    arrays.
     """
     mesh = mesh or make_mesh()
     n_dev = mesh.size
@@ -71,7 +73,10 @@ def sharded(fn: Callable, n_batched: int, mesh: Mesh | None = None, static_argnu
         if key not in cache:
             cache[key] = build(len(shared), statics)
         out = cache[key](*batched, *shared)
-        return jax.tree.map(lambda x: x[:size], out)
+        # Gather to the host before dropping the padding: slicing a sharded array would be
+        # one more cross-device program (on CPU "devices" such collectives can stall when
+        # the cores are busy). The outputs of every stage are small (params, metrics).
+        return jax.tree.map(lambda x: np.asarray(x)[:size], out)
 
     return call
 

@@ -1,0 +1,193 @@
+"""MJX locomotion on an accelerator: raw stepping, PPO experts, AIRL including learning.
+
+    python benchmarks/mjx_gpu.py --env half_cheetah_vel --out DIR
+
+1. raw env steps/s (random actions, 100-step ``lax.scan``, one task per env) at each
+   ``--batches`` size;
+2. PPO experts on ``--tasks`` goal velocities, ``--expert-envs`` envs per task: env steps/s
+   while training, final deterministic loss vs v_g, zero-action loss, normalised score
+   against the zero action;
+3. AIRL iterations (rollout + discriminator + PPO) on the experts' demos at a total batch of
+   ``--tasks × --airl-envs`` envs: env steps/s including learning, and its ratio to raw
+   stepping at the same batch.
+Medians over ``--repeats`` timed calls after a compile call. Writes ``DIR/mjx_ENV.json`` and
+prints a markdown summary.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import statistics
+import sys
+import time
+import warnings
+
+warnings.filterwarnings("ignore")
+sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
+
+import jax  # noqa: E402
+import numpy as np  # noqa: E402
+
+from envs import make  # noqa: E402
+from metairl_jax.airl import (  # noqa: E402
+    AIRLConfig,
+    airl_iterations,
+    init_airl_state,
+    init_reward,
+    make_airl_policy,
+)
+from metairl_jax.demos import collect_demos  # noqa: E402
+from metairl_jax.expert import ExpertConfig, expert_policy, make_expert  # noqa: E402
+from metairl_jax.ppo import PPOConfig  # noqa: E402
+
+
+def median_time(fn, *a, repeats=3):
+    jax.block_until_ready(fn(*a))
+    ts = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        jax.block_until_ready(fn(*a))
+        ts.append(time.perf_counter() - t0)
+    return statistics.median(ts)
+
+
+def raw_steps(env, batch: int, repeats: int) -> float:
+    tasks = env.sample_tasks(jax.random.PRNGKey(0), batch)
+
+    @jax.jit
+    def run(key):
+        states = jax.vmap(env.reset)(jax.random.split(key, batch), tasks)
+
+        def body(s, k):
+            a = jax.random.uniform(k, (batch, env.action_size), minval=-1, maxval=1)
+            s = jax.vmap(env.step)(s, a, tasks)
+            return s, s.reward
+
+        _, r = jax.lax.scan(body, states, jax.random.split(key, 100))
+        return r.sum()
+
+    return batch * 100 / median_time(run, jax.random.PRNGKey(1), repeats=repeats)
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    p.add_argument("--env", default="half_cheetah_vel")
+    p.add_argument("--batches", default="1024,8192")
+    p.add_argument("--tasks", type=int, default=8)
+    p.add_argument("--expert-envs", type=int, default=512)
+    p.add_argument("--expert-iters", type=int, default=100)
+    p.add_argument("--airl-envs", type=int, default=1024)
+    p.add_argument("--airl-iters", type=int, default=5)
+    p.add_argument("--repeats", type=int, default=3)
+    p.add_argument("--out", default=".")
+    args = p.parse_args()
+    env = make(args.env)
+    dev = jax.devices()[0]
+    out = {
+        "env": args.env,
+        "device": dev.device_kind,
+        "backend": jax.default_backend(),
+        "jax": jax.__version__,
+        "platform": platform.platform(),
+        "args": vars(args),
+    }
+    t_start = time.perf_counter()
+
+    out["raw"] = {}
+    for b in (int(x) for x in args.batches.split(",")):
+        sps = raw_steps(env, b, args.repeats)
+        out["raw"][str(b)] = sps
+        print(f"raw {args.env} batch {b}: {sps:,.0f} env steps/s", flush=True)
+
+    # --- PPO experts
+    ecfg = ExpertConfig(
+        ppo=PPOConfig(n_envs=args.expert_envs, lr=3e-4, update_epochs=4, num_minibatches=16),
+        iterations=args.expert_iters,
+        init_log_std=-0.5,
+        eval_episodes=16,
+    )
+    init, chunk, final_loss = make_expert(ecfg, env)
+    tasks = env.sample_tasks(jax.random.PRNGKey(2), args.tasks)
+    keys = jax.random.split(jax.random.PRNGKey(3), args.tasks)
+    states = jax.jit(jax.vmap(init))(keys)
+    n_chunk = 10
+    run_chunk = jax.jit(jax.vmap(lambda s, t, k: chunk(s, t, k, n_chunk)))
+    per_chunk = args.tasks * n_chunk * ecfg.steps_per_iteration(env)
+    t0 = time.perf_counter()
+    states, m = run_chunk(states, tasks, keys)
+    jax.block_until_ready(m)
+    compile_s = time.perf_counter() - t0
+    sps_list, curve = [], [np.asarray(m["loss"]).mean(0)]
+    for c in range(1, args.expert_iters // n_chunk):
+        t0 = time.perf_counter()
+        states, m = run_chunk(states, tasks, jax.vmap(jax.random.fold_in, (0, None))(keys, c))
+        jax.block_until_ready(m)
+        sps_list.append(per_chunk / (time.perf_counter() - t0))
+        curve.append(np.asarray(m["loss"]).mean(0))
+        print(
+            f"expert iter {(c + 1) * n_chunk}: loss {float(m['loss'][:, -1].mean()):.1f} "
+            f"({sps_list[-1]:,.0f} env steps/s)",
+            flush=True,
+        )
+    final = jax.jit(jax.vmap(final_loss))(states, tasks, keys)
+    zero = env.zero_action_loss(tasks)
+    out["expert"] = {
+        "train_steps_s_median": statistics.median(sps_list) if sps_list else None,
+        "first_chunk_incl_compile_s": compile_s,
+        "goal_velocity": np.asarray(tasks.goal_velocity).tolist(),
+        "final_loss": np.asarray(final).tolist(),
+        "zero_action_loss": np.asarray(zero).tolist(),
+        "loss_curve": np.concatenate(curve).tolist(),
+        "env_steps": args.tasks * args.expert_iters * ecfg.steps_per_iteration(env),
+    }
+    for g, f, z in zip(
+        np.asarray(tasks.goal_velocity), np.asarray(final), np.asarray(zero), strict=True
+    ):
+        print(f"expert v_g={g:.2f}: loss {f:.1f} (zero action {z:.1f})", flush=True)
+
+    # --- AIRL including learning, on 10 demos per task from these experts
+    pol = expert_policy(ecfg, env)
+    demos = jax.jit(jax.vmap(lambda pv, t, k: collect_demos(pol, pv, env, t, k, 10)))(
+        states.policy, tasks, keys
+    )
+    acfg = AIRLConfig(
+        ppo=PPOConfig(n_envs=args.airl_envs, lr=3e-4, update_epochs=4, num_minibatches=16),
+        disc_updates=10,
+        disc_batch=4096,
+    )
+    apol = make_airl_policy(acfg, env)
+    a_states = jax.jit(
+        jax.vmap(lambda k: init_airl_state(acfg, apol.init(k), init_reward(acfg, env, k)))
+    )(keys)
+    airl = jax.jit(
+        jax.vmap(
+            lambda s, t, d, k: airl_iterations(acfg, apol, env, s, t, d, 10, k, args.airl_iters)
+        )
+    )
+    t_airl = median_time(airl, a_states, tasks, demos, keys, repeats=args.repeats)
+    batch = args.tasks * args.airl_envs
+    airl_sps = batch * env.episode_length * args.airl_iters / t_airl
+    raw_same = raw_steps(env, batch, args.repeats)
+    out["airl"] = {
+        "batch_envs": batch,
+        "steps_s": airl_sps,
+        "raw_steps_s_same_batch": raw_same,
+        "ratio_to_raw": airl_sps / raw_same,
+    }
+    print(
+        f"AIRL incl. learning at {batch} envs: {airl_sps:,.0f} env steps/s; raw at the same "
+        f"batch {raw_same:,.0f}; ratio {airl_sps / raw_same:.3f}",
+        flush=True,
+    )
+    out["wall_s"] = time.perf_counter() - t_start
+    os.makedirs(args.out, exist_ok=True)
+    with open(os.path.join(args.out, f"mjx_{args.env}.json"), "w") as f:
+        json.dump(out, f, indent=1)
+    print(f"total {out['wall_s']:.0f}s on {dev.device_kind}")
+
+
+if __name__ == "__main__":
+    main()
