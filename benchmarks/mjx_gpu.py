@@ -120,6 +120,11 @@ def main() -> None:
     states, m = run_chunk(states, tasks, keys)
     jax.block_until_ready(m)
     compile_s = time.perf_counter() - t0
+    print(
+        f"expert iter {n_chunk}: loss {float(m['loss'][:, -1].mean()):.1f} "
+        f"(incl. compile {compile_s:.0f}s)",
+        flush=True,
+    )
     sps_list, curve = [], [np.asarray(m["loss"]).mean(0)]
     for c in range(1, args.expert_iters // n_chunk):
         t0 = time.perf_counter()

@@ -99,11 +99,11 @@ class MJXVelEnv:
             parts.append(self._contact_forces(d).reshape(-1))
         return jnp.concatenate(parts)
 
-    def _state(self, d, reward, t, velocity) -> EnvState:
+    def _state(self, d, reward, t, velocity, diverged=None) -> EnvState:
         return EnvState(
-            obs=self._obs(d),
+            obs=jnp.nan_to_num(self._obs(d), nan=0.0, posinf=0.0, neginf=0.0),
             reward=reward,
-            terminated=jnp.zeros((), bool),
+            terminated=jnp.zeros((), bool) if diverged is None else diverged,
             truncated=t >= self.episode_length,
             t=t,
             physics=d,
@@ -142,8 +142,16 @@ class MJXVelEnv:
         a = jnp.clip(action, -1.0, 1.0)
         d0 = state.physics
         d = self.physics_step(d0, a)
-        velocity = (d.qpos[0] - d0.qpos[0]) / self.dt
-        return self._state(d, self.reward(velocity, a, d, task), state.t + 1, velocity)
+        # With one Newton iteration a rare state among thousands of parallel envs can blow up
+        # (seen on the GPU at 4,096 envs). Such a step keeps the previous physics, pays the
+        # zero-velocity reward and ends the episode as terminated, so auto-reset replaces it
+        # and no NaN reaches the observation statistics or the losses.
+        ok = jnp.all(jnp.isfinite(d.qpos)) & jnp.all(jnp.isfinite(d.qvel))
+        ok = ok & (jnp.max(jnp.abs(d.qvel)) < 1e3)
+        d = jax.tree.map(lambda new, old: jnp.where(ok, new, old), d, d0)
+        velocity = jnp.where(ok, (d.qpos[0] - d0.qpos[0]) / self.dt, 0.0)
+        reward = self.reward(velocity, a, d, task)
+        return self._state(d, reward, state.t + 1, velocity, diverged=~ok)
 
     def zero_action_loss(self, task: VelTask) -> jax.Array:
         """Loss of the zero action over one episode (simulated, fixed initial-state key)."""

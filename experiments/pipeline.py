@@ -356,22 +356,40 @@ def _unflat(cfg: ExperimentConfig, n_inner: int, tree):
     )
 
 
-def adapt_all(algo: str, cfg: ExperimentConfig, env, data: Data, meta_states, mesh=None):
-    """k-shot adaptation of every seed × test task × k: one jitted call, the runs flattened
-    into one vmapped axis and sharded over the devices of ``mesh``.
+def adapt_all(
+    algo: str, cfg: ExperimentConfig, env, data: Data, meta_states, mesh=None, progress=None
+):
+    """k-shot adaptation of every seed × test task × k, the runs flattened into one vmapped
+    axis sharded over ``mesh``; a host loop over evaluation blocks (one jitted call each)
+    reports ``progress(block, n_blocks, steps/s, mean loss)``.
 
     Returns ``(airl_states, results)`` with leading axes ``[S, P, n_shots]``.
     """
     spec = algorithms.get(algo)
-    adapt = algorithms.make_adapt(spec, cfg.meta, env)
+    adapter = algorithms.make_adapter(spec, cfg.meta, env)
     s_i, p_i, k_i = _runs_index(cfg, len(cfg.shots))
     run_ms = _take(meta_states, s_i)
     run_tasks = _take(data.test_tasks, p_i)
     run_demos = _take(data.test_demos, p_i)
     run_shots = jnp.asarray(cfg.shots)[k_i]
     keys = _run_keys(cfg, 13, algo, len(cfg.shots))
-    fn = sharded(jax.vmap(adapt), 5, mesh)
-    states, res = fn(run_ms, run_tasks, run_demos, run_shots, keys)
+    init = sharded(jax.vmap(adapter.init), 3, mesh)
+    block = sharded(jax.vmap(adapter.block, in_axes=(0, 0, 0, 0, 0, None)), 5, mesh)
+    evaluate = sharded(jax.vmap(adapter.evaluate, in_axes=(0, 0, 0, None)), 3, mesh)
+    states = init(run_ms, run_tasks, keys)
+    loss0 = evaluate(states, run_tasks, keys, jnp.asarray(0))
+    evals, trains = [], []
+    n_runs = len(s_i)
+    for j in range(adapter.n_points):
+        t0 = time.perf_counter()
+        states, tr = block(states, run_tasks, run_demos, run_shots, keys, jnp.asarray(j))
+        ev = evaluate(states, run_tasks, keys, jnp.asarray(j + 1))
+        evals.append(ev)
+        trains.append(tr)
+        if progress is not None:
+            sps = n_runs * adapter.steps_per_block / (time.perf_counter() - t0)
+            progress(j + 1, adapter.n_points, sps, float(np.mean(ev[:, -1])))
+    res = algorithms.adapt_results(adapter, loss0, np.stack(evals, 1), np.stack(trains, 1))
     return _unflat(cfg, len(cfg.shots), states), _unflat(cfg, len(cfg.shots), res)
 
 

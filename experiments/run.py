@@ -341,7 +341,15 @@ def run_algo(
     n_runs = cfg.seeds * cfg.n_test_tasks * len(cfg.shots)
     log(f"{algo}: adapting {n_runs} runs (seeds × test tasks × k) × {adapt_steps:,} steps")
     t0 = time.perf_counter()
-    states, res = pipeline.adapt_all(algo, cfg, env, data, ms, mesh)
+    abar = _bar(0, f"{algo} adapt")
+
+    def adapt_progress(j, n, sps, loss):
+        abar.total = n
+        abar.set_postfix(steps_s=f"{sps:,.0f}", loss=f"{loss:.2f}")
+        abar.update(1)
+
+    states, res = pipeline.adapt_all(algo, cfg, env, data, ms, mesh, adapt_progress)
+    abar.close()
     res = jax.tree.map(np.asarray, res)
     adapt_s = time.perf_counter() - t0
     log(f"{algo}: adapted in {adapt_s:.1f}s ({n_runs * adapt_steps / adapt_s:,.0f} env steps/s)")

@@ -110,3 +110,14 @@ def test_custom_ant_model():
     torso = names.index("torso_geom")
     np.testing.assert_allclose(m.geom_friction[torso], [1.5, 0.5, 0.5])
     assert m.opt.iterations == 1 and m.opt.ls_iterations == 4
+
+
+def test_diverged_physics_terminates_and_stays_finite(env, jitted):
+    reset, step = jitted
+    task = VelTask(jnp.asarray(1.0))
+    s = reset(jax.random.PRNGKey(6), task)
+    wild = s.replace(physics=s.physics.replace(qvel=s.physics.qvel.at[:].set(1e4)))
+    s2 = step(wild, jnp.zeros(env.action_size), task)
+    assert bool(s2.terminated)
+    assert bool(jnp.isfinite(s2.obs).all()) and bool(jnp.isfinite(s2.reward))
+    assert not bool(step(s, jnp.zeros(env.action_size), task).terminated)

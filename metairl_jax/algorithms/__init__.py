@@ -2,13 +2,16 @@
 
 from metairl_jax.algorithms import airl, meta_airl, meta_rnn, policy_meta_airl
 from metairl_jax.algorithms.base import (
+    Adapter,
     AlgorithmSpec,
     MetaConfig,
     MetaState,
     adapt_iterations,
+    adapt_results,
     airl_config_for,
     init_meta_state,
     make_adapt,
+    make_adapter,
     make_meta_chunk,
     meta_train,
 )
@@ -28,7 +31,10 @@ __all__ = [
     "ALGORITHMS",
     "AlgorithmSpec",
     "MetaConfig",
+    "Adapter",
     "MetaState",
+    "adapt_results",
+    "make_adapter",
     "adapt_iterations",
     "airl_config_for",
     "get",

@@ -17,14 +17,16 @@ Reptile step towards the meta-batch mean. B = 1 is the paper's Algorithm 1/2.
 from __future__ import annotations
 
 import dataclasses
-from typing import Any
+from typing import Any, NamedTuple
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 from flax import struct
 
 from metairl_jax.airl import (
     AIRLConfig,
+    AIRLState,
     RewardVars,
     airl_iterations,
     init_airl_state,
@@ -183,18 +185,25 @@ def adapt_iterations(spec: AlgorithmSpec, cfg: MetaConfig, env) -> int:
     return (cfg.adapt_timesteps // per_iter) // cfg.eval_every * cfg.eval_every
 
 
-def make_adapt(spec: AlgorithmSpec, cfg: MetaConfig, env):
-    """``adapt(meta_state, task, demos [K, T], n_demos, key) -> (AIRLState, results)``.
+class Adapter(NamedTuple):
+    """Test-time adaptation in pieces, so a host loop can report progress between blocks.
 
-    Runs AIRL on the test task for ``adapt_iterations(spec, cfg, env)`` iterations (the
-    interaction cap), from the transferred reward/policy or fresh ones. ``results``:
-      * ``loss``: final deterministic ground-truth loss (the trial's last episode for GRUs),
-      * ``episode_losses``: ``[episodes_per_trial]`` losses of the final evaluation,
-      * ``curve``: ``[n_points]`` deterministic loss every ``eval_every`` iterations, the first
-        point before any adaptation (zero-shot),
-      * ``curve_steps``: env steps at each curve point,
-      * ``train_loss``: ``[iterations]`` stochastic batch losses.
+    ``init(meta_state, task, key) -> AIRLState`` builds the starting point;
+    ``block(state, task, demos, n_demos, key, j) -> (state, train_losses [eval_every])`` runs
+    block ``j`` of ``eval_every`` AIRL iterations; ``evaluate(state, task, key, j) -> [E]`` the
+    deterministic per-episode losses (j = 0 before any block: zero-shot). ``n_points`` blocks
+    fill the interaction cap. Each is its own jitted program in the CLI's host loop (XLA CPU
+    was seen to stall on the fused whole for batches of 16+ runs).
     """
+
+    init: Any
+    block: Any
+    evaluate: Any
+    n_points: int
+    steps_per_block: int
+
+
+def make_adapter(spec: AlgorithmSpec, cfg: MetaConfig, env) -> Adapter:
     spec = resolve_spec(spec, cfg)
     acfg = airl_config_for(spec, cfg)
     policy = make_airl_policy(acfg, env)
@@ -203,57 +212,86 @@ def make_adapt(spec: AlgorithmSpec, cfg: MetaConfig, env):
     if n_iter <= 0:
         raise ValueError(
             f"adapt_timesteps={cfg.adapt_timesteps} is below one evaluation interval "
-            f"({cfg.eval_every} iterations × {acfg.steps_per_iteration(env)} steps)"
+            f"({cfg.eval_every} iterations × {per_iter} steps)"
         )
-    n_points = n_iter // cfg.eval_every
     frozen = int(round(spec.frozen_reward_fraction * n_iter))
 
-    def evaluate(pvars, key, task):
+    def evaluate(state: AIRLState, task, key, j):
+        k = jax.random.fold_in(jax.random.fold_in(key, 1), j)
         return policy_loss(
-            policy, pvars, env, task, key, cfg.eval_episodes, acfg.episodes_per_trial
+            policy, state.policy.policy, env, task, k, cfg.eval_episodes, acfg.episodes_per_trial
         )
 
-    def adapt(ms: MetaState, task, demos: Demos, n_demos, key):
-        k_p, k_r, k_run, k_eval0, k_evals = jax.random.split(key, 5)
+    def init(ms: MetaState, task, key):
+        k_p, k_r = jax.random.split(key)
         reward = ms.reward if spec.transfer_reward else init_reward(acfg, env, k_r)
-        if spec.transfer_policy and spec.policy_transfer in ("global",):
+        if spec.transfer_policy and spec.policy_transfer == "global":
             pvars = ms.policy
         else:
             pvars = policy.init(k_p)
-        state = init_airl_state(acfg, pvars, reward)
-        loss0 = evaluate(state.policy.policy, k_eval0, task)
+        return init_airl_state(acfg, pvars, reward)
 
-        def block(s, xs):
-            j, k = xs
-            k_it, k_ev = jax.random.split(k)
-            s, m = airl_iterations(
-                acfg,
-                policy,
-                env,
-                s,
-                task,
-                demos,
-                n_demos,
-                k_it,
-                cfg.eval_every,
-                frozen,
-                j * cfg.eval_every,
-            )
-            return s, (evaluate(s.policy.policy, k_ev, task), m["loss"])
-
-        state, (ep_losses, train_loss) = jax.lax.scan(
-            block, state, (jnp.arange(n_points), jax.random.split(k_run, n_points))
+    def block(state: AIRLState, task, demos: Demos, n_demos, key, j):
+        k = jax.random.fold_in(jax.random.fold_in(key, 2), j)
+        state, m = airl_iterations(
+            acfg,
+            policy,
+            env,
+            state,
+            task,
+            demos,
+            n_demos,
+            k,
+            cfg.eval_every,
+            frozen,
+            j * cfg.eval_every,
         )
-        curve = jnp.concatenate([loss0[-1:], ep_losses[:, -1]])
-        per = per_iter * cfg.eval_every
-        results = {
-            "loss": ep_losses[-1, -1],
-            "episode_losses": ep_losses[-1],
-            "curve": curve,
-            "curve_steps": jnp.arange(n_points + 1) * per,
-            "train_loss": train_loss.reshape(-1),
-        }
-        return state, results
+        return state, m["loss"]
+
+    return Adapter(init, block, evaluate, n_iter // cfg.eval_every, per_iter * cfg.eval_every)
+
+
+def adapt_results(adapter: Adapter, loss0, eval_losses, train_losses) -> dict:
+    """Assembles the per-run results from ``loss0 [..., E]``, ``eval_losses [..., n, E]`` and
+    ``train_losses [..., n, eval_every]`` (numpy or jax)."""
+    xp = jnp if isinstance(loss0, jax.Array) else np
+    curve = xp.concatenate([loss0[..., -1:], eval_losses[..., -1]], axis=-1)
+    return {
+        "loss": eval_losses[..., -1, -1],
+        "episode_losses": eval_losses[..., -1, :],
+        "curve": curve,
+        "curve_steps": xp.broadcast_to(
+            xp.arange(adapter.n_points + 1) * adapter.steps_per_block, curve.shape
+        ),
+        "train_loss": train_losses.reshape(*train_losses.shape[:-2], -1),
+    }
+
+
+def make_adapt(spec: AlgorithmSpec, cfg: MetaConfig, env):
+    """``adapt(meta_state, task, demos [K, T], n_demos, key) -> (AIRLState, results)``.
+
+    Runs AIRL on the test task for ``adapt_iterations(spec, cfg, env)`` iterations (the
+    interaction cap), from the transferred reward/policy or fresh ones. ``results``:
+      * ``loss``: final deterministic ground-truth loss (the trial's last episode for GRUs),
+      * ``episode_losses``: ``[episodes_per_trial]`` losses of the final evaluation,
+      * ``curve``: ``[n_points + 1]`` deterministic loss every ``eval_every`` iterations, the
+        first point before any adaptation (zero-shot),
+      * ``curve_steps``: test-task env steps at each curve point,
+      * ``train_loss``: ``[iterations]`` stochastic batch losses.
+    The blocks are a Python loop (unrolled under jit): the CLI instead calls ``make_adapter``'s
+    pieces from a host loop, which reports progress and keeps each compiled program small.
+    """
+    adapter = make_adapter(spec, cfg, env)
+
+    def adapt(ms: MetaState, task, demos: Demos, n_demos, key):
+        state = adapter.init(ms, task, key)
+        loss0 = adapter.evaluate(state, task, key, 0)
+        evals, trains = [], []
+        for j in range(adapter.n_points):
+            state, tr = adapter.block(state, task, demos, n_demos, key, j)
+            evals.append(adapter.evaluate(state, task, key, j + 1))
+            trains.append(tr)
+        return state, adapt_results(adapter, loss0, jnp.stack(evals), jnp.stack(trains))
 
     return adapt
 
