@@ -92,24 +92,16 @@ PRESETS: dict[str, dict[str, ExperimentConfig]] = {
         ),
     },
     "paper": {
-        "point_mass": ExperimentConfig(
-            env="point_mass",
+        env: ExperimentConfig(
+            env=env,
             preset="paper",
             n_train_tasks=20,
             n_test_tasks=5,
             shots=(1, 2, 4, 8, 16),
             meta=_PAPER_META,
             reoptimize_shots=(1, 16),
-        ),
-        "point_mass_friction": ExperimentConfig(
-            env="point_mass_friction",
-            preset="paper",
-            n_train_tasks=20,
-            n_test_tasks=5,
-            shots=(1, 2, 4, 8, 16),
-            meta=_PAPER_META,
-            reoptimize_shots=(1, 16),
-        ),
+        )
+        for env in ("point_mass", "point_mass_friction")
     },
 }
 

@@ -121,21 +121,22 @@ def discriminator_loss(params, obs_stats, cfg: AIRLConfig, policy_mb: dict, expe
     return loss, acc
 
 
-def policy_reward(cfg: AIRLConfig, rvars: RewardVars, traj: Transition) -> jax.Array:
-    """The generator's reward for a ``[T, N]`` batch (see the module docstring)."""
-    f, _ = shaped_reward(
+def _batch_rewards(cfg: AIRLConfig, rvars: RewardVars, traj: Transition):
+    return shaped_reward(
         cfg, rvars.params, rvars.obs_stats, traj.obs, traj.action, traj.next_obs, traj.terminated
     )
+
+
+def policy_reward(cfg: AIRLConfig, rvars: RewardVars, traj: Transition) -> jax.Array:
+    """The generator's reward for a ``[T, N]`` batch (see the module docstring)."""
+    f, _ = _batch_rewards(cfg, rvars, traj)
     return f - traj.log_prob if cfg.entropy_in_reward else f
 
 
 def base_reward(cfg: AIRLConfig, rvars: RewardVars, traj: Transition) -> jax.Array:
     """g(s, a[, s']): the learned reward without shaping (imitation's ``reward_test``), used to
     reoptimise a fresh policy."""
-    _, g = shaped_reward(
-        cfg, rvars.params, rvars.obs_stats, traj.obs, traj.action, traj.next_obs, traj.terminated
-    )
-    return g
+    return _batch_rewards(cfg, rvars, traj)[1]
 
 
 def demo_log_probs(policy, pvars: PolicyVars, demos: Demos) -> jax.Array:
