@@ -57,7 +57,8 @@ class Checkpointer:
                     f"checkpoint {self.directory / str(step)} holds arrays of other shapes: "
                     "it is from another config"
                 )
-        return restored
+        # Host arrays: orbax commits them to one device, which a multi-device mesh rejects.
+        return jax.tree.map(np.asarray, restored)
 
     def close(self) -> None:
         self._mngr.close()
