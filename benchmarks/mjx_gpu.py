@@ -17,6 +17,7 @@ prints a markdown summary.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import os
 import platform
@@ -32,16 +33,15 @@ import jax  # noqa: E402
 import numpy as np  # noqa: E402
 
 from envs import make  # noqa: E402
+from experiments.presets import preset  # noqa: E402
 from metairl_jax.airl import (  # noqa: E402
-    AIRLConfig,
     airl_iterations,
     init_airl_state,
     init_reward,
     make_airl_policy,
 )
 from metairl_jax.demos import collect_demos  # noqa: E402
-from metairl_jax.expert import ExpertConfig, expert_policy, make_expert  # noqa: E402
-from metairl_jax.ppo import PPOConfig  # noqa: E402
+from metairl_jax.expert import expert_policy, make_expert  # noqa: E402
 
 
 def median_time(fn, *a, repeats=3):
@@ -77,7 +77,7 @@ def main() -> None:
     p.add_argument("--env", default="half_cheetah_vel")
     p.add_argument("--batches", default="1024,8192")
     p.add_argument("--tasks", type=int, default=8)
-    p.add_argument("--expert-envs", type=int, default=512)
+    p.add_argument("--expert-envs", type=int, default=128)
     p.add_argument("--expert-iters", type=int, default=100)
     p.add_argument("--airl-envs", type=int, default=1024)
     p.add_argument("--airl-iters", type=int, default=5)
@@ -103,11 +103,12 @@ def main() -> None:
         print(f"raw {args.env} batch {b}: {sps:,.0f} env steps/s", flush=True)
 
     # --- PPO experts
-    ecfg = ExpertConfig(
-        ppo=PPOConfig(n_envs=args.expert_envs, lr=3e-4, update_epochs=4, num_minibatches=16),
+    # The gpu preset's expert and AIRL settings (experiments/presets.py), resized by the flags.
+    gpu = preset("gpu", args.env)
+    ecfg = dataclasses.replace(
+        gpu.expert,
+        ppo=dataclasses.replace(gpu.expert.ppo, n_envs=args.expert_envs),
         iterations=args.expert_iters,
-        init_log_std=-0.5,
-        eval_episodes=16,
     )
     init, chunk, final_loss = make_expert(ecfg, env)
     tasks = env.sample_tasks(jax.random.PRNGKey(2), args.tasks)
@@ -158,10 +159,8 @@ def main() -> None:
     demos = jax.jit(jax.vmap(lambda pv, t, k: collect_demos(pol, pv, env, t, k, 10)))(
         states.policy, tasks, keys
     )
-    acfg = AIRLConfig(
-        ppo=PPOConfig(n_envs=args.airl_envs, lr=3e-4, update_epochs=4, num_minibatches=16),
-        disc_updates=10,
-        disc_batch=4096,
+    acfg = dataclasses.replace(
+        gpu.meta.airl, ppo=dataclasses.replace(gpu.meta.airl.ppo, n_envs=args.airl_envs)
     )
     apol = make_airl_policy(acfg, env)
     a_states = jax.jit(

@@ -12,9 +12,13 @@ the ``frame_skip`` physics steps of one env step.
     action, v_g ~ U(0, 3), reward −|v_x − v_g| − 0.01‖a‖² − 0.5e-3·Σclip(cfrc_ext, −1, 1)²,
     200 steps, no early termination.
 
-Solver settings, chosen for MJX speed (shared/STACK.md measured 10× between them): Newton with
-``iterations=1, ls_iterations=4`` (brax's own ant settings), timestep 0.01, frame_skip 5
-(dt = 0.05 s, gym's). Initial state: init qpos + U(−0.1, 0.1), qvel 0.1·N(0, 1), as gym.
+Solver settings: Newton with ``iterations=4, ls_iterations=4``, timestep 0.01, frame_skip 5
+(dt = 0.05 s, gym's). Speed matters (shared/STACK.md measured 10× between brax's default
+line search and ls_iterations=4), but one Newton iteration is too few: under random actions
+it produced spurious velocities (HalfCheetah max |v| 8.3 m/s vs 3.1 with 4 iterations, Ant
+4.1 vs 2.1) that PPO exploited, and the expert never learned. 4 iterations cost 1.2×
+(cheetah) and 3.2× (ant) on the CPU (``benchmarks/mjx_solver.py``). Initial state: init
+qpos + U(−0.1, 0.1), qvel 0.1·N(0, 1), as gym.
 """
 
 from __future__ import annotations
@@ -57,7 +61,7 @@ class MJXVelEnv:
     ctrl_cost: float
     contact_cost: float = 0.0
     frame_skip: int = 5
-    solver_iterations: int = 1
+    solver_iterations: int = 4
     ls_iterations: int = 4
     init_noise: float = 0.1
     obs_skip_qpos: int = 1  # cheetah drops x; ant drops x, y

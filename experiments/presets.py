@@ -84,6 +84,75 @@ _PAPER_META = MetaConfig(
     rnn_minibatches=5,
 )
 
+# MuJoCo (MJX) tasks. PPO there scales rewards by 0.1 and does not clip the value (see
+# PPOConfig.clip_value): MuJoCo returns are tens, and clipped values stalled the experts.
+MJX_ENVS = ("half_cheetah_vel", "ant_vel")
+
+
+def _mjx_ppo(n_envs: int, minibatches: int, lr: float = 1e-3) -> PPOConfig:
+    # clip 0.2 and 10 epochs (SB3's MuJoCo settings): with the paper's 0.1 and 4 epochs a
+    # CPU HalfCheetahVel expert had not moved in 700k steps; with these it halved its loss in
+    # 480k (benchmarks/mjx_expert_cpu.py).
+    return PPOConfig(
+        n_envs=n_envs,
+        lr=lr,
+        clip_eps=0.2,
+        update_epochs=10,
+        num_minibatches=minibatches,
+        clip_value=False,
+        reward_scale=0.1,
+    )
+
+
+# One expert per task, 128 parallel envs each (13 tasks: 1,664 envs on the GPU at once).
+_MJX_EXPERT = ExpertConfig(ppo=_mjx_ppo(128, 8), iterations=250, eval_episodes=16)
+
+
+def _mjx_meta(n_envs: int, rnn_trials: int, **kw) -> MetaConfig:
+    base = dict(
+        airl=AIRLConfig(ppo=_mjx_ppo(n_envs, 8), disc_batch=1024, disc_lr=1e-3),
+        meta_iterations=10,
+        inner_iterations=10,
+        meta_batch=4,
+        reward_step=0.5,
+        policy_step=0.5,
+        adapt_timesteps=1_000_000,
+        eval_every=10,
+        rnn_trials=rnn_trials,
+        rnn_minibatches=4,
+    )
+    return MetaConfig(**{**base, **kw})
+
+
+def _mjx_presets(name: str, env: str) -> ExperimentConfig:
+    """``gpu``: thousands of parallel envs per call, sized to finish all four algorithms on one
+    H100 in minutes; ``paper``: the paper's budgets (100 demos per training task, batch
+    ≈10,000 timesteps, 100 meta-iterations, 1e6 test-task timesteps, k ∈ {1, 10, 100})."""
+    common = dict(
+        env=env,
+        preset=name,
+        n_train_tasks=10,
+        n_test_tasks=3,
+        shots=(1, 10, 100),
+        expert=_MJX_EXPERT,
+        reoptimize_shots=(1,),
+        reopt=dataclasses.replace(_MJX_EXPERT, iterations=100),
+    )
+    if name == "gpu":
+        # 5 seeds × 4 meta-batch tasks × 128 envs = 2,560 envs in meta-training; 5 seeds × 3
+        # test tasks × 3 k × 128 envs = 5,760 envs in adaptation.
+        return ExperimentConfig(**common, train_demos=20, meta=_mjx_meta(128, 64), reoptimize=False)
+    # ≈ 10,000 timesteps per batch (64 × 150 = 9,600; 50 × 200 = 10,000), divisible into 8
+    # minibatches; Meta-RNN's trials are 2 episodes.
+    n_envs, trials = {"half_cheetah_vel": (64, 32), "ant_vel": (50, 24)}[env]
+    common.update(n_train_tasks=20, n_test_tasks=5)
+    return ExperimentConfig(
+        **common,
+        train_demos=100,
+        meta=_mjx_meta(n_envs, trials, meta_iterations=100, meta_batch=1),
+    )
+
+
 PRESETS: dict[str, dict[str, ExperimentConfig]] = {
     "quick": {
         "point_mass": ExperimentConfig(env="point_mass", preset="quick", meta=_QUICK_META),
@@ -103,7 +172,11 @@ PRESETS: dict[str, dict[str, ExperimentConfig]] = {
         )
         for env in ("point_mass", "point_mass_friction")
     },
+    "gpu": {},
 }
+for _name in ("paper", "gpu"):
+    for _env in MJX_ENVS:
+        PRESETS[_name][_env] = _mjx_presets(_name, _env)
 
 
 class ConfigError(ValueError):

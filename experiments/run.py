@@ -58,7 +58,8 @@ def build_parser() -> argparse.ArgumentParser:
         "--algo",
         default="meta_rnn",
         help=f"what to run: {', '.join(ALGO_CHOICES)} (all = the four meta-IRL "
-        "algorithms; expert = PPO experts and demos only). Default: meta_rnn",
+        "algorithms; expert = PPO experts and demos only), or a comma-separated subset of "
+        "the four, e.g. airl,meta_rnn. Default: meta_rnn",
     )
     p.add_argument(
         "--env",
@@ -69,7 +70,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--preset",
         default="quick",
-        help="budget preset: quick (minutes on a laptop CPU) or paper. Default quick",
+        help="budget preset: quick (minutes on a laptop CPU; PointMass envs), paper (the "
+        "paper's budgets) or gpu (MuJoCo envs sized for one GPU). Default quick",
     )
     p.add_argument(
         "--out",
@@ -161,9 +163,16 @@ def config_from_args(args):
     from experiments.pipeline import ALGO_CHOICES
     from experiments.presets import ALL_ALGOS, ConfigError, override, preset
 
-    if args.algo not in ALGO_CHOICES:
-        raise ConfigError(f"unknown algo {args.algo!r}; valid: {', '.join(ALGO_CHOICES)}")
-    algos = ALL_ALGOS if args.algo == "all" else (args.algo,)
+    names_given = tuple(a.strip() for a in args.algo.split(","))
+    for a in names_given:
+        if a not in ALGO_CHOICES:
+            raise ConfigError(f"unknown algo {a!r}; valid: {', '.join(ALGO_CHOICES)}")
+    if len(names_given) > 1 and ("all" in names_given or "expert" in names_given):
+        raise ConfigError("--algo: 'all' and 'expert' cannot be combined with other algorithms")
+    if names_given == ("all",):
+        algos = ALL_ALGOS
+    else:  # in ALL_ALGOS order, so a subset shares the full run's seeds and report order
+        algos = tuple(a for a in (*ALL_ALGOS, "expert") if a in names_given)
     env = args.env or ("point_mass_friction" if args.algo == "meta_rnn" else "point_mass")
     from envs import names
 
@@ -613,7 +622,7 @@ def run(args) -> int:
     # A user's demo file is checked before anything is written or compiled.
     data = pipeline.read_data(cfg, env, demo_path) if demo_path is not None else None
     if not resume:
-        out = prepare_out(args, f"runs/{args.algo}-{cfg.env}-{cfg.preset}")
+        out = prepare_out(args, f"runs/{args.algo.replace(',', '+')}-{cfg.env}-{cfg.preset}")
         atomic_write_json(
             out / "config.json", {"config": to_dict(cfg), "algos": list(algos), "demos": demo_path}
         )

@@ -37,6 +37,11 @@ class PPOConfig:
     # > 0: the learning rate decays linearly to 0 over this many PPO iterations (experts and
     # reoptimisation, which have a fixed budget); 0: constant (AIRL's generator).
     anneal_iterations: int = 0
+    # PPO2-style value clipping to ``clip_eps`` around the old value. With returns of tens
+    # (MuJoCo) it caps how far V moves per batch and stalls learning: the MJX presets turn it
+    # off and scale rewards instead (brax's ``reward_scaling``).
+    clip_value: bool = True
+    reward_scale: float = 1.0
 
 
 @struct.dataclass
@@ -97,8 +102,11 @@ def ppo_loss(params, obs_stats, policy, mb: dict, cfg: PPOConfig):
     ratio = jnp.exp(log_prob - mb["log_prob"])
     clipped = jnp.clip(ratio, 1 - cfg.clip_eps, 1 + cfg.clip_eps)
     pg_loss = -jnp.minimum(ratio * adv, clipped * adv).mean()
-    v_clipped = mb["value"] + jnp.clip(value - mb["value"], -cfg.clip_eps, cfg.clip_eps)
-    v_loss = 0.5 * jnp.maximum((value - mb["target"]) ** 2, (v_clipped - mb["target"]) ** 2).mean()
+    v_loss = (value - mb["target"]) ** 2
+    if cfg.clip_value:
+        v_clipped = mb["value"] + jnp.clip(value - mb["value"], -cfg.clip_eps, cfg.clip_eps)
+        v_loss = jnp.maximum(v_loss, (v_clipped - mb["target"]) ** 2)
+    v_loss = 0.5 * v_loss.mean()
     ent = entropy.mean()
     total = pg_loss + cfg.vf_coef * v_loss - cfg.ent_coef * ent
     return total, {"pg_loss": pg_loss, "v_loss": v_loss, "entropy": ent}
@@ -134,7 +142,7 @@ def ppo_update(
       rewards: the reward to optimise, ``[T, N]`` (ground truth or learned).
     """
     adv, target = gae(
-        rewards,
+        rewards * cfg.reward_scale,
         traj.value,
         traj.next_value,
         traj.terminated,

@@ -109,7 +109,7 @@ def test_custom_ant_model():
     assert "left_eye" in names and "right_eye" in names
     torso = names.index("torso_geom")
     np.testing.assert_allclose(m.geom_friction[torso], [1.5, 0.5, 0.5])
-    assert m.opt.iterations == 1 and m.opt.ls_iterations == 4
+    assert m.opt.iterations == 4 and m.opt.ls_iterations == 4
 
 
 def test_diverged_physics_terminates_and_stays_finite(env, jitted):
