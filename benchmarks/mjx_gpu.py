@@ -95,12 +95,20 @@ def main() -> None:
         "args": vars(args),
     }
     t_start = time.perf_counter()
+    os.makedirs(args.out, exist_ok=True)
+    path = os.path.join(args.out, f"mjx_{args.env}.json")
+
+    def save():  # after every stage: a run cut short by a time limit keeps what it measured
+        out["wall_s"] = time.perf_counter() - t_start
+        with open(path, "w") as f:
+            json.dump(out, f, indent=1)
 
     out["raw"] = {}
     for b in (int(x) for x in args.batches.split(",")):
         sps = raw_steps(env, b, args.repeats)
         out["raw"][str(b)] = sps
         print(f"raw {args.env} batch {b}: {sps:,.0f} env steps/s", flush=True)
+        save()
 
     # --- PPO experts
     # The gpu preset's expert and AIRL settings (experiments/presets.py), resized by the flags.
@@ -153,6 +161,7 @@ def main() -> None:
         np.asarray(tasks.goal_velocity), np.asarray(final), np.asarray(zero), strict=True
     ):
         print(f"expert v_g={g:.2f}: loss {f:.1f} (zero action {z:.1f})", flush=True)
+    save()
 
     # --- AIRL including learning, on 10 demos per task from these experts
     pol = expert_policy(ecfg, env)
@@ -186,10 +195,7 @@ def main() -> None:
         f"batch {raw_same:,.0f}; ratio {airl_sps / raw_same:.3f}",
         flush=True,
     )
-    out["wall_s"] = time.perf_counter() - t_start
-    os.makedirs(args.out, exist_ok=True)
-    with open(os.path.join(args.out, f"mjx_{args.env}.json"), "w") as f:
-        json.dump(out, f, indent=1)
+    save()
     print(f"total {out['wall_s']:.0f}s on {dev.device_kind}")
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import os
 from pathlib import Path
@@ -13,6 +14,18 @@ import orbax.checkpoint as ocp
 
 # orbax logs every save at INFO through absl; keep user output to our own progress lines.
 logging.getLogger("absl").setLevel(logging.WARNING)
+
+
+@contextlib.contextmanager
+def _quiet_orbax():
+    """Orbax logs its own error (through absl) before raising; our one-line error says it."""
+    absl = logging.getLogger("absl")
+    level = absl.level
+    absl.setLevel(logging.CRITICAL)
+    try:
+        yield
+    finally:
+        absl.setLevel(level)
 
 
 class CheckpointError(ValueError):
@@ -28,23 +41,26 @@ class Checkpointer:
 
     def __init__(self, directory: str | os.PathLike, max_to_keep: int = 2):
         self.directory = Path(directory).absolute()
-        self._mngr = ocp.CheckpointManager(
-            self.directory,
-            options=ocp.CheckpointManagerOptions(max_to_keep=max_to_keep, create=True),
-        )
+        with _quiet_orbax():  # it reads every step's metadata, damaged ones too
+            self._mngr = ocp.CheckpointManager(
+                self.directory,
+                options=ocp.CheckpointManagerOptions(max_to_keep=max_to_keep, create=True),
+            )
 
     def save(self, step: int, tree: Any) -> None:
         self._mngr.save(step, args=ocp.args.StandardSave(tree))
         self._mngr.wait_until_finished()
 
     def latest_step(self) -> int | None:
-        return self._mngr.latest_step()
+        with _quiet_orbax():
+            return self._mngr.latest_step()
 
     def restore(self, step: int, like: Any) -> Any:
         """Restores ``step`` into the structure, shapes and dtypes of ``like``."""
         abstract = jax.tree.map(ocp.utils.to_shape_dtype_struct, like)
         try:
-            restored = self._mngr.restore(step, args=ocp.args.StandardRestore(abstract))
+            with _quiet_orbax():
+                restored = self._mngr.restore(step, args=ocp.args.StandardRestore(abstract))
         except Exception as e:  # orbax raises many types for truncated or foreign data
             raise CheckpointError(
                 f"checkpoint {self.directory / str(step)} cannot be restored "

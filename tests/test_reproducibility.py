@@ -1,14 +1,19 @@
 """Same seed and config → identical results.json; a SIGKILLed run resumes to the same results."""
 
+import hashlib
 import json
 import os
+import shutil
 import signal
 import subprocess
 import sys
 import time
 from pathlib import Path
 
+import numpy as np
+
 from experiments.run import main
+from metairl_jax.checkpoint import Checkpointer
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -26,17 +31,34 @@ def test_same_seed_identical_results(tmp_path, tiny_cli_args, capsys):
     assert _results(tmp_path / "a") == _results(tmp_path / "b")
 
 
-def test_sigkill_then_resume_matches_uninterrupted(tmp_path, tiny_cli_args):
+def _cli(args, env, check=True):
+    return subprocess.run(
+        [sys.executable, "-m", "experiments.run", *args],
+        cwd=ROOT,
+        env=env,
+        check=check,
+        capture_output=True,
+        text=True,
+    )
+
+
+def _digest(path: Path) -> dict:
+    """sha256 of every file under ``path`` except the append-only run.log."""
+    return {
+        str(p.relative_to(path)): hashlib.sha256(p.read_bytes()).hexdigest()
+        for p in sorted(path.rglob("*"))
+        if p.is_file() and p.name != "run.log"
+    }
+
+
+def test_sigkill_mid_checkpoint_then_resume_matches_uninterrupted(tmp_path, tiny_cli_args):
+    """Kill -9 while orbax writes checkpoint 2; checkpoint 1 survives, a corrupt or foreign
+    checkpoint is refused in one line without touching the run folder, and ``--resume``
+    finishes with results identical to an uninterrupted run."""
     args = ["--algo", "policy_meta_airl", *tiny_cli_args, "--set", "meta.meta_iterations=4"]
     env = {**os.environ, "METAIRL_NO_BAR": "1", "PYTHONUNBUFFERED": "1"}
     full, cut = tmp_path / "full", tmp_path / "cut"
-    subprocess.run(
-        [sys.executable, "-m", "experiments.run", *args, "--out", str(full)],
-        cwd=ROOT,
-        env=env,
-        check=True,
-        capture_output=True,
-    )
+    _cli([*args, "--out", str(full)], env)
     proc = subprocess.Popen(
         [sys.executable, "-m", "experiments.run", *args, "--out", str(cut)],
         cwd=ROOT,
@@ -45,19 +67,39 @@ def test_sigkill_then_resume_matches_uninterrupted(tmp_path, tiny_cli_args):
         stderr=subprocess.DEVNULL,
     )
     ckpt = cut / "checkpoints" / "policy_meta_airl"
+    saving = ckpt / "2.orbax-checkpoint-tmp"  # orbax's in-progress folder for step 2
     deadline = time.time() + 300
-    while time.time() < deadline and not (ckpt / "1").is_dir():
-        time.sleep(0.05)
+    while time.time() < deadline and not saving.exists() and proc.poll() is None:
+        pass  # busy-wait: a save lasts ~50 ms
     proc.send_signal(signal.SIGKILL)
     proc.wait()
-    assert (ckpt / "1").is_dir(), "the run never wrote its first checkpoint"
-    assert not (cut / "results.json").exists(), "killed too late: the run had finished"
-    subprocess.run(
-        [sys.executable, "-m", "experiments.run", "--resume", str(cut)],
-        cwd=ROOT,
-        env=env,
-        check=True,
-        capture_output=True,
-    )
-    assert "resumed meta-training" in (cut / "run.log").read_text()
+    assert saving.exists() and not (ckpt / "2").exists(), "not killed during the save"
+    assert (ckpt / "1").is_dir() and not (cut / "results.json").exists()
+
+    # A truncated checkpoint and one from another config: one line, exit 2, nothing changed.
+    for name, damage in (("truncated", "truncate"), ("foreign", "foreign")):
+        bad = tmp_path / name
+        shutil.copytree(cut, bad)
+        step1 = bad / "checkpoints" / "policy_meta_airl" / "1"
+        if damage == "truncate":
+            for f in step1.rglob("*"):
+                if f.is_file():
+                    f.write_bytes(f.read_bytes()[: len(f.read_bytes()) // 3])
+        else:
+            shutil.rmtree(bad / "checkpoints" / "policy_meta_airl")
+            ck = Checkpointer(bad / "checkpoints" / "policy_meta_airl")
+            ck.save(1, {"w": np.zeros((3, 2), np.float32)})
+            ck.close()
+        before = _digest(bad)
+        r = _cli(["--resume", str(bad)], env, check=False)
+        assert r.returncode == 2, r.stderr
+        # stderr: the run's log lines ("[HH:MM:SS] ...") and exactly one error line.
+        err = [ln for ln in r.stderr.splitlines() if ln.strip() and not ln.startswith("[")]
+        assert len(err) == 1 and err[0].startswith("error: checkpoint"), r.stderr
+        assert name != "truncated" or "truncated or from another config" in err[0]
+        assert "Traceback" not in r.stderr
+        assert _digest(bad) == before
+
+    _cli(["--resume", str(cut)], env)
+    assert "resumed meta-training after chunk 1/4" in (cut / "run.log").read_text()
     assert _results(cut) == _results(full)
