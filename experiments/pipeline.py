@@ -44,7 +44,7 @@ def seed_keys(cfg: ExperimentConfig, stream: int, algo_index: int = 0) -> jax.Ar
     return jnp.stack(
         [
             jax.random.fold_in(jax.random.fold_in(jax.random.PRNGKey(s), stream), algo_index)
-            for s in range(cfg.seeds)
+            for s in range(cfg.first_seed, cfg.first_seed + cfg.seeds)
         ]
     )
 

@@ -36,6 +36,7 @@ class ExperimentConfig:
     train_demos: int = 10
     shots: tuple[int, ...] = (1, 2, 4, 8)
     seeds: int = 5
+    first_seed: int = 0  # learning seeds are first_seed .. first_seed + seeds − 1
     data_seed: int = 0
     friction_range: tuple[float, float] | None = None  # PointMassFriction only
     expert: ExpertConfig = ExpertConfig()

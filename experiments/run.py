@@ -141,6 +141,28 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         help="devices to shard seeds/tasks/runs over (default: all; on the CPU one per core)",
     )
+    p.add_argument(
+        "--num-processes",
+        type=int,
+        default=None,
+        help="hosts taking part (multi-host; env METAIRL_NUM_PROCESSES): each runs a block "
+        "of the seeds, process 0 merges (see experiments/hosts.py)",
+    )
+    p.add_argument(
+        "--process-id", type=int, default=None, help="this host's index (METAIRL_PROCESS_ID)"
+    )
+    p.add_argument(
+        "--coordinator",
+        default=None,
+        metavar="HOST:PORT",
+        help="process 0's address for jax.distributed (METAIRL_COORDINATOR)",
+    )
+    p.add_argument(
+        "--merge-timeout",
+        type=float,
+        default=7 * 24 * 3600,
+        help="seconds process 0 waits for the other hosts before giving up the merge",
+    )
     p.add_argument("--no-report", action="store_true", help="skip the figure and tables")
     p.add_argument("--debug", action="store_true", help="show full tracebacks on errors")
     return p
@@ -411,7 +433,7 @@ def build_rows(algo, cfg, env, data, res, reopt, meta_steps: int, adapt_steps: i
                     "env": cfg.env,
                     "algo": algo,
                     "k": k,
-                    "seed": s,
+                    "seed": cfg.first_seed + s,
                     "test_task": p,
                     "loss": loss,
                     "score": float(normalized_score(loss, zero[p], ref[p])),
@@ -455,8 +477,9 @@ def summarize(rows: list, cfg) -> dict:
             ):
                 if any(r[field] is None for r in sel):
                     continue
+                seeds = sorted({r["seed"] for r in sel})
                 per_seed = np.array(
-                    [np.mean([r[field] for r in sel if r["seed"] == s]) for s in range(cfg.seeds)]
+                    [np.mean([r[field] for r in sel if r["seed"] == s]) for s in seeds]
                 )
                 best = per_seed.max() if "score" in field else per_seed.min()
                 entry[field] = {
@@ -613,6 +636,16 @@ def run(args) -> int:
             raise ConfigError(f"--resume {out}: config.json is unreadable ({e})") from None
     else:
         cfg, algos, demo_path = config_from_args(args)
+    from experiments import hosts as hosts_mod
+
+    hosts = hosts_mod.Hosts() if resume else hosts_mod.from_args(args)
+    if hosts.multi:
+        if algos == ("expert",):
+            raise ConfigError("--algo expert runs on one host; multi-host runs the meta-IRL algos")
+        first, count = hosts_mod.seed_block(cfg.seeds, hosts.num_processes, hosts.process_id)
+        cfg = dataclasses.replace(cfg, seeds=count, first_seed=cfg.first_seed + first)
+        # before anything touches a jax backend (building an MJX env does)
+        hosts_mod.initialize(hosts)
     pipeline.validate(cfg, algos)
     try:
         env = pipeline.build_env(cfg)
@@ -622,7 +655,11 @@ def run(args) -> int:
     # A user's demo file is checked before anything is written or compiled.
     data = pipeline.read_data(cfg, env, demo_path) if demo_path is not None else None
     if not resume:
-        out = prepare_out(args, f"runs/{args.algo.replace(',', '+')}-{cfg.env}-{cfg.preset}")
+        default = f"runs/{args.algo.replace(',', '+')}-{cfg.env}-{cfg.preset}"
+        top = Path(args.out or default)
+        if hosts.multi:  # each host writes a complete run folder of its seeds
+            args.out = str(hosts_mod.host_dir(top, hosts.process_id))
+        out = prepare_out(args, default)
         atomic_write_json(
             out / "config.json", {"config": to_dict(cfg), "algos": list(algos), "demos": demo_path}
         )
@@ -685,6 +722,13 @@ def run(args) -> int:
         report.build(out)
         log(f"report: {out / 'report.md'}, {out / 'figure3.png'}, {out / 'table1.md'}")
     log(f"done: {out / 'results.json'}")
+    if hosts.multi:
+        hosts_mod.mark_done(top, hosts.process_id)
+        if hosts.process_id == 0:
+            log(f"waiting for {hosts.num_processes - 1} other host(s) to finish")
+            hosts_mod.wait_for(top, hosts.num_processes, args.merge_timeout)
+            hosts_mod.merge(top, report=not args.no_report)
+            log(f"merged {hosts.num_processes} hosts into {top / 'results.json'}")
     return 0
 
 

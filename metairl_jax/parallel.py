@@ -24,8 +24,11 @@ AXIS = "batch"
 
 
 def make_mesh(n_devices: int | None = None, devices: Sequence | None = None) -> Mesh:
-    """A 1-D mesh over the first ``n_devices`` devices of the default backend (all if None)."""
-    devices = list(devices if devices is not None else jax.devices())
+    """A 1-D mesh over the first ``n_devices`` of this process's devices (all if None).
+
+    Local devices only: with several hosts each process runs its own block of seeds.
+    """
+    devices = list(devices if devices is not None else jax.local_devices())
     if n_devices is not None:
         if not 1 <= n_devices <= len(devices):
             raise ValueError(f"--devices {n_devices}: this machine has {len(devices)} devices")
@@ -39,12 +42,15 @@ def _pad(x: jax.Array, pad: int) -> jax.Array:
     return jnp.concatenate([x, jnp.repeat(x[:1], pad, axis=0)], axis=0)
 
 
-def sharded(fn: Callable, n_batched: int, mesh: Mesh | None = None, static_argnums=()):
+def sharded(
+    fn: Callable, n_batched: int, mesh: Mesh | None = None, static_argnums=(), to_host=True
+):
     """Jits ``fn(*batched, *shared)`` — already vmapped over the leading axis of its first
     ``n_batched`` arguments — with that axis sharded over ``mesh``; the rest replicated.
 
     Outputs must all carry the batch axis first; they come back unpadded, as host (numpy)
-    arrays.
+    arrays — or with ``to_host=False`` as the sharded device arrays, still padded to a
+    multiple of the device count.
     """
     mesh = mesh or make_mesh()
     n_dev = mesh.size
@@ -73,6 +79,8 @@ def sharded(fn: Callable, n_batched: int, mesh: Mesh | None = None, static_argnu
         if key not in cache:
             cache[key] = build(len(shared), statics)
         out = cache[key](*batched, *shared)
+        if not to_host:
+            return out
         # Gather to the host before dropping the padding: slicing a sharded array would be
         # one more cross-device program (on CPU "devices" such collectives can stall when
         # the cores are busy). The outputs of every stage are small (params, metrics).

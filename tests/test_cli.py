@@ -17,7 +17,10 @@ def _run_cli(args, capsys):
 
 BAD = [
     (["--algo", "nope"], "unknown algo 'nope'; valid: expert, airl"),
+    (["--algo", "airl,nope"], "unknown algo 'nope'"),
+    (["--algo", "airl,all"], "'all' and 'expert' cannot be combined"),
     (["--env", "moon"], "unknown env 'moon'; valid envs: point_mass"),
+    (["--preset", "gpu"], "preset 'gpu' has no config for env 'point_mass_friction'"),
     (["--preset", "huge"], "unknown preset 'huge'; valid presets: quick, paper"),
     (["--shots", "0,1"], "shots must be positive integers"),
     (["--shots", "a,b"], "--shots must be comma-separated integers"),

@@ -29,6 +29,22 @@ def test_same_seed_identical_results(tmp_path, tiny_cli_args, capsys):
         )
     capsys.readouterr()
     assert _results(tmp_path / "a") == _results(tmp_path / "b")
+    # experiments.report rebuilds byte-identical tables from results.json alone ...
+    from experiments import report
+
+    a, b = tmp_path / "a", tmp_path / "b"
+    (a / "timing.json").unlink()  # results alone
+    assert report.main([str(a)]) == 0
+    first = {n: (a / n).read_bytes() for n in ("table1.md", "report.md")}
+    for n in (*first, "figure3.png", "curves.png"):
+        (a / n).unlink()
+    assert report.main([str(a)]) == 0
+    assert {n: (a / n).read_bytes() for n in first} == first
+    assert (a / "figure3.png").stat().st_size > 0 and (a / "curves.png").stat().st_size > 0
+    # ... and the same results give the same tables in another run folder.
+    (b / "timing.json").unlink()
+    assert report.main([str(b)]) == 0
+    assert {n: (b / n).read_bytes() for n in first} == first
 
 
 def _cli(args, env, check=True):

@@ -1,0 +1,194 @@
+"""Several hosts: each runs a block of the seeds on its own devices; host 0 merges.
+
+Seeds are independent runs, so hosts need no collectives: process p of N takes the
+contiguous seed block ``seed_block(seeds, N, p)`` (the same RNG keys as in a one-host run),
+writes a complete run folder ``OUT/host-p/`` and, when finished, ``OUT/host-p/done.json``.
+Process 0 then waits for every host's marker and merges their ``results.json`` into
+``OUT/results.json`` / ``results.csv`` / report (``python -m experiments.hosts OUT`` does the
+same by hand, e.g. after resuming one host with ``--resume OUT/host-p``). The run folder must
+be on a file system all hosts share.
+
+``jax.distributed.initialize`` is called with ``--coordinator HOST:PORT --num-processes N
+--process-id P`` (or the env vars ``METAIRL_COORDINATOR``, ``METAIRL_NUM_PROCESSES``,
+``METAIRL_PROCESS_ID``); each process meshes only its local devices.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import sys
+import time
+from pathlib import Path
+
+from experiments.presets import ConfigError
+
+
+@dataclasses.dataclass(frozen=True)
+class Hosts:
+    num_processes: int = 1
+    process_id: int = 0
+    coordinator: str | None = None
+
+    @property
+    def multi(self) -> bool:
+        return self.num_processes > 1
+
+
+def from_args(args) -> Hosts:
+    def pick(flag, var, cast):
+        v = getattr(args, flag, None)
+        if v is None and os.environ.get(var):
+            try:
+                v = cast(os.environ[var])
+            except ValueError:
+                raise ConfigError(f"{var}={os.environ[var]!r} is not valid") from None
+        return v
+
+    n = pick("num_processes", "METAIRL_NUM_PROCESSES", int) or 1
+    p = pick("process_id", "METAIRL_PROCESS_ID", int) or 0
+    coord = pick("coordinator", "METAIRL_COORDINATOR", str)
+    if n < 1 or not 0 <= p < n:
+        raise ConfigError(f"--process-id {p} must be in [0, {n}) and --num-processes >= 1")
+    if n > 1 and not coord:
+        raise ConfigError("--num-processes > 1 needs --coordinator HOST:PORT (process 0's)")
+    return Hosts(n, p, coord)
+
+
+def seed_block(seeds: int, n: int, p: int) -> tuple[int, int]:
+    """(first seed, count) of process ``p``: contiguous, sizes differing by at most one."""
+    if seeds < n:
+        raise ConfigError(f"{seeds} seeds cannot be split over {n} processes (one seed at least)")
+    base, extra = divmod(seeds, n)
+    first = p * base + min(p, extra)
+    return first, base + (1 if p < extra else 0)
+
+
+def initialize(h: Hosts) -> None:
+    import jax
+
+    jax.distributed.initialize(
+        h.coordinator, num_processes=h.num_processes, process_id=h.process_id
+    )
+
+
+def host_dir(out: Path, p: int) -> Path:
+    return Path(out) / f"host-{p}"
+
+
+def mark_done(out: Path, p: int) -> None:
+    from metairl_jax.fileio import atomic_write_json
+
+    atomic_write_json(host_dir(out, p) / "done.json", {"process_id": p, "time": time.time()})
+
+
+def wait_for(out: Path, n: int, timeout_s: float, poll_s: float = 2.0) -> None:
+    deadline = time.time() + timeout_s
+    missing = [p for p in range(n) if not (host_dir(out, p) / "done.json").is_file()]
+    while missing and time.time() < deadline:
+        time.sleep(poll_s)
+        missing = [p for p in range(n) if not (host_dir(out, p) / "done.json").is_file()]
+    if missing:
+        raise ConfigError(
+            f"hosts {missing} have not finished after {timeout_s:.0f}s; merge later with "
+            f"python -m experiments.hosts {out}"
+        )
+
+
+def merge(out: Path, report: bool = True) -> dict:
+    """Merges ``OUT/host-*/results.json`` into ``OUT/results.json`` (+ csv, timing, report)."""
+    import csv
+    import io
+
+    from experiments.presets import from_dict
+    from experiments.run import summarize
+    from metairl_jax.fileio import atomic_write, atomic_write_json
+
+    out = Path(out)
+    parts = sorted(out.glob("host-*/results.json"), key=lambda p: int(p.parent.name[5:]))
+    if not parts:
+        raise ConfigError(f"no host-*/results.json under {out}")
+    res = [json.loads(p.read_text()) for p in parts]
+    timings = [json.loads((p.parent / "timing.json").read_text()) for p in parts]
+    seeds = [r["config"]["seeds"] for r in res]
+    first = res[0]
+    cfg_d = {**first["config"], "seeds": sum(seeds), "first_seed": res[0]["config"]["first_seed"]}
+    cfg = from_dict(cfg_d)
+    rows = sorted(
+        (row for r in res for row in r["rows"]),
+        key=lambda row: (
+            first["algos"].index(row["algo"]),
+            row["seed"],
+            row["test_task"],
+            row["k"],
+        ),
+    )
+    curves = {}
+    for algo in first["algos"]:
+        loss = {
+            k: [
+                sum(w * r["curves"][algo]["loss"][k][i] for w, r in zip(seeds, res, strict=True))
+                / sum(seeds)
+                for i in range(len(v))
+            ]
+            for k, v in first["curves"][algo]["loss"].items()
+        }
+        curves[algo] = {"steps": first["curves"][algo]["steps"], "loss": loss}
+    merged = {
+        **first,
+        "config": cfg_d,
+        "rows": rows,
+        "curves": curves,
+        "summary": summarize(rows, cfg),
+        "hosts": len(res),
+    }
+    atomic_write_json(out / "results.json", merged)
+    algos_t = {
+        a: {
+            f: max(t["algos"][a][f] for t in timings)
+            if f.endswith("_s")
+            else sum(t["algos"][a][f] for t in timings)
+            for f in timings[0]["algos"][a]
+        }
+        for a in timings[0]["algos"]
+    }
+    atomic_write_json(
+        out / "timing.json",
+        {
+            "machine": timings[0]["machine"],
+            "algos": algos_t,
+            "hosts": [t["machine"] for t in timings],
+        },
+    )
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=[*rows[0], "wall_s"])
+    w.writeheader()
+    for r in rows:
+        w.writerow({**r, "wall_s": round(algos_t[r["algo"]]["wall_s"], 3)})
+    atomic_write(out / "results.csv", lambda f: f.write(buf.getvalue().encode()))
+    if report:
+        from experiments import report as rep
+
+        rep.build(out)
+    return merged
+
+
+def main(argv=None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    if len(argv) != 1:
+        print(
+            "usage: python -m experiments.hosts RUN_DIR   (merges RUN_DIR/host-*/)", file=sys.stderr
+        )
+        return 2
+    try:
+        merge(Path(argv[0]))
+    except (ConfigError, FileNotFoundError, KeyError, json.JSONDecodeError) as e:
+        print(f"error: cannot merge {argv[0]}: {e}", file=sys.stderr)
+        return 2
+    print(f"merged into {Path(argv[0]) / 'results.json'}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

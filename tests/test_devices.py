@@ -1,0 +1,175 @@
+"""8 simulated CPU devices: the run axis really is sharded, and results equal one device's.
+
+XLA's host device count is fixed when jax starts, so these run in subprocesses with
+``XLA_FLAGS=--xla_force_host_platform_device_count=8``.
+"""
+
+import json
+import os
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+ENV8 = {
+    **os.environ,
+    "XLA_FLAGS": "--xla_force_host_platform_device_count=8",
+    "METAIRL_NO_BAR": "1",
+}
+
+
+def _python(code: str) -> str:
+    r = subprocess.run(
+        [sys.executable, "-c", textwrap.dedent(code)],
+        cwd=ROOT,
+        env=ENV8,
+        capture_output=True,
+        text=True,
+    )
+    assert r.returncode == 0, r.stderr
+    return r.stdout
+
+
+def test_run_axis_is_sharded_over_8_devices():
+    out = _python(
+        """
+        import jax, jax.numpy as jnp
+        from jax.sharding import PartitionSpec as P
+        from envs import make
+        from metairl_jax.expert import ExpertConfig, make_expert
+        from metairl_jax.parallel import make_mesh, sharded
+        from metairl_jax.ppo import PPOConfig
+
+        assert jax.device_count() == 8
+        mesh = make_mesh(8)
+        env = make("point_mass")
+        cfg = ExpertConfig(ppo=PPOConfig(n_envs=4, num_minibatches=2, update_epochs=1))
+        init, chunk, _ = make_expert(cfg, env)
+        keys = jax.random.split(jax.random.PRNGKey(0), 16)
+        tasks = env.sample_tasks(jax.random.PRNGKey(1), 16)
+        states = jax.vmap(init)(keys)
+        run = sharded(
+            jax.vmap(lambda s, t, k: chunk(s, t, k, 2)), 3, mesh, to_host=False
+        )
+        new, metrics = run(states, tasks, keys)
+        for leaf in jax.tree.leaves((new, metrics)):
+            assert leaf.sharding.spec == P("batch"), leaf.sharding
+            assert len(leaf.sharding.device_set) == 8
+            shards = leaf.addressable_shards
+            assert len({s.device for s in shards}) == 8
+            assert all(s.data.shape[0] == 2 for s in shards)  # 16 runs / 8 devices
+        # Each device's slice is what a single-device vmap over those runs gives.
+        ref = jax.jit(jax.vmap(lambda s, t, k: chunk(s, t, k, 2)))(states, tasks, keys)
+        for a, b in zip(jax.tree.leaves((new, metrics)), jax.tree.leaves(ref)):
+            assert jnp.allclose(jnp.asarray(a), b, rtol=1e-5, atol=1e-6)
+        print("ok", len(jax.tree.leaves(new)))
+        """
+    )
+    assert out.startswith("ok")
+
+
+def test_8_devices_give_the_same_results_as_1(tmp_path, tiny_cli_args):
+    rows = {}
+    for n in (1, 8):
+        out = tmp_path / f"d{n}"
+        r = subprocess.run(
+            [
+                sys.executable,
+                "-m",
+                "experiments.run",
+                "--algo",
+                "policy_meta_airl",
+                *tiny_cli_args,
+                "--seeds",
+                "3",  # 3 seeds × 2 test tasks × 2 k = 12 runs: padded to 16 on 8 devices
+                "--devices",
+                str(n),
+                "--out",
+                str(out),
+            ],
+            cwd=ROOT,
+            env=ENV8,
+            capture_output=True,
+            text=True,
+        )
+        assert r.returncode == 0, r.stderr
+        assert f"{n} cpu device(s)" in (out / "run.log").read_text()
+        rows[n] = json.loads((out / "results.json").read_text())["rows"]
+    assert len(rows[1]) == len(rows[8]) == 3 * 2 * 2
+    for a, b in zip(rows[1], rows[8], strict=True):
+        assert (a["seed"], a["test_task"], a["k"]) == (b["seed"], b["test_task"], b["k"])
+        # Meta-training (whose outputs the zero-shot loss measures) agrees to float rounding;
+        # 8 devices run other XLA kernel shapes (2 runs each instead of 12), and the rounding
+        # differences then grow through the many AIRL steps of adaptation to a few per cent
+        # (seen: at most 3.4 %), as any change of kernel would.
+        np.testing.assert_allclose(a["zero_shot_loss"], b["zero_shot_loss"], rtol=1e-5)
+        np.testing.assert_allclose(a["loss"], b["loss"], rtol=0.1)
+
+
+def test_two_hosts_split_seeds_and_host_0_merges(tmp_path, tiny_cli_args):
+    """Two processes under jax.distributed on this machine (one device each) split 3 seeds
+    2 + 1; host 0 merges their results into the same rows as a one-process run."""
+    import socket
+
+    from experiments.hosts import seed_block
+
+    assert [seed_block(5, 2, p) for p in (0, 1)] == [(0, 3), (3, 2)]
+    assert [seed_block(3, 3, p) for p in range(3)] == [(0, 1), (1, 1), (2, 1)]
+    with socket.socket() as s:
+        s.bind(("localhost", 0))
+        port = s.getsockname()[1]
+    args = ["--algo", "policy_meta_airl", *tiny_cli_args, "--seeds", "3"]
+    env1 = {**ENV8, "XLA_FLAGS": "--xla_force_host_platform_device_count=1"}
+    multi = tmp_path / "multi"
+    procs = [
+        subprocess.Popen(
+            [
+                sys.executable,
+                "-m",
+                "experiments.run",
+                *args,
+                "--out",
+                str(multi),
+                "--num-processes",
+                "2",
+                "--process-id",
+                str(p),
+                "--coordinator",
+                f"localhost:{port}",
+            ],
+            cwd=ROOT,
+            env=env1,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
+        for p in (0, 1)
+    ]
+    outs = [p.communicate(timeout=600) for p in procs]
+    assert [p.returncode for p in procs] == [0, 0], outs
+    single = tmp_path / "single"
+    r = subprocess.run(
+        [sys.executable, "-m", "experiments.run", *args, "--out", str(single)],
+        cwd=ROOT,
+        env=env1,
+        capture_output=True,
+        text=True,
+    )
+    assert r.returncode == 0, r.stderr
+    shard = [json.loads((multi / f"host-{p}" / "results.json").read_text()) for p in (0, 1)]
+    assert {row["seed"] for row in shard[0]["rows"]} == {0, 1}
+    assert {row["seed"] for row in shard[1]["rows"]} == {2}
+    merged = json.loads((multi / "results.json").read_text())
+    ref = json.loads((single / "results.json").read_text())
+    assert merged["config"]["seeds"] == 3 and merged["hosts"] == 2
+    assert (multi / "results.csv").is_file()
+    assert len(merged["rows"]) == len(ref["rows"]) == 3 * 2 * 2
+    for a, b in zip(merged["rows"], ref["rows"], strict=True):
+        assert (a["seed"], a["test_task"], a["k"]) == (b["seed"], b["test_task"], b["k"])
+        # as in the 8-device test: equal meta-training, adaptation within rounding growth
+        np.testing.assert_allclose(a["zero_shot_loss"], b["zero_shot_loss"], rtol=1e-5)
+        np.testing.assert_allclose(a["loss"], b["loss"], rtol=0.1)
+    assert set(merged["summary"]) == {"policy_meta_airl"}
