@@ -15,9 +15,10 @@ the ``frame_skip`` physics steps of one env step.
 Solver settings: Newton with ``iterations=4, ls_iterations=4``, timestep 0.01, frame_skip 5
 (dt = 0.05 s, gym's). Speed matters (shared/STACK.md measured 10× between brax's default
 line search and ls_iterations=4), but one Newton iteration is too few: under random actions
-it produced spurious velocities (HalfCheetah max |v| 8.3 m/s vs 3.1 with 4 iterations, Ant
-4.1 vs 2.1) that PPO exploited, and the expert never learned. 4 iterations cost 1.2×
-(cheetah) and 3.2× (ant) on the CPU (``benchmarks/mjx_solver.py``). Initial state: init
+it produced physically impossible velocities (``benchmarks/mjx_solver.py``, 64 envs × one
+episode: HalfCheetah max |v| 7.6 m/s vs 3.9 with 4 iterations, Ant 6.3 vs 1.9) that PPO
+exploited, and the expert never learned. 4 iterations cost 2.3× on the CPU (13.2k → 5.6k
+env steps/s, both envs) and 2.4× on an H100 (HalfCheetah, 8,192 envs). Initial state: init
 qpos + U(−0.1, 0.1), qvel 0.1·N(0, 1), as gym.
 """
 

@@ -91,9 +91,10 @@ MJX_ENVS = ("half_cheetah_vel", "ant_vel")
 
 
 def _mjx_ppo(n_envs: int, minibatches: int, lr: float = 1e-3) -> PPOConfig:
-    # clip 0.2 and 10 epochs (SB3's MuJoCo settings): with the paper's 0.1 and 4 epochs a
-    # CPU HalfCheetahVel expert had not moved in 700k steps; with these it halved its loss in
-    # 480k (benchmarks/mjx_expert_cpu.py).
+    # clip 0.2 and 10 epochs (SB3's MuJoCo settings) give more updates per sample than the
+    # paper's 0.1 and 4; on the CPU a HalfCheetahVel expert with these settings and the
+    # 4-iteration solver more than halved its loss in 480k env steps
+    # (benchmarks/mjx_expert_cpu.py; results/mjx_expert_cpu.jsonl holds the comparisons).
     return PPOConfig(
         n_envs=n_envs,
         lr=lr,

@@ -344,10 +344,20 @@ def run_algo(
         dt = time.perf_counter() - t0
         if not _finite(metrics):
             bad = [k for k, v in metrics.items() if not np.all(np.isfinite(v))]
+            kept = (
+                f"last good checkpoint: chunk {c} in {ckpt.directory}"
+                if c > 0
+                else "no checkpoint yet"
+            )
+            done = (
+                f"; results of finished algorithms are in {out}/results.json"
+                if (out / "results.json").exists()
+                else ""
+            )
             raise RunError(
                 f"{algo}: NaN/inf in {', '.join(bad)} during meta-iterations "
-                f"{c * cfg.chunk}-{c * cfg.chunk + n}; last good checkpoint: chunk {c} in "
-                f"{ckpt.directory} (results of finished algorithms are in {out}/results.json)"
+                f"{c * cfg.chunk}-{c * cfg.chunk + n}; {kept}{done} (lower the learning "
+                "rates, e.g. --set meta.airl.ppo.lr=...)"
             )
         ms = new_ms
         ckpt.save(c + 1, ms)

@@ -195,3 +195,16 @@ def test_help_explains_flags():
         "--friction-range",
     ):
         assert flag in p.stdout
+
+
+def test_nan_loss_stops_with_one_line_and_keeps_outputs(tmp_path, capsys, tiny_cli_args):
+    out = tmp_path / "nan"
+    bad_lr = ["--set", "meta.airl.ppo.lr=1e30", "--set", "meta.airl.disc_lr=1e30"]
+    code, err = _run_cli(
+        ["--algo", "policy_meta_airl", *tiny_cli_args, *bad_lr, "--out", str(out)], capsys
+    )
+    assert code == 2
+    lines = [ln for ln in err.splitlines() if ln.strip() and not ln.startswith("[")]
+    assert len(lines) == 1 and "NaN/inf in" in lines[0] and "meta-iterations 0-1" in lines[0]
+    assert "Traceback" not in err
+    assert (out / "demos.npz").is_file() and (out / "config.json").is_file()
