@@ -92,9 +92,9 @@ MJX_ENVS = ("half_cheetah_vel", "ant_vel")
 
 def _mjx_ppo(n_envs: int, minibatches: int, lr: float = 1e-3) -> PPOConfig:
     # clip 0.2 and 10 epochs (SB3's MuJoCo settings) give more updates per sample than the
-    # paper's 0.1 and 4; on the CPU a HalfCheetahVel expert with these settings and the
-    # 4-iteration solver more than halved its loss in 480k env steps
-    # (benchmarks/mjx_expert_cpu.py; results/mjx_expert_cpu.jsonl holds the comparisons).
+    # paper's 0.1 and 4: a CPU HalfCheetahVel expert (v_g 1.5, 16 envs, 480k env steps,
+    # zero-action loss 226) ends at loss 94 with these, 143 with the paper's
+    # (benchmarks/mjx_expert_cpu.py; records in benchmarks/results/mjx_expert_cpu.jsonl).
     return PPOConfig(
         n_envs=n_envs,
         lr=lr,
