@@ -163,6 +163,12 @@ def build_parser() -> argparse.ArgumentParser:
         default=7 * 24 * 3600,
         help="seconds process 0 waits for the other hosts before giving up the merge",
     )
+    p.add_argument(
+        "--tensorboard",
+        action="store_true",
+        help="also write TensorBoard scalars (losses, env steps/s) to RUN/tensorboard "
+        "(needs tensorboardX)",
+    )
     p.add_argument("--no-report", action="store_true", help="skip the figure and tables")
     p.add_argument("--debug", action="store_true", help="show full tracebacks on errors")
     return p
@@ -243,12 +249,35 @@ def config_from_args(args):
     return cfg, algos, demo_path
 
 
-class Log:
-    """Lines to stderr and to ``run.log`` in the run folder."""
+class Scalars:
+    """Optional TensorBoard scalars under ``RUN/tensorboard`` (``--tensorboard``)."""
 
-    def __init__(self, path: Path):
+    def __init__(self, path: Path | None = None):
+        self.writer = None
+        if path is not None:
+            from experiments.presets import ConfigError
+
+            try:
+                from tensorboardX import SummaryWriter
+            except ImportError:
+                raise ConfigError(
+                    "--tensorboard needs tensorboardX: pip install tensorboardX"
+                ) from None
+            self.writer = SummaryWriter(str(path))
+
+    def __call__(self, tag: str, value: float, step: int) -> None:
+        if self.writer is not None:
+            self.writer.add_scalar(tag, float(value), int(step))
+            self.writer.flush()
+
+
+class Log:
+    """Lines to stderr and to ``run.log`` in the run folder; ``scalars`` for TensorBoard."""
+
+    def __init__(self, path: Path, scalars: Scalars | None = None):
         self.path = path
         self.f = open(path, "a")  # noqa: SIM115
+        self.scalars = scalars or Scalars()
 
     def __call__(self, msg: str) -> None:
         line = f"[{time.strftime('%H:%M:%S')}] {msg}"
@@ -365,6 +394,9 @@ def run_algo(
         loss, dl = float(metrics["loss"][:, -1].mean()), float(metrics["disc_loss"][:, -1].mean())
         bar.set_postfix(steps_s=f"{sps:,.0f}", loss=f"{loss:.2f}", disc=f"{dl:.3f}")
         bar.update(n)
+        it = min((c + 1) * cfg.chunk, m.meta_iterations)
+        for tag, v in (("loss", loss), ("disc_loss", dl), ("env_steps_s", sps)):
+            log.scalars(f"{algo}/meta_train/{tag}", v, it)
         log_fn = log if (c + 1) % max(1, n_chunks // 10) == 0 or c + 1 == n_chunks else None
         if log_fn:
             log_fn(
@@ -388,6 +420,8 @@ def run_algo(
         abar.total = n
         abar.set_postfix(steps_s=f"{sps:,.0f}", loss=f"{loss:.2f}")
         abar.update(1)
+        log.scalars(f"{algo}/adapt/loss", loss, j)
+        log.scalars(f"{algo}/adapt/env_steps_s", sps, j)
 
     states, res = pipeline.adapt_all(algo, cfg, env, data, ms, mesh, adapt_progress)
     abar.close()
@@ -554,6 +588,7 @@ def run_expert_only(cfg, env, out: Path, log: Log, mesh=None) -> None:
         last.update(m, sps=sps)
         bar.set_postfix(steps_s=f"{sps:,.0f}", loss=f"{m['loss']:.2f}")
         bar.update(n)
+        log.scalars("experts/loss", m["loss"], bar.n)
 
     t0 = time.perf_counter()
     states, final, curves = pipeline.train_experts(
@@ -679,7 +714,7 @@ def run(args) -> int:
         mesh = make_mesh(getattr(args, "devices", None))
     except ValueError as e:
         raise ConfigError(str(e)) from None
-    log = Log(out / "run.log")
+    log = Log(out / "run.log", Scalars(out / "tensorboard" if args.tensorboard else None))
     log(
         f"run folder {out}: algos {', '.join(algos)} on {cfg.env} ({cfg.preset} preset), "
         f"{cfg.seeds} seeds, {mesh.size} {mesh.devices.flat[0].platform} device(s)"
@@ -699,6 +734,7 @@ def run(args) -> int:
         def progress(n, sps, m):
             bar.set_postfix(steps_s=f"{sps:,.0f}", loss=f"{m['loss']:.2f}")
             bar.update(n)
+            log.scalars("experts/loss", m["loss"], bar.n)
 
         data = pipeline.make_data(cfg, env, out, progress, log, mesh)
         bar.close()

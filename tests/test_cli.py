@@ -160,12 +160,36 @@ def test_expert_cli_writes_demos_and_results(tmp_path, capsys):
     assert demos.obs.shape == (3, 4, 100, 2) and meta["n_train"] == 3
 
 
+def _tensorboard_scalars(folder) -> dict:
+    """Reads TFRecord event files (length, crc, Event proto, crc) → {tag: [(step, value)]}."""
+    import struct
+
+    from tensorboardX.proto.event_pb2 import Event
+
+    out: dict = {}
+    for path in sorted(folder.glob("events.out.tfevents.*")):
+        data = path.read_bytes()
+        i = 0
+        while i < len(data):
+            (n,) = struct.unpack("<Q", data[i : i + 8])
+            ev = Event.FromString(data[i + 12 : i + 12 + n])
+            i += 12 + n + 4
+            for v in ev.summary.value:
+                out.setdefault(v.tag, []).append((ev.step, v.simple_value))
+    return out
+
+
 @pytest.mark.parametrize("algo", ["policy_meta_airl", "meta_rnn"])
 def test_tiny_pipeline_run(tmp_path, capsys, tiny_cli_args, algo):
     out = tmp_path / algo
-    code, err = _run_cli(["--algo", algo, "--out", str(out), *tiny_cli_args], capsys)
+    code, err = _run_cli(
+        ["--algo", algo, "--out", str(out), *tiny_cli_args, "--tensorboard"], capsys
+    )
     assert code == 0, err
     res = json.loads((out / "results.json").read_text())
+    scalars = _tensorboard_scalars(out / "tensorboard")
+    assert {f"{algo}/meta_train/loss", f"{algo}/adapt/loss", "experts/loss"} <= set(scalars)
+    assert [step for step, _ in scalars[f"{algo}/meta_train/loss"]] == [1, 2]  # per chunk
     assert len(res["rows"]) == 2 * 2 * 2  # seeds × test tasks × k
     row = res["rows"][0]
     for key in ("loss", "score", "reopt_loss", "env_steps", "first_episode_loss"):
