@@ -20,7 +20,6 @@ import argparse
 import dataclasses
 import json
 import os
-import platform
 import statistics
 import sys
 import time
@@ -32,6 +31,7 @@ sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 import jax  # noqa: E402
 import numpy as np  # noqa: E402
 
+from benchmarks._common import machine, timed  # noqa: E402
 from envs import make  # noqa: E402
 from metairl_jax.airl import (  # noqa: E402
     AIRLConfig,
@@ -40,10 +40,10 @@ from metairl_jax.airl import (  # noqa: E402
     init_reward,
     make_airl_policy,
 )
+from metairl_jax.demos import optimal_demos  # noqa: E402
 from metairl_jax.evaluate import normalized_score, policy_loss  # noqa: E402
 from metairl_jax.ppo import PPOConfig  # noqa: E402
 from metairl_jax.rollout import rollout  # noqa: E402
-from metairl_jax.types import Demos  # noqa: E402
 
 
 @dataclasses.dataclass(frozen=True)
@@ -86,21 +86,6 @@ class MatchedConfig:
         )
 
 
-def optimal_demos(env, task, key, n: int) -> Demos:
-    """``n`` episodes of the analytic optimum (leaves ``[n, T, ...]``)."""
-    a = env.optimal_action(task)
-
-    def episode(k):
-        def step(s, _):
-            s2 = env.step(s, a, task)
-            return s2, (s.obs, a, s2.obs, s2.terminated)
-
-        _, out = jax.lax.scan(step, env.reset(k, task), None, length=env.episode_length)
-        return out
-
-    return Demos(*jax.vmap(episode)(jax.random.split(key, n)))
-
-
 def make_jax_train(cfg: MatchedConfig, env, n_demos: int, iterations: int):
     acfg = cfg.airl(env)
     policy = make_airl_policy(acfg, env)
@@ -112,16 +97,6 @@ def make_jax_train(cfg: MatchedConfig, env, n_demos: int, iterations: int):
         return policy_loss(policy, state.policy.policy, env, task, k_ev, cfg.eval_episodes)[-1]
 
     return train, acfg, policy
-
-
-def timed(fn, *args, repeats: int):
-    jax.block_until_ready(fn(*args))  # compile
-    times, out = [], None
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        out = jax.block_until_ready(fn(*args))
-        times.append(time.perf_counter() - t0)
-    return statistics.median(times), out
 
 
 def jax_side(cfg: MatchedConfig, env, task, demos, seeds: int, repeats: int) -> dict:
@@ -200,12 +175,7 @@ def main() -> None:
         },
         "optimal_loss": opt,
         "zero_action_loss": zero,
-        "machine": {
-            "cpu_count": os.cpu_count(),
-            "platform": platform.platform(),
-            "jax": jax.__version__,
-            "device": jax.devices()[0].device_kind,
-        },
+        "machine": machine(),
         "date": time.strftime("%Y-%m-%d"),
     }
     j = jax_side(cfg, env, task, demos, args.jax_seeds, args.repeats)

@@ -13,9 +13,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
 import os
-import platform
 import sys
 import time
 import warnings
@@ -26,6 +24,7 @@ sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 import jax  # noqa: E402
 import jax.numpy as jnp  # noqa: E402
 
+from benchmarks._common import append_record  # noqa: E402
 from envs import make  # noqa: E402
 from envs.mjx_vel import VelTask  # noqa: E402
 from experiments.presets import _mjx_ppo  # noqa: E402
@@ -64,17 +63,8 @@ def main() -> None:
     wall = time.perf_counter() - t0
     zero = float(env.zero_action_loss(task))
     print(f"zero-action loss {zero:.1f}; {wall:.0f}s incl. compile")
-    rec = {
-        "args": vars(args),
-        "loss_curve": curve,
-        "zero_action_loss": zero,
-        "wall_s": wall,
-        "cpu_count": os.cpu_count(),
-        "platform": platform.platform(),
-        "date": time.strftime("%Y-%m-%d"),
-    }
-    with open(args.out, "a") as f:
-        f.write(json.dumps(rec) + "\n")
+    rec = {"args": vars(args), "loss_curve": curve, "zero_action_loss": zero, "wall_s": wall}
+    append_record(args.out, rec)
 
 
 if __name__ == "__main__":

@@ -32,6 +32,7 @@ sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 import jax  # noqa: E402
 import numpy as np  # noqa: E402
 
+from benchmarks._common import timed  # noqa: E402
 from envs import make  # noqa: E402
 from experiments.presets import preset  # noqa: E402
 from metairl_jax.airl import (  # noqa: E402
@@ -42,16 +43,6 @@ from metairl_jax.airl import (  # noqa: E402
 )
 from metairl_jax.demos import collect_demos  # noqa: E402
 from metairl_jax.expert import expert_policy, make_expert  # noqa: E402
-
-
-def median_time(fn, *a, repeats=3):
-    jax.block_until_ready(fn(*a))
-    ts = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        jax.block_until_ready(fn(*a))
-        ts.append(time.perf_counter() - t0)
-    return statistics.median(ts)
 
 
 def raw_steps(env, batch: int, repeats: int) -> float:
@@ -69,7 +60,7 @@ def raw_steps(env, batch: int, repeats: int) -> float:
         _, r = jax.lax.scan(body, states, jax.random.split(key, 100))
         return r.sum()
 
-    return batch * 100 / median_time(run, jax.random.PRNGKey(1), repeats=repeats)
+    return batch * 100 / timed(run, jax.random.PRNGKey(1), repeats=repeats)[0]
 
 
 def main() -> None:
@@ -180,7 +171,7 @@ def main() -> None:
             lambda s, t, d, k: airl_iterations(acfg, apol, env, s, t, d, 10, k, args.airl_iters)
         )
     )
-    t_airl = median_time(airl, a_states, tasks, demos, keys, repeats=args.repeats)
+    t_airl, _ = timed(airl, a_states, tasks, demos, keys, repeats=args.repeats)
     batch = args.tasks * args.airl_envs
     airl_sps = batch * env.episode_length * args.airl_iters / t_airl
     raw_same = raw_steps(env, batch, args.repeats)

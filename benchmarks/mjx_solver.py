@@ -11,12 +11,8 @@ policy barely moves; large |v| are solver artefacts that PPO learns to exploit.
 from __future__ import annotations
 
 import argparse
-import json
 import os
-import platform
-import statistics
 import sys
-import time
 import warnings
 
 warnings.filterwarnings("ignore")
@@ -25,6 +21,7 @@ sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 import jax  # noqa: E402
 import numpy as np  # noqa: E402
 
+from benchmarks._common import append_record, timed  # noqa: E402
 from envs import make  # noqa: E402
 
 
@@ -42,15 +39,10 @@ def measure(env, n_envs: int) -> dict:
         return jax.lax.scan(body, s, jax.random.split(key, env.episode_length))[1]
 
     f = jax.jit(jax.vmap(one))
-    jax.block_until_ready(f(jax.random.split(jax.random.PRNGKey(1), n_envs)))
-    times = []
-    for r in range(3):
-        t0 = time.perf_counter()
-        v = jax.block_until_ready(f(jax.random.split(jax.random.PRNGKey(2 + r), n_envs)))
-        times.append(time.perf_counter() - t0)
-    v = np.abs(np.asarray(v))
+    t, _ = timed(f, jax.random.split(jax.random.PRNGKey(1), n_envs), repeats=3)
+    v = np.abs(np.asarray(f(jax.random.split(jax.random.PRNGKey(4), n_envs))))
     return {
-        "steps_s": n_envs * env.episode_length / statistics.median(times),
+        "steps_s": n_envs * env.episode_length / t,
         "max_abs_v": float(v.max()),
         "p999_abs_v": float(np.percentile(v, 99.9)),
     }
@@ -74,19 +66,8 @@ def main() -> None:
             f"| {it} | {ls} | {r['steps_s']:,.0f} | {r['max_abs_v']:.2f} | {r['p999_abs_v']:.2f} |",
             flush=True,
         )
-        rec = {
-            "env": args.env,
-            "iterations": it,
-            "ls_iterations": ls,
-            "envs": args.envs,
-            **r,
-            "device": jax.devices()[0].device_kind,
-            "cpu_count": os.cpu_count(),
-            "platform": platform.platform(),
-            "date": time.strftime("%Y-%m-%d"),
-        }
-        with open(args.out, "a") as f:
-            f.write(json.dumps(rec) + "\n")
+        rec = {"env": args.env, "iterations": it, "ls_iterations": ls, "envs": args.envs, **r}
+        append_record(args.out, rec)
 
 
 if __name__ == "__main__":

@@ -15,12 +15,12 @@ import sys
 import warnings
 
 warnings.filterwarnings("ignore")
-sys.path.insert(0, os.path.dirname(__file__))
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 
 import jax  # noqa: E402
-from compare import MatchedConfig, optimal_demos, timed  # noqa: E402
 
+from benchmarks._common import timed  # noqa: E402
+from benchmarks.compare import MatchedConfig  # noqa: E402
 from envs import make  # noqa: E402
 from metairl_jax.airl import (  # noqa: E402
     airl_iteration,
@@ -28,6 +28,7 @@ from metairl_jax.airl import (  # noqa: E402
     init_reward,
     make_airl_policy,
 )
+from metairl_jax.demos import optimal_demos  # noqa: E402
 from metairl_jax.ppo import ppo_update  # noqa: E402
 from metairl_jax.rollout import rollout  # noqa: E402
 

@@ -29,7 +29,6 @@ if "xla_force_host_platform_device_count" not in os.environ.get("XLA_FLAGS", "")
 
 import json  # noqa: E402
 import platform  # noqa: E402
-import statistics  # noqa: E402
 import time  # noqa: E402
 import warnings  # noqa: E402
 
@@ -39,6 +38,7 @@ sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 import jax  # noqa: E402
 import jax.numpy as jnp  # noqa: E402
 
+from benchmarks._common import timed as common_timed  # noqa: E402
 from envs import make  # noqa: E402
 from metairl_jax.airl import (  # noqa: E402
     AIRLConfig,
@@ -54,14 +54,7 @@ from metairl_jax.types import Demos  # noqa: E402
 
 
 def timed(fn, *a):
-    out = fn(*a)
-    jax.block_until_ready(out)
-    ts = []
-    for _ in range(args.repeats):
-        t0 = time.perf_counter()
-        jax.block_until_ready(fn(*a))
-        ts.append(time.perf_counter() - t0)
-    return statistics.median(ts)
+    return common_timed(fn, *a, repeats=args.repeats)[0]
 
 
 def main() -> None:

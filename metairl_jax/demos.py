@@ -34,6 +34,22 @@ class DemoFileError(ValueError):
     """A demonstration file that cannot be used; the message names the problem."""
 
 
+def optimal_demos(env, task, key: jax.Array, n_demos: int) -> Demos:
+    """``n_demos`` episodes of an env's analytic optimum (``env.optimal_action(task)``, e.g.
+    PointMass): ``Demos`` with leaves ``[n_demos, T, ...]``, no PPO needed."""
+    a_star = env.optimal_action(task)
+
+    def episode(k):
+        def step(s, _):
+            s2 = env.step(s, a_star, task)
+            return s2, (s.obs, a_star, s2.obs, s2.terminated)
+
+        _, out = jax.lax.scan(step, env.reset(k, task), None, length=env.episode_length)
+        return out
+
+    return Demos(*jax.vmap(episode)(jax.random.split(key, n_demos)))
+
+
 def collect_demos(policy, pvars: PolicyVars, env, task, key, n_demos: int, deterministic=True):
     """``n_demos`` expert episodes of one task: ``Demos`` with leaves ``[n_demos, T, ...]``."""
     traj = rollout(policy, pvars, env, task, key, n_demos, 1, deterministic)

@@ -13,25 +13,7 @@ os.environ.setdefault("METAIRL_NO_BAR", "1")
 warnings.filterwarnings("ignore")
 
 from envs import make  # noqa: E402
-from metairl_jax.types import Demos  # noqa: E402
-
-
-def optimal_demos(env, task, key, n_demos: int) -> Demos:
-    """``n_demos`` episodes of the analytic optimal action of one task: leaves ``[K, T, ...]``."""
-    a_star = env.optimal_action(task)
-
-    def episode(k):
-        s0 = env.reset(k, task)
-
-        def step(s, _):
-            s2 = env.step(s, a_star, task)
-            return s2, (s.obs, a_star, s2.obs, s2.terminated)
-
-        _, (o, a, o2, term) = jax.lax.scan(step, s0, None, length=env.episode_length)
-        return o, a, o2, term
-
-    o, a, o2, term = jax.vmap(episode)(jax.random.split(key, n_demos))
-    return Demos(o, a, o2, term)
+from metairl_jax.demos import optimal_demos  # noqa: E402,F401  (re-exported to tests)
 
 
 @pytest.fixture(scope="session")

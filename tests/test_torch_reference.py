@@ -53,8 +53,8 @@ def test_gym_reset_distribution_matches():
 
 
 def test_demo_export_round_trip():
-    from benchmarks.compare import optimal_demos
     from benchmarks.torch_reference.export import demos_to_trajectories
+    from metairl_jax.demos import optimal_demos
 
     env = make("point_mass")
     task = PointMassTask(jnp.array([0.6, -0.3]), jnp.array(1.0))
