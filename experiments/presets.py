@@ -127,8 +127,9 @@ def _mjx_meta(n_envs: int, rnn_trials: int, **kw) -> MetaConfig:
 
 
 def _mjx_presets(name: str, env: str) -> ExperimentConfig:
-    """``gpu``: thousands of parallel envs per call, sized to finish all four algorithms on one
-    H100 in minutes; ``paper``: the paper's budgets (100 demos per training task, batch
+    """``gpu``: thousands of parallel envs per call on one GPU (measured on an H100: its 13
+    experts alone take 6.2 min, so split the algorithms over calls with ``--algo a,b``);
+    ``paper``: the paper's budgets (100 demos per training task, batch
     ≈10,000 timesteps, 100 meta-iterations, 1e6 test-task timesteps, k ∈ {1, 10, 100})."""
     common = dict(
         env=env,
