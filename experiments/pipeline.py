@@ -100,7 +100,7 @@ def validate(cfg: ExperimentConfig, algos: tuple[str, ...]) -> None:
         )
     _positive("meta.airl.disc_updates", m.airl.disc_updates)
     _positive("meta.airl.disc_batch", m.airl.disc_batch)
-    if m.meta_batch > cfg.n_train_tasks:
+    if m.meta_batch > cfg.n_train_tasks and algos != ("expert",):
         raise ConfigError(
             f"meta.meta_batch={m.meta_batch} exceeds the {cfg.n_train_tasks} training tasks"
         )
@@ -216,12 +216,15 @@ def train_experts(cfg: ExperimentConfig, env, tasks, keys, progress=None, mesh=N
     )
 
 
-def expert_demos(cfg: ExperimentConfig, env, states, tasks, n_demos: int, key, mesh=None) -> Demos:
-    """Deterministic (mean-action) demos of one expert per task: leaves ``[n, K, T, ...]``."""
+def expert_demos(
+    cfg: ExperimentConfig, env, policy_vars, tasks, n_demos: int, key, mesh=None
+) -> Demos:
+    """Deterministic (mean-action) demos of one expert per task (``policy_vars`` leaves
+    ``[n, ...]``): leaves ``[n, K, T, ...]``."""
     policy = expert_policy(cfg.expert, env)
     n_tasks = jax.tree.leaves(tasks)[0].shape[0]
     fn = sharded(jax.vmap(lambda pv, t, k: collect_demos(policy, pv, env, t, k, n_demos)), 3, mesh)
-    return fn(states.policy, tasks, jax.random.split(key, n_tasks))
+    return fn(policy_vars, tasks, jax.random.split(key, n_tasks))
 
 
 def reference_losses(env, tasks, expert_loss: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -233,14 +236,115 @@ def reference_losses(env, tasks, expert_loss: np.ndarray) -> tuple[np.ndarray, n
     return zero, ref
 
 
-def make_data(cfg: ExperimentConfig, env, out: Path, progress=None, log=print, mesh=None) -> Data:
-    """Samples tasks, trains one expert per task (data seed), rolls out and saves demos."""
-    tasks = env.sample_tasks(data_key(cfg, 0), cfg.n_tasks)
-    states, final, _ = train_experts(cfg, env, tasks, data_key(cfg, 1)[None], progress, mesh)
-    expert_loss = final[0]
-    demos = expert_demos(
-        cfg, env, _take(states, 0), tasks, cfg.demos_per_task, data_key(cfg, 2), mesh
+EXPERTS_VERSION = 1
+
+
+def _experts_identity(cfg: ExperimentConfig) -> dict:
+    """What must match for stored experts to stand in for training them again."""
+    from experiments.presets import to_dict
+
+    return {
+        "env": cfg.env,
+        "data_seed": cfg.data_seed,
+        "n_train_tasks": cfg.n_train_tasks,
+        "n_tasks": cfg.n_tasks,
+        "friction_range": list(cfg.friction_range) if cfg.friction_range else None,
+        "expert": to_dict(cfg.expert),
+    }
+
+
+def save_experts(out: Path, cfg: ExperimentConfig, policy_vars, expert_loss) -> None:
+    """One expert per task (``policy_vars`` leaves ``[n_tasks, ...]``): an orbax checkpoint in
+    ``out/experts`` plus ``out/experts.json`` (the config they came from and their losses), so
+    ``--experts out`` rolls out demos again without training."""
+    from metairl_jax.checkpoint import Checkpointer
+    from metairl_jax.fileio import atomic_write_json
+
+    ckpt = Checkpointer(out / "experts", max_to_keep=1)
+    ckpt.save(0, jax.tree.map(np.asarray, policy_vars))
+    ckpt.close()
+    atomic_write_json(
+        out / "experts.json",
+        {
+            "format_version": EXPERTS_VERSION,
+            **_experts_identity(cfg),
+            "expert_loss": np.asarray(expert_loss).tolist(),
+        },
     )
+
+
+def load_experts(cfg: ExperimentConfig, env, path: str | Path):
+    """Restores ``save_experts``' experts for ``cfg``'s tasks: ``(policy_vars [n], losses [n])``.
+
+    Raises ``ConfigError`` naming what does not match (env, data seed, task counts, expert
+    config) or what is missing or damaged.
+    """
+    import json
+
+    from metairl_jax.checkpoint import Checkpointer, CheckpointError
+
+    folder = Path(path)
+    info_path = folder / "experts.json"
+    if not info_path.is_file() or not (folder / "experts").is_dir():
+        raise ConfigError(
+            f"--experts {folder}: no experts.json and experts/ there (a run folder of "
+            "--algo expert or of any run that trained experts)"
+        )
+    try:
+        info = json.loads(info_path.read_text())
+        losses = np.asarray(info["expert_loss"], np.float32)
+    except (json.JSONDecodeError, UnicodeDecodeError, KeyError, TypeError, ValueError) as e:
+        raise ConfigError(f"--experts {folder}: experts.json is unreadable ({e})") from None
+    if info.get("format_version") != EXPERTS_VERSION:
+        raise ConfigError(
+            f"--experts {folder}: format version {info.get('format_version')}, this version "
+            f"reads {EXPERTS_VERSION}"
+        )
+    want = _experts_identity(cfg)
+    for key, value in want.items():
+        if info.get(key) != value:
+            shown = "the expert config" if key == "expert" else f"{key}={info.get(key)!r}"
+            raise ConfigError(
+                f"--experts {folder}: stored experts have {shown}, this run needs "
+                + ("another expert config" if key == "expert" else f"{key}={value!r}")
+            )
+    if losses.shape != (cfg.n_tasks,):
+        raise ConfigError(f"--experts {folder}: expert_loss has {losses.size} entries")
+    init, _, _ = make_expert(cfg.expert, env)
+    like = jax.eval_shape(jax.vmap(init), jax.random.split(jax.random.PRNGKey(0), cfg.n_tasks))
+    ckpt = Checkpointer(folder / "experts", max_to_keep=1)
+    try:
+        step = ckpt.latest_step()
+        if step is None:
+            raise ConfigError(f"--experts {folder}: experts/ holds no complete checkpoint")
+        try:
+            pv = ckpt.restore(step, like.policy)
+        except CheckpointError as e:
+            raise ConfigError(f"--experts {folder}: {e}") from None
+    finally:
+        ckpt.close()
+    return pv, losses
+
+
+def make_data(
+    cfg: ExperimentConfig,
+    env,
+    out: Path,
+    progress=None,
+    log=print,
+    mesh=None,
+    experts: tuple | None = None,
+) -> Data:
+    """Samples tasks, trains one expert per task (data seed) or takes ``experts`` (what
+    ``load_experts`` returns), rolls out and saves demos."""
+    tasks = env.sample_tasks(data_key(cfg, 0), cfg.n_tasks)
+    if experts is None:
+        states, final, _ = train_experts(cfg, env, tasks, data_key(cfg, 1)[None], progress, mesh)
+        policy_vars, expert_loss = _take(states, 0).policy, final[0]
+        save_experts(out, cfg, policy_vars, expert_loss)
+    else:
+        policy_vars, expert_loss = experts
+    demos = expert_demos(cfg, env, policy_vars, tasks, cfg.demos_per_task, data_key(cfg, 2), mesh)
     zero, ref = reference_losses(env, tasks, expert_loss)
     meta = {
         "env": env.name,

@@ -106,8 +106,15 @@ def _mjx_ppo(n_envs: int, minibatches: int, lr: float = 1e-3) -> PPOConfig:
     )
 
 
-# One expert per task, 128 parallel envs each (13 tasks: 1,664 envs on the GPU at once).
+# One expert per task, 128 parallel envs each (13 tasks: 1,664 envs on the GPU at once):
+# HalfCheetahVel's 13 experts take 6.2 min on an H100 (benchmarks/results/gpu). AntVel
+# (200-step episodes) gets twice the envs for half the iterations: the GPU's wall time per
+# iteration is nearly flat in the batch at these sizes, so this fits one device call.
 _MJX_EXPERT = ExpertConfig(ppo=_mjx_ppo(128, 8), iterations=250, eval_episodes=16)
+_MJX_EXPERT_ENV = {
+    "half_cheetah_vel": _MJX_EXPERT,
+    "ant_vel": ExpertConfig(ppo=_mjx_ppo(256, 8), iterations=120, eval_episodes=16),
+}
 
 
 def _mjx_meta(n_envs: int, rnn_trials: int, **kw) -> MetaConfig:
@@ -137,7 +144,7 @@ def _mjx_presets(name: str, env: str) -> ExperimentConfig:
         n_train_tasks=10,
         n_test_tasks=3,
         shots=(1, 10, 100),
-        expert=_MJX_EXPERT,
+        expert=_MJX_EXPERT_ENV[env],
         reoptimize_shots=(1,),
         reopt=dataclasses.replace(_MJX_EXPERT, iterations=100),
     )

@@ -110,6 +110,14 @@ def build_parser() -> argparse.ArgumentParser:
         "training experts",
     )
     p.add_argument(
+        "--experts",
+        default=None,
+        metavar="RUN_DIR",
+        help="reuse the PPO experts saved in RUN_DIR (by --algo expert or any run that trained "
+        "them; same env, tasks, data seed and expert config) instead of training them: demos "
+        "are rolled out again, as many as this run needs",
+    )
+    p.add_argument(
         "--data-seed",
         type=int,
         default=None,
@@ -337,6 +345,26 @@ def _bar(total: int, desc: str):
         dynamic_ncols=True,
         disable=os.environ.get("METAIRL_NO_BAR") == "1",
     )
+
+
+def _expert_progress(bar, log: Log, lines: int = 10):
+    """Expert-training progress: the bar, TensorBoard scalars, and about ``lines`` lines in
+    run.log (iteration, env steps/s of the last chunk, mean batch loss)."""
+    every = max(1, bar.total // lines)
+    state = {"next": every}
+
+    def progress(n, sps, m):
+        bar.set_postfix(steps_s=f"{sps:,.0f}", loss=f"{m['loss']:.2f}")
+        bar.update(n)
+        log.scalars("experts/loss", m["loss"], bar.n)
+        if bar.n >= state["next"] or bar.n == bar.total:
+            state["next"] = bar.n + every
+            log(
+                f"experts: iteration {bar.n}/{bar.total}, {sps:,.0f} env steps/s, "
+                f"loss {m['loss']:.2f}"
+            )
+
+    return progress
 
 
 def run_algo(
@@ -582,14 +610,7 @@ def run_expert_only(cfg, env, out: Path, log: Log, mesh=None) -> None:
 
     tasks = env.sample_tasks(pipeline.data_key(cfg, 0), cfg.n_tasks)
     bar = _bar(cfg.expert.iterations, f"experts ({cfg.seeds} seeds × {cfg.n_tasks} tasks)")
-    last = {}
-
-    def progress(n, sps, m):
-        last.update(m, sps=sps)
-        bar.set_postfix(steps_s=f"{sps:,.0f}", loss=f"{m['loss']:.2f}")
-        bar.update(n)
-        log.scalars("experts/loss", m["loss"], bar.n)
-
+    progress = _expert_progress(bar, log)
     t0 = time.perf_counter()
     states, final, curves = pipeline.train_experts(
         cfg, env, tasks, pipeline.seed_keys(cfg, 10), progress, mesh
@@ -597,10 +618,12 @@ def run_expert_only(cfg, env, out: Path, log: Log, mesh=None) -> None:
     bar.close()
     wall = time.perf_counter() - t0
     zero, ref = pipeline.reference_losses(env, tasks, final.min(0))
+    experts = pipeline._take(states, 0).policy  # seed 0's experts give the demos
+    pipeline.save_experts(out, cfg, experts, final[0])
     demos = pipeline.expert_demos(
         cfg,
         env,
-        pipeline._take(states, 0),
+        experts,
         tasks,
         cfg.demos_per_task,
         pipeline.data_key(cfg, 2),
@@ -677,10 +700,16 @@ def run(args) -> int:
             cfg = from_dict(stored["config"])
             algos = tuple(stored["algos"])
             demo_path = stored.get("demos")
+            experts_path = stored.get("experts")
         except (json.JSONDecodeError, KeyError, TypeError) as e:
             raise ConfigError(f"--resume {out}: config.json is unreadable ({e})") from None
     else:
         cfg, algos, demo_path = config_from_args(args)
+        experts_path = args.experts
+        if experts_path is not None and demo_path is not None:
+            raise ConfigError("--experts and --demos PATH exclude each other (both give demos)")
+        if experts_path is not None and algos == ("expert",):
+            raise ConfigError("--experts reuses trained experts; --algo expert trains them")
     from experiments import hosts as hosts_mod
 
     hosts = hosts_mod.Hosts() if resume else hosts_mod.from_args(args)
@@ -699,6 +728,7 @@ def run(args) -> int:
     pipeline.check_budget_divisible(cfg, env)
     # A user's demo file is checked before anything is written or compiled.
     data = pipeline.read_data(cfg, env, demo_path) if demo_path is not None else None
+    experts = None if experts_path is None else pipeline.load_experts(cfg, env, experts_path)
     if not resume:
         default = f"runs/{args.algo.replace(',', '+')}-{cfg.env}-{cfg.preset}"
         top = Path(args.out or default)
@@ -706,7 +736,13 @@ def run(args) -> int:
             args.out = str(hosts_mod.host_dir(top, hosts.process_id))
         out = prepare_out(args, default)
         atomic_write_json(
-            out / "config.json", {"config": to_dict(cfg), "algos": list(algos), "demos": demo_path}
+            out / "config.json",
+            {
+                "config": to_dict(cfg),
+                "algos": list(algos),
+                "demos": demo_path,
+                "experts": experts_path,
+            },
         )
     from metairl_jax.parallel import make_mesh
 
@@ -728,15 +764,12 @@ def run(args) -> int:
     elif resume and (out / "demos.npz").exists():
         data = pipeline.read_data(cfg, env, str(out / "demos"))
         log("demos reloaded from the run folder")
+    elif experts is not None:
+        log(f"experts restored from {experts_path}; rolling out demos")
+        data = pipeline.make_data(cfg, env, out, None, log, mesh, experts)
     else:
         bar = _bar(cfg.expert.iterations, f"experts ({cfg.n_tasks} tasks)")
-
-        def progress(n, sps, m):
-            bar.set_postfix(steps_s=f"{sps:,.0f}", loss=f"{m['loss']:.2f}")
-            bar.update(n)
-            log.scalars("experts/loss", m["loss"], bar.n)
-
-        data = pipeline.make_data(cfg, env, out, progress, log, mesh)
+        data = pipeline.make_data(cfg, env, out, _expert_progress(bar, log), log, mesh)
         bar.close()
     data_s = time.perf_counter() - t_data
     rows, extras = [], {}

@@ -232,3 +232,47 @@ def test_nan_loss_stops_with_one_line_and_keeps_outputs(tmp_path, capsys, tiny_c
     assert len(lines) == 1 and "NaN/inf in" in lines[0] and "meta-iterations 0-1" in lines[0]
     assert "Traceback" not in err
     assert (out / "demos.npz").is_file() and (out / "config.json").is_file()
+
+
+def test_experts_reused_give_identical_results(tmp_path, capsys, tiny_cli_args):
+    """A run that trained experts saves them; ``--experts`` on that folder skips training and
+    rolls out the same demos, so the algorithm's results are identical."""
+    first, second = tmp_path / "first", tmp_path / "second"
+    code, err = _run_cli(["--algo", "airl", "--out", str(first), *tiny_cli_args], capsys)
+    assert code == 0, err
+    assert (first / "experts.json").is_file() and (first / "experts").is_dir()
+    args = ["--algo", "airl", "--experts", str(first), "--out", str(second), *tiny_cli_args]
+    code, err = _run_cli(args, capsys)
+    assert code == 0, err
+    log = (second / "run.log").read_text()
+    assert "experts restored from" in log and "experts (" not in log
+    a, b = (json.loads((d / "results.json").read_text()) for d in (first, second))
+    assert a["rows"] == b["rows"]
+    import numpy as np
+
+    with np.load(first / "demos.npz") as da, np.load(second / "demos.npz") as db:
+        for k in da.files:
+            np.testing.assert_array_equal(da[k], db[k])
+
+    # Mismatches and damage: one line naming the problem, nothing written.
+    bad = [
+        (["--data-seed", "3"], "stored experts have data_seed=0, this run needs data_seed=3"),
+        (["--tasks", "4"], "n_train_tasks=3"),
+        (["--set", "expert.ppo.lr=0.5"], "another expert config"),
+        (["--demos", str(first / "demos")], "--experts and --demos PATH exclude each other"),
+    ]
+    for extra, message in bad:
+        out = tmp_path / "bad"
+        code, err = _run_cli(
+            ["--algo", "airl", "--experts", str(first), "--out", str(out), *tiny_cli_args, *extra],
+            capsys,
+        )
+        assert code == 2 and err.count("\n") == 1 and message in err, err
+        assert not out.exists()
+    (first / "experts.json").write_text("{not json")
+    code, err = _run_cli(args[: -len(tiny_cli_args)] + ["--overwrite", *tiny_cli_args], capsys)
+    assert code == 2 and "experts.json is unreadable" in err and err.count("\n") == 1, err
+    code, err = _run_cli(
+        ["--algo", "airl", "--experts", str(tmp_path), "--out", str(tmp_path / "x")], capsys
+    )
+    assert code == 2 and "no experts.json and experts/ there" in err, err
