@@ -150,6 +150,12 @@ def main() -> None:
     p.add_argument("--repeats", type=int, default=3)
     p.add_argument("--scaling-iterations", type=int, default=3)
     p.add_argument("--no-torch", action="store_true", help="JAX side only")
+    p.add_argument(
+        "--vec",
+        default="dummy",
+        choices=["dummy", "subproc"],
+        help="torch side's SB3 vec env: dummy (in-process) or subproc (one process per env)",
+    )
     p.add_argument("--no-scaling", action="store_true")
     p.add_argument("--out", default="benchmarks/results/compare.jsonl")
     args = p.parse_args()
@@ -196,7 +202,7 @@ def main() -> None:
         goal, kappa = np.asarray(task.goal_velocity), float(task.friction)
         runs = []
         for s in range(args.torch_seeds):
-            r = run_airl(cfg, goal, kappa, trajs, s)
+            r = run_airl(cfg, goal, kappa, trajs, s, args.vec)
             r["score"] = score(r["final_loss"])
             runs.append(r)
             print(
@@ -207,6 +213,7 @@ def main() -> None:
         rec["torch"] = {
             "runs": runs,
             "threads": torch.get_num_threads(),
+            "vec": args.vec,
             "version": torch.__version__,
         }
         t_sps = statistics.median(r["steps_s"] for r in runs)

@@ -174,19 +174,94 @@ def merge(out: Path, report: bool = True) -> dict:
     return merged
 
 
+def merge_algos(out: Path, parts: list[Path], report: bool = True) -> dict:
+    """Merges run folders that ran *different algorithms* on the same config and data (e.g.
+    one process per algorithm on one GPU, each with ``--experts`` from one expert run) into
+    ``OUT/results.json`` (+ csv, timing, report). Rows keep their seeds; the config, demos'
+    reference losses and shots must be identical, the algorithms disjoint."""
+    import csv
+    import io
+
+    from experiments.presets import ALL_ALGOS, from_dict
+    from experiments.run import summarize
+    from metairl_jax.fileio import atomic_write, atomic_write_json
+
+    out = Path(out)
+    res, timings = [], []
+    for p in parts:
+        path = Path(p) / "results.json"
+        if not path.is_file():
+            raise ConfigError(f"{path} not found (that run has not finished an algorithm)")
+        res.append(json.loads(path.read_text()))
+        timings.append(json.loads((Path(p) / "timing.json").read_text()))
+    first = res[0]
+    for p, r in zip(parts, res, strict=True):
+        for key in ("config", "experts"):
+            if r[key] != first[key]:
+                raise ConfigError(f"{p}: its {key} differs from {parts[0]}'s; cannot merge")
+    algos = [a for r in res for a in r["algos"]]
+    if len(set(algos)) != len(algos):
+        raise ConfigError(f"the folders share algorithms ({', '.join(algos)}); cannot merge")
+    algos = sorted(algos, key=ALL_ALGOS.index)
+    cfg = from_dict(first["config"])
+    rows = sorted(
+        (row for r in res for row in r["rows"]),
+        key=lambda row: (algos.index(row["algo"]), row["seed"], row["test_task"], row["k"]),
+    )
+    curves = {a: r["curves"][a] for r in res for a in r["algos"]}
+    merged = {
+        **first,
+        "algos": algos,
+        "rows": rows,
+        "curves": {a: curves[a] for a in algos},
+        "summary": summarize(rows, cfg),
+    }
+    atomic_write_json(out / "results.json", merged)
+    algos_t = {a: t["algos"][a] for t in timings for a in t["algos"]}
+    atomic_write_json(
+        out / "timing.json",
+        {
+            "machine": timings[0]["machine"],
+            "algos": {a: algos_t[a] for a in algos},
+            "parts": [str(p) for p in parts],
+            "data_s": max(t.get("data_s", 0.0) for t in timings),
+        },
+    )
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=[*rows[0], "wall_s"])
+    w.writeheader()
+    for r in rows:
+        w.writerow({**r, "wall_s": round(algos_t[r["algo"]]["wall_s"], 3)})
+    atomic_write(out / "results.csv", lambda f: f.write(buf.getvalue().encode()))
+    if report:
+        from experiments import report as rep
+
+        rep.build(out)
+    return merged
+
+
+USAGE = (
+    "usage: python -m experiments.hosts RUN_DIR               (merges RUN_DIR/host-*/)\n"
+    "       python -m experiments.hosts OUT --algos DIR DIR…  (merges runs of other algorithms)"
+)
+
+
 def main(argv=None) -> int:
     argv = sys.argv[1:] if argv is None else argv
-    if len(argv) != 1:
-        print(
-            "usage: python -m experiments.hosts RUN_DIR   (merges RUN_DIR/host-*/)", file=sys.stderr
-        )
+    if len(argv) == 1:
+        fn, target = (lambda: merge(Path(argv[0]))), argv[0]
+    elif len(argv) >= 3 and argv[1] == "--algos":
+        fn, target = (lambda: merge_algos(Path(argv[0]), [Path(p) for p in argv[2:]])), argv[0]
+    else:
+        print(USAGE, file=sys.stderr)
         return 2
     try:
-        merge(Path(argv[0]))
+        Path(target).mkdir(parents=True, exist_ok=True)
+        fn()
     except (ConfigError, FileNotFoundError, KeyError, json.JSONDecodeError) as e:
-        print(f"error: cannot merge {argv[0]}: {e}", file=sys.stderr)
+        print(f"error: cannot merge into {target}: {e}", file=sys.stderr)
         return 2
-    print(f"merged into {Path(argv[0]) / 'results.json'}")
+    print(f"merged into {Path(target) / 'results.json'}")
     return 0
 
 

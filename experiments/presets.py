@@ -149,9 +149,16 @@ def _mjx_presets(name: str, env: str) -> ExperimentConfig:
         reopt=dataclasses.replace(_MJX_EXPERT, iterations=100),
     )
     if name == "gpu":
-        # 5 seeds × 4 meta-batch tasks × 128 envs = 2,560 envs in meta-training; 5 seeds × 3
-        # test tasks × 3 k × 128 envs = 5,760 envs in adaptation.
-        return ExperimentConfig(**common, train_demos=20, meta=_mjx_meta(128, 64), reoptimize=False)
+        # Sized for one ≤ 10-minute device call per env with the four algorithms as four
+        # processes on one GPU: batch Reptile over all 10 training tasks (5 seeds × 10 tasks ×
+        # 128 envs = 6,400 envs in meta-training; the GPU's wall time per iteration is nearly
+        # flat in the batch, so a wide meta-batch is cheaper than more meta-iterations) and
+        # 20 AIRL iterations (384,000 steps) per test run (5 seeds × 3 test tasks × 3 k × 128
+        # envs = 5,760 envs in adaptation).
+        meta = _mjx_meta(
+            128, 64, meta_iterations=4, meta_batch=10, adapt_timesteps=384_000, eval_every=10
+        )
+        return ExperimentConfig(**common, train_demos=20, meta=meta, reoptimize=False)
     # ≈ 10,000 timesteps per batch (64 × 150 = 9,600; 50 × 200 = 10,000), divisible into 8
     # minibatches; Meta-RNN's trials are 2 episodes.
     n_envs, trials = {"half_cheetah_vel": (64, 32), "ant_vel": (50, 24)}[env]

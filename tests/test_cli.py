@@ -254,6 +254,28 @@ def test_experts_reused_give_identical_results(tmp_path, capsys, tiny_cli_args):
         for k in da.files:
             np.testing.assert_array_equal(da[k], db[k])
 
+    # Another algorithm from the same experts, merged with the first run's folder.
+    third = tmp_path / "third"
+    code, err = _run_cli(
+        ["--algo", "meta_rnn", "--env", "point_mass", "--experts", str(first), "--out", str(third)]
+        + tiny_cli_args,
+        capsys,
+    )
+    assert code == 0, err
+    from experiments import hosts
+
+    merged_dir = tmp_path / "merged"
+    assert hosts.main([str(merged_dir), "--algos", str(third), str(first)]) == 0
+    merged = json.loads((merged_dir / "results.json").read_text())
+    c = json.loads((third / "results.json").read_text())
+    assert merged["algos"] == ["airl", "meta_rnn"]  # ALL_ALGOS order, whatever the order given
+    assert merged["rows"] == a["rows"] + c["rows"]
+    assert merged["summary"] == {**a["summary"], **c["summary"]}
+    assert (merged_dir / "figure3.png").is_file() and (merged_dir / "table1.md").is_file()
+    capsys.readouterr()
+    assert hosts.main([str(tmp_path / "m2"), "--algos", str(first), str(second)]) == 2
+    assert "share algorithms" in capsys.readouterr().err
+
     # Mismatches and damage: one line naming the problem, nothing written.
     bad = [
         (["--data-seed", "3"], "stored experts have data_seed=0, this run needs data_seed=3"),

@@ -20,7 +20,7 @@ from imitation.rewards.reward_nets import BasicShapedRewardNet
 from imitation.util.logger import configure
 from imitation.util.networks import RunningNorm
 from stable_baselines3 import PPO
-from stable_baselines3.common.vec_env import DummyVecEnv
+from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
 from benchmarks.torch_reference.envs import PointMassGym
 
@@ -41,14 +41,20 @@ def evaluate(policy, make_env, episodes: int, seed: int) -> float:
     return float(np.mean(losses))
 
 
-def run_airl(cfg, goal_velocity, friction: float, trajectories, seed: int) -> dict:
-    """Trains one AIRL run for ``cfg.timesteps`` env steps; returns timings and final loss."""
+def run_airl(
+    cfg, goal_velocity, friction: float, trajectories, seed: int, vec: str = "dummy"
+) -> dict:
+    """Trains one AIRL run for ``cfg.timesteps`` env steps; returns timings and final loss.
+
+    ``vec``: ``dummy`` steps the envs in this process (SB3's default, fastest for cheap envs);
+    ``subproc`` one process per env (what users do on a many-core machine)."""
     torch.manual_seed(seed)
 
     def make_env():
         return PointMassGym(goal_velocity, friction)
 
-    venv = DummyVecEnv([make_env] * cfg.torch_envs)
+    vec_cls = {"dummy": DummyVecEnv, "subproc": SubprocVecEnv}[vec]
+    venv = vec_cls([make_env] * cfg.torch_envs)
     venv.seed(seed)
     n_steps = cfg.batch // cfg.torch_envs
     learner = PPO(
@@ -97,8 +103,10 @@ def run_airl(cfg, goal_velocity, friction: float, trajectories, seed: int) -> di
     trainer.train(cfg.timesteps)
     wall = time.perf_counter() - t0
     rounds = cfg.timesteps // cfg.batch
+    venv.close()
     return {
         "seed": seed,
+        "vec": vec,
         "wall_s": wall,
         "steps_s": cfg.timesteps / wall,
         "s_per_iteration": wall / rounds,
