@@ -69,7 +69,9 @@ def main() -> None:
     p.add_argument("--batches", default="1024,8192")
     p.add_argument("--tasks", type=int, default=8)
     p.add_argument("--expert-envs", type=int, default=128)
-    p.add_argument("--expert-iters", type=int, default=100)
+    p.add_argument(
+        "--expert-iters", type=int, default=100, help="0: no expert stage (AIRL throughput only)"
+    )
     p.add_argument("--airl-envs", type=int, default=1024)
     p.add_argument("--airl-iters", type=int, default=5)
     p.add_argument("--repeats", type=int, default=3)
@@ -113,6 +115,9 @@ def main() -> None:
     tasks = env.sample_tasks(jax.random.PRNGKey(2), args.tasks)
     keys = jax.random.split(jax.random.PRNGKey(3), args.tasks)
     states = jax.jit(jax.vmap(init))(keys)
+    if args.expert_iters == 0:  # throughput only: demos from the untrained policies
+        out["expert"] = None
+        return _airl_stage(args, env, gpu, ecfg, states, tasks, keys, out, save, dev)
     n_chunk = 10
     run_chunk = jax.jit(jax.vmap(lambda s, t, k: chunk(s, t, k, n_chunk)))
     per_chunk = args.tasks * n_chunk * ecfg.steps_per_iteration(env)
@@ -153,8 +158,11 @@ def main() -> None:
     ):
         print(f"expert v_g={g:.2f}: loss {f:.1f} (zero action {z:.1f})", flush=True)
     save()
+    _airl_stage(args, env, gpu, ecfg, states, tasks, keys, out, save, dev)
 
-    # --- AIRL including learning, on 10 demos per task from these experts
+
+def _airl_stage(args, env, gpu, ecfg, states, tasks, keys, out, save, dev) -> None:
+    """AIRL including learning on 10 demos per task of ``states``' policies."""
     pol = expert_policy(ecfg, env)
     demos = jax.jit(jax.vmap(lambda pv, t, k: collect_demos(pol, pv, env, t, k, 10)))(
         states.policy, tasks, keys
@@ -174,7 +182,7 @@ def main() -> None:
     t_airl, _ = timed(airl, a_states, tasks, demos, keys, repeats=args.repeats)
     batch = args.tasks * args.airl_envs
     airl_sps = batch * env.episode_length * args.airl_iters / t_airl
-    raw_same = raw_steps(env, batch, args.repeats)
+    raw_same = out["raw"].get(str(batch)) or raw_steps(env, batch, args.repeats)
     out["airl"] = {
         "batch_envs": batch,
         "steps_s": airl_sps,
