@@ -5,14 +5,23 @@
 #
 #   bash benchmarks/gpu_algos.sh ENV EXPERTS_DIR OUT [LIMIT_S] [extra run.py flags...]
 #
-# e.g. (after `python -m experiments.run --algo expert --env half_cheetah_vel --preset gpu
-#       --demos 1 --out runs/exp_half_cheetah_vel`):
+# If EXPERTS_DIR holds no experts.json, the experts are trained there first (one seed, the
+# preset's training + test tasks: exactly the tasks the algorithms need), e.g.
 #   bash benchmarks/gpu_algos.sh half_cheetah_vel runs/exp_half_cheetah_vel runs/gpu_hc 480
+# The extra flags go to every run (expert stage included), so `--set expert.…` overrides
+# stay consistent with the stored experts.
 set -u
 env_name=$1 experts=$2 out=$3 limit=${4:-3000}
 shift 4 2>/dev/null || shift $#
 mkdir -p "$out"
 export XLA_PYTHON_CLIENT_MEM_FRACTION=${XLA_PYTHON_CLIENT_MEM_FRACTION:-0.2}
+if [ ! -f "$experts/experts.json" ]; then
+  n_test=$(python -c "from experiments.presets import preset; print(preset('gpu', '$env_name').n_test_tasks)") || exit 1
+  echo "training experts in $experts (1 seed, preset's tasks + $n_test test tasks)"
+  XLA_PYTHON_CLIENT_MEM_FRACTION=0.9 python -m experiments.run --algo expert --env "$env_name" \
+    --preset gpu --seeds 1 --test-tasks "$n_test" --demos 1 --out "$experts" "$@" \
+    > "$out/experts.log" 2>&1 || { echo "expert stage failed: $out/experts.log"; exit 1; }
+fi
 pids=()
 for algo in airl meta_airl policy_meta_airl meta_rnn; do
   timeout "$limit" python -m experiments.run --algo "$algo" --env "$env_name" --preset gpu \

@@ -304,9 +304,16 @@ def load_experts(cfg: ExperimentConfig, env, path: str | Path):
     for key, value in want.items():
         if info.get(key) != value:
             shown = "the expert config" if key == "expert" else f"{key}={info.get(key)!r}"
+            hint = (
+                " (an --algo expert run trains --tasks + --test-tasks tasks; give it this "
+                "run's --test-tasks)"
+                if key == "n_tasks"
+                else ""
+            )
             raise ConfigError(
                 f"--experts {folder}: stored experts have {shown}, this run needs "
                 + ("another expert config" if key == "expert" else f"{key}={value!r}")
+                + hint
             )
     if losses.shape != (cfg.n_tasks,):
         raise ConfigError(f"--experts {folder}: expert_loss has {losses.size} entries")

@@ -234,6 +234,37 @@ def test_nan_loss_stops_with_one_line_and_keeps_outputs(tmp_path, capsys, tiny_c
     assert (out / "demos.npz").is_file() and (out / "config.json").is_file()
 
 
+def test_expert_only_run_feeds_algorithms(tmp_path, capsys, tiny_cli_args):
+    """The GPU workflow (benchmarks/gpu_algos.sh): ``--algo expert --seeds 1`` with the
+    algorithms' test tasks stores experts that ``--experts`` accepts; without the test tasks
+    the mismatch is one line that says which flag to give."""
+    experts = tmp_path / "experts"
+    expert_args = ["--algo", "expert", "--env", "point_mass", "--seeds", "1", "--demos", "1"]
+    expert_args += ["--tasks", "3", "--set", "expert.iterations=10"]
+    expert_args += ["--set", "expert.ppo.n_envs=4", "--out"]  # as tiny_cli_args
+    code, err = _run_cli([*expert_args, str(experts), "--test-tasks", "2"], capsys)
+    assert code == 0, err
+    res = json.loads((experts / "results.json").read_text())
+    assert len(res["experts"]) == 5 and len(res["experts"][0]["expert_loss"]) == 1
+    run = tmp_path / "airl"
+    args = ["--algo", "airl", "--env", "point_mass", "--experts", str(experts), *tiny_cli_args]
+    code, err = _run_cli([*args, "--out", str(run)], capsys)
+    assert code == 0, err
+    assert "experts restored from" in (run / "run.log").read_text()
+    loss = json.loads((run / "results.json").read_text())["experts"]["expert_loss"]
+    assert loss == [t["expert_loss"][0] for t in res["experts"]]
+
+    train_only = tmp_path / "train_only"
+    code, err = _run_cli([*expert_args, str(train_only)], capsys)
+    assert code == 0, err
+    code, err = _run_cli(
+        ["--algo", "airl", "--experts", str(train_only), *tiny_cli_args, "--out", str(run / "x")],
+        capsys,
+    )
+    assert code == 2 and err.count("\n") == 1, err
+    assert "n_tasks=3, this run needs n_tasks=5" in err and "--test-tasks" in err, err
+
+
 def test_experts_reused_give_identical_results(tmp_path, capsys, tiny_cli_args):
     """A run that trained experts saves them; ``--experts`` on that folder skips training and
     rolls out the same demos, so the algorithm's results are identical."""
