@@ -98,12 +98,9 @@ def wait_for(out: Path, n: int, timeout_s: float, poll_s: float = 2.0) -> None:
 
 def merge(out: Path, report: bool = True) -> dict:
     """Merges ``OUT/host-*/results.json`` into ``OUT/results.json`` (+ csv, timing, report)."""
-    import csv
-    import io
-
     from experiments.presets import from_dict
     from experiments.run import summarize
-    from metairl_jax.fileio import atomic_write, atomic_write_json
+    from metairl_jax.fileio import atomic_write_json
 
     out = Path(out)
     parts = sorted(out.glob("host-*/results.json"), key=lambda p: int(p.parent.name[5:]))
@@ -161,16 +158,7 @@ def merge(out: Path, report: bool = True) -> dict:
             "hosts": [t["machine"] for t in timings],
         },
     )
-    buf = io.StringIO()
-    w = csv.DictWriter(buf, fieldnames=[*rows[0], "wall_s"])
-    w.writeheader()
-    for r in rows:
-        w.writerow({**r, "wall_s": round(algos_t[r["algo"]]["wall_s"], 3)})
-    atomic_write(out / "results.csv", lambda f: f.write(buf.getvalue().encode()))
-    if report:
-        from experiments import report as rep
-
-        rep.build(out)
+    _write_csv_and_report(out, rows, algos_t, report)
     return merged
 
 
@@ -179,12 +167,9 @@ def merge_algos(out: Path, parts: list[Path], report: bool = True) -> dict:
     one process per algorithm on one GPU, each with ``--experts`` from one expert run) into
     ``OUT/results.json`` (+ csv, timing, report). Rows keep their seeds; the config, demos'
     reference losses and shots must be identical, the algorithms disjoint."""
-    import csv
-    import io
-
     from experiments.presets import ALL_ALGOS, from_dict
     from experiments.run import summarize
-    from metairl_jax.fileio import atomic_write, atomic_write_json
+    from metairl_jax.fileio import atomic_write_json
 
     out = Path(out)
     res, timings = [], []
@@ -227,16 +212,7 @@ def merge_algos(out: Path, parts: list[Path], report: bool = True) -> dict:
             "data_s": max(t.get("data_s", 0.0) for t in timings),
         },
     )
-    buf = io.StringIO()
-    w = csv.DictWriter(buf, fieldnames=[*rows[0], "wall_s"])
-    w.writeheader()
-    for r in rows:
-        w.writerow({**r, "wall_s": round(algos_t[r["algo"]]["wall_s"], 3)})
-    atomic_write(out / "results.csv", lambda f: f.write(buf.getvalue().encode()))
-    if report:
-        from experiments import report as rep
-
-        rep.build(out)
+    _write_csv_and_report(out, rows, algos_t, report)
     return merged
 
 
@@ -267,3 +243,23 @@ def main(argv=None) -> int:
 
 if __name__ == "__main__":
     sys.exit(main())
+
+
+def _write_csv_and_report(out: Path, rows: list, algos_t: dict, report: bool) -> None:
+    """The merged folder's results.csv (each row with its algorithm's wall time) and, if
+    ``report``, the figure and tables."""
+    import csv
+    import io
+
+    from metairl_jax.fileio import atomic_write
+
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=[*rows[0], "wall_s"])
+    w.writeheader()
+    for r in rows:
+        w.writerow({**r, "wall_s": round(algos_t[r["algo"]]["wall_s"], 3)})
+    atomic_write(out / "results.csv", lambda f: f.write(buf.getvalue().encode()))
+    if report:
+        from experiments import report as rep
+
+        rep.build(out)

@@ -38,20 +38,25 @@ def _mean(xs):
     return float(np.mean(xs))
 
 
+def _algo_rows(res: dict, shots, metric: str, fmt: str) -> list[str]:
+    """One table row per algorithm: ``fmt`` of the summary's ``metric`` at each k (— if absent)."""
+    rows = []
+    for algo in res["algos"]:
+        cells = []
+        for k in shots:
+            e = res["summary"][algo].get(str(k), {}).get(metric)
+            cells.append("—" if e is None else fmt.format(**e))
+        rows.append(f"| {LABELS.get(algo, algo)} | " + " | ".join(cells) + " |")
+    return rows
+
+
 def loss_table(res: dict) -> str:
     """Markdown: test-task loss per algorithm and k — mean ± std over seeds, best of seeds."""
     shots = res["config"]["shots"]
     ref = _mean(res["experts"]["reference_loss"][res["experts"]["n_train"] :])
     head = "| algorithm | " + " | ".join(f"k={k}" for k in shots) + " |"
     lines = [head, "|---|" + "---|" * len(shots)]
-    for algo in res["algos"]:
-        cells = []
-        for k in shots:
-            e = res["summary"][algo].get(str(k), {}).get("loss")
-            cells.append(
-                "—" if e is None else f"{e['mean']:.2f} ± {e['std']:.2f} (best {e['best']:.2f})"
-            )
-        lines.append(f"| {LABELS.get(algo, algo)} | " + " | ".join(cells) + " |")
+    lines += _algo_rows(res, shots, "loss", "{mean:.2f} ± {std:.2f} (best {best:.2f})")
     lines.append(
         "| reference (optimum / expert) | " + " | ".join(f"{ref:.2f}" for _ in shots) + " |"
     )
@@ -64,14 +69,7 @@ def score_table(res: dict) -> str:
         "| algorithm | " + " | ".join(f"k={k}" for k in shots) + " |",
         "|---|" + "---|" * len(shots),
     ]
-    for algo in res["algos"]:
-        cells = []
-        for k in shots:
-            e = res["summary"][algo].get(str(k), {}).get("score")
-            cells.append(
-                "—" if e is None else f"{e['mean']:.3f} ± {e['std']:.3f} (best {e['best']:.3f})"
-            )
-        lines.append(f"| {LABELS.get(algo, algo)} | " + " | ".join(cells) + " |")
+    lines += _algo_rows(res, shots, "score", "{mean:.3f} ± {std:.3f} (best {best:.3f})")
     return "\n".join(lines) + "\n"
 
 
@@ -88,14 +86,7 @@ def table1(res: dict) -> str:
         "|---|" + "---|" * len(shots),
         "| ground truth (PPO expert reference) | " + " | ".join(f"{ref:.2f}" for _ in shots) + " |",
     ]
-    for algo in res["algos"]:
-        cells = []
-        for k in shots:
-            e = res["summary"][algo].get(str(k), {}).get("reopt_loss")
-            cells.append(
-                "—" if e is None else f"{e['mean']:.2f} ± {e['std']:.2f} ({e['best']:.2f})"
-            )
-        lines.append(f"| {LABELS.get(algo, algo)} | " + " | ".join(cells) + " |")
+    lines += _algo_rows(res, shots, "reopt_loss", "{mean:.2f} ± {std:.2f} ({best:.2f})")
     return "\n".join(lines) + "\n"
 
 
