@@ -4,6 +4,7 @@ import json
 import subprocess
 import sys
 
+import jax
 import pytest
 
 from experiments.run import main
@@ -236,7 +237,7 @@ def test_nan_loss_stops_with_one_line_and_keeps_outputs(tmp_path, capsys, tiny_c
 
 def test_expert_only_run_feeds_algorithms(tmp_path, capsys, tiny_cli_args):
     """The GPU workflow (benchmarks/gpu_algos.sh): ``--algo expert --seeds 1`` with the
-    algorithms' test tasks stores experts that ``--experts`` accepts; without the test tasks
+    algorithms' test tasks stores experts that ``--experts`` accepts; with other test tasks
     the mismatch is one line that says which flag to give."""
     experts = tmp_path / "experts"
     expert_args = ["--algo", "expert", "--env", "point_mass", "--seeds", "1", "--demos", "1"]
@@ -246,23 +247,21 @@ def test_expert_only_run_feeds_algorithms(tmp_path, capsys, tiny_cli_args):
     assert code == 0, err
     res = json.loads((experts / "results.json").read_text())
     assert len(res["experts"]) == 5 and len(res["experts"][0]["expert_loss"]) == 1
-    run = tmp_path / "airl"
-    args = ["--algo", "airl", "--env", "point_mass", "--experts", str(experts), *tiny_cli_args]
-    code, err = _run_cli([*args, "--out", str(run)], capsys)
-    assert code == 0, err
-    assert "experts restored from" in (run / "run.log").read_text()
-    loss = json.loads((run / "results.json").read_text())["experts"]["expert_loss"]
-    assert loss == [t["expert_loss"][0] for t in res["experts"]]
+    # What `--algo airl --experts DIR` does first (the rest is test_experts_reused_...).
+    from envs import make
+    from experiments.pipeline import load_experts
+    from experiments.run import build_parser, config_from_args
 
-    train_only = tmp_path / "train_only"
-    code, err = _run_cli([*expert_args, str(train_only)], capsys)
-    assert code == 0, err
-    code, err = _run_cli(
-        ["--algo", "airl", "--experts", str(train_only), *tiny_cli_args, "--out", str(run / "x")],
-        capsys,
-    )
+    cfg, _, _ = config_from_args(build_parser().parse_args(["--algo", "airl", *tiny_cli_args]))
+    pv, loss = load_experts(cfg, make("point_mass"), experts)
+    assert loss.tolist() == pytest.approx([t["expert_loss"][0] for t in res["experts"]])
+    assert all(leaf.shape[0] == 5 for leaf in jax.tree.leaves(pv))
+    run = tmp_path / "airl"
+    args = ["--algo", "airl", "--experts", str(experts), *tiny_cli_args, "--test-tasks", "3"]
+    code, err = _run_cli([*args, "--out", str(run)], capsys)
     assert code == 2 and err.count("\n") == 1, err
-    assert "n_tasks=3, this run needs n_tasks=5" in err and "--test-tasks" in err, err
+    assert "n_tasks=5, this run needs n_tasks=6" in err and "--test-tasks" in err, err
+    assert not run.exists()
 
 
 def test_experts_reused_give_identical_results(tmp_path, capsys, tiny_cli_args):

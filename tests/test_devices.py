@@ -109,6 +109,7 @@ def test_8_devices_give_the_same_results_as_1(tmp_path, tiny_cli_args):
         np.testing.assert_allclose(a["loss"], b["loss"], rtol=0.1)
 
 
+@pytest.mark.slow  # three CLI runs in subprocesses (~2 min on 2 cores); CI stays < 20 min
 def test_two_hosts_split_seeds_and_host_0_merges(tmp_path, tiny_cli_args):
     """Two processes under jax.distributed on this machine (one device each) split 3 seeds
     2 + 1; host 0 merges their results into the same rows as a one-process run."""
