@@ -96,6 +96,17 @@ def wait_for(out: Path, n: int, timeout_s: float, poll_s: float = 2.0) -> None:
         )
 
 
+def _write_csv_and_report(out: Path, rows: list, algos_t: dict, report: bool) -> None:
+    """The merged folder's results.csv and, if ``report``, its figure and tables."""
+    from experiments.run import write_results_csv
+
+    write_results_csv(out, rows, algos_t)
+    if report:
+        from experiments import report as rep
+
+        rep.build(out)
+
+
 def merge(out: Path, report: bool = True) -> dict:
     """Merges ``OUT/host-*/results.json`` into ``OUT/results.json`` (+ csv, timing, report)."""
     from experiments.presets import from_dict
@@ -243,23 +254,3 @@ def main(argv=None) -> int:
 
 if __name__ == "__main__":
     sys.exit(main())
-
-
-def _write_csv_and_report(out: Path, rows: list, algos_t: dict, report: bool) -> None:
-    """The merged folder's results.csv (each row with its algorithm's wall time) and, if
-    ``report``, the figure and tables."""
-    import csv
-    import io
-
-    from metairl_jax.fileio import atomic_write
-
-    buf = io.StringIO()
-    w = csv.DictWriter(buf, fieldnames=[*rows[0], "wall_s"])
-    w.writeheader()
-    for r in rows:
-        w.writerow({**r, "wall_s": round(algos_t[r["algo"]]["wall_s"], 3)})
-    atomic_write(out / "results.csv", lambda f: f.write(buf.getvalue().encode()))
-    if report:
-        from experiments import report as rep
-
-        rep.build(out)

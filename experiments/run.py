@@ -565,7 +565,7 @@ def summarize(rows: list, cfg) -> dict:
 
 def write_results(out: Path, cfg, algos, data, rows, extras, timing_extra=None) -> None:
     from experiments.presets import to_dict
-    from metairl_jax.fileio import atomic_write, atomic_write_json
+    from metairl_jax.fileio import atomic_write_json
 
     zero, ref = data.test_reference()
     results = {
@@ -590,13 +590,19 @@ def write_results(out: Path, cfg, algos, data, rows, extras, timing_extra=None) 
         out / "timing.json", {"machine": machine_info(), "algos": timing, **(timing_extra or {})}
     )
     if rows:
-        buf = io.StringIO()
-        fields = list(rows[0]) + ["wall_s"]
-        w = csv.DictWriter(buf, fieldnames=fields)
-        w.writeheader()
-        for r in rows:
-            w.writerow({**r, "wall_s": round(timing[r["algo"]]["wall_s"], 3)})
-        atomic_write(out / "results.csv", lambda f: f.write(buf.getvalue().encode()))
+        write_results_csv(out, rows, timing)
+
+
+def write_results_csv(out: Path, rows: list, timing: dict) -> None:
+    """``out/results.csv``: one line per row, with its algorithm's wall time."""
+    from metairl_jax.fileio import atomic_write
+
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=[*rows[0], "wall_s"])
+    w.writeheader()
+    for r in rows:
+        w.writerow({**r, "wall_s": round(timing[r["algo"]]["wall_s"], 3)})
+    atomic_write(out / "results.csv", lambda f: f.write(buf.getvalue().encode()))
 
 
 def run_expert_only(cfg, env, out: Path, log: Log, mesh=None) -> None:
