@@ -12,6 +12,14 @@ iteration, final deterministic loss and normalised score (1 = analytic optimum, 
 action), ratio JAX/torch — then JAX throughput vmapped over 1/4/16/64 tasks and 1/5/25 seeds
 and as a fraction of the pure-rollout ceiling at the same batch. Appends everything to
 ``benchmarks/results/compare.jsonl`` with the machine.
+
+HalfCheetahVel (speed row; the two sides' physics differ — MJX with our solver settings vs
+gymnasium's native MuJoCo HalfCheetah-v4 — so only steps/s is strictly comparable):
+
+    python benchmarks/compare.py --env half_cheetah_vel --demos runs/exp_hc/demos --no-scaling
+
+uses the saved expert demos of one held-out task (``--task-index``, default the first test
+task); score 1 = that task's PPO expert, 0 = zero action (both from the demo set).
 """
 
 from __future__ import annotations
@@ -40,7 +48,7 @@ from metairl_jax.airl import (  # noqa: E402
     init_reward,
     make_airl_policy,
 )
-from metairl_jax.demos import optimal_demos  # noqa: E402
+from metairl_jax.demos import DemoFileError, load_demos, optimal_demos, tasks_from_meta  # noqa: E402
 from metairl_jax.evaluate import normalized_score, policy_loss  # noqa: E402
 from metairl_jax.ppo import PPOConfig  # noqa: E402
 from metairl_jax.rollout import rollout  # noqa: E402
@@ -67,6 +75,7 @@ class MatchedConfig:
     eval_episodes: int = 8
 
     def airl(self, env) -> AIRLConfig:
+        """Ours: ``batch // episode_length`` envs of one episode each (HalfCheetah: 66 × 150)."""
         ppo = PPOConfig(
             n_envs=self.batch // env.episode_length,
             lr=self.lr,
@@ -86,6 +95,10 @@ class MatchedConfig:
         )
 
 
+# MuJoCo: SB3's MuJoCo PPO settings (as our MJX presets), the same on both sides.
+MATCHED_MUJOCO = dict(lr=1e-3, clip=0.2, epochs=10, disc_lr=1e-3)
+
+
 def make_jax_train(cfg: MatchedConfig, env, n_demos: int, iterations: int):
     acfg = cfg.airl(env)
     policy = make_airl_policy(acfg, env)
@@ -101,16 +114,19 @@ def make_jax_train(cfg: MatchedConfig, env, n_demos: int, iterations: int):
 
 def jax_side(cfg: MatchedConfig, env, task, demos, seeds: int, repeats: int) -> dict:
     iterations = cfg.timesteps // cfg.batch
-    train, _, _ = make_jax_train(cfg, env, demos.obs.shape[0], iterations)
+    train, acfg, _ = make_jax_train(cfg, env, demos.obs.shape[0], iterations)
+    steps = iterations * acfg.steps_per_iteration(env)
     keys = jax.random.split(jax.random.PRNGKey(0), seeds)
     one = jax.jit(train)
     t_one, _ = timed(one, keys[0], task, demos, repeats=repeats)
     many = jax.jit(jax.vmap(train, in_axes=(0, None, None)))
-    _, losses = timed(many, keys, task, demos, repeats=1)
+    t_many, losses = timed(many, keys, task, demos, repeats=1)
     return {
         "wall_s": t_one,
-        "steps_s": cfg.timesteps / t_one,
+        "env_steps": steps,
+        "steps_s": steps / t_one,
         "s_per_iteration": t_one / iterations,
+        "seeds_vmapped_steps_s": seeds * steps / t_many,
         "final_losses": np.asarray(losses).tolist(),
     }
 
@@ -140,11 +156,46 @@ def scaling(cfg: MatchedConfig, env, key, iterations: int, repeats: int) -> list
     return rows
 
 
+MUJOCO = ("half_cheetah_vel",)
+
+
+def ratio(x: float) -> str:
+    return f"{x:.0f}×" if x >= 10 else f"{x:.1f}×"
+
+
+def demo_set_task(env, path: str, task_index: int | None):
+    """One task of a saved demo set: (task, its demos [K, T, ...], zero-action, expert loss)."""
+    demos, meta = load_demos(path, env)
+    i = meta.get("n_train", 0) if task_index is None else task_index
+    if not 0 <= i < meta["n_tasks"]:
+        raise DemoFileError(f"--task-index {i} outside the demo set's {meta['n_tasks']} tasks")
+    tasks = tasks_from_meta(env, meta)
+    pick = lambda x: x[i]  # noqa: E731
+    zero = meta.get("zero_action_loss")
+    expert = meta.get("reference_loss", meta.get("expert_loss"))  # the best seed's expert
+    if zero is None or expert is None:
+        raise DemoFileError(f"demo set {path} lacks zero_action_loss/expert_loss (no experts)")
+    return jax.tree.map(pick, tasks), jax.tree.map(pick, demos), float(zero[i]), float(expert[i])
+
+
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
-    p.add_argument("--env", default="point_mass", choices=["point_mass", "point_mass_friction"])
+    p.add_argument(
+        "--env", default="point_mass", choices=["point_mass", "point_mass_friction", *MUJOCO]
+    )
     p.add_argument("--timesteps", type=int, default=300_000)
-    p.add_argument("--demos", type=int, default=10)
+    p.add_argument(
+        "--demos",
+        default="10",
+        help="PointMass: number of analytic-optimal demos; HalfCheetahVel: PATH of a saved demo "
+        "set (PATH.npz + PATH.json, e.g. runs/exp_hc/demos from --algo expert)",
+    )
+    p.add_argument(
+        "--task-index",
+        type=int,
+        default=None,
+        help="HalfCheetahVel: which task of the demo set (default: the first test task)",
+    )
     p.add_argument("--torch-seeds", type=int, default=3)
     p.add_argument("--jax-seeds", type=int, default=5)
     p.add_argument("--repeats", type=int, default=3)
@@ -159,26 +210,33 @@ def main() -> None:
     p.add_argument("--no-scaling", action="store_true")
     p.add_argument("--out", default="benchmarks/results/compare.jsonl")
     args = p.parse_args()
-    cfg = MatchedConfig(timesteps=args.timesteps)
+    mujoco = args.env in MUJOCO
+    cfg = MatchedConfig(timesteps=args.timesteps, **(MATCHED_MUJOCO if mujoco else {}))
     env = make(args.env)
     key = jax.random.PRNGKey(42)
-    task = jax.tree.map(lambda x: x[0], env.sample_tasks(key, 1))
-    demos = optimal_demos(env, task, jax.random.fold_in(key, 1), args.demos)
-    zero, opt = float(env.zero_action_loss(task)), float(env.optimal_loss(task))
+    if mujoco:
+        try:
+            task, demos, zero, opt = demo_set_task(env, args.demos, args.task_index)
+        except DemoFileError as e:
+            sys.exit(f"error: {e}")
+        args.no_scaling = True  # the scaling table needs analytic demos (PointMass)
+    else:
+        task = jax.tree.map(lambda x: x[0], env.sample_tasks(key, 1))
+        demos = optimal_demos(env, task, jax.random.fold_in(key, 1), int(args.demos))
+        zero, opt = float(env.zero_action_loss(task)), float(env.optimal_loss(task))
     score = lambda loss: float(normalized_score(loss, zero, opt))  # noqa: E731
+    friction = float(getattr(task, "friction", 1.0))
     print(
         f"{args.env}: task v_g={np.asarray(task.goal_velocity).round(3).tolist()} "
-        f"κ={float(task.friction):.3f}; optimum {opt:.2f}, zero action {zero:.2f}; "
-        f"{args.timesteps:,} steps/run, {cfg.timesteps // cfg.batch} rounds of {cfg.batch:,}",
+        f"κ={friction:.3f}; {'expert' if mujoco else 'optimum'} {opt:.2f}, zero action "
+        f"{zero:.2f}; {args.timesteps:,} steps/run, {cfg.timesteps // cfg.batch} rounds of "
+        f"{cfg.airl(env).steps_per_iteration(env):,}",
         flush=True,
     )
     rec = {
         "env": args.env,
         "config": dataclasses.asdict(cfg),
-        "task": {
-            "goal_velocity": np.asarray(task.goal_velocity).tolist(),
-            "friction": float(task.friction),
-        },
+        "task": {"goal_velocity": np.asarray(task.goal_velocity).tolist(), "friction": friction},
         "optimal_loss": opt,
         "zero_action_loss": zero,
         "machine": machine(),
@@ -196,13 +254,13 @@ def main() -> None:
         import torch
 
         from benchmarks.torch_reference.export import demos_to_trajectories
-        from benchmarks.torch_reference.reference import run_airl
+        from benchmarks.torch_reference.reference import env_factory, run_airl
 
         trajs = demos_to_trajectories(demos)
-        goal, kappa = np.asarray(task.goal_velocity), float(task.friction)
+        make_env = env_factory(args.env, np.asarray(task.goal_velocity), friction)
         runs = []
         for s in range(args.torch_seeds):
-            r = run_airl(cfg, goal, kappa, trajs, s, args.vec)
+            r = run_airl(cfg, make_env, trajs, s, args.vec)
             r["score"] = score(r["final_loss"])
             runs.append(r)
             print(
@@ -224,11 +282,16 @@ def main() -> None:
         print("|---|---|---|---|")
         print(
             f"| AIRL env steps/s (one run) | {j['steps_s']:,.0f} | {t_sps:,.0f} | "
-            f"{j['steps_s'] / t_sps:.0f}× |"
+            f"{ratio(j['steps_s'] / t_sps)} |"
+        )
+        print(
+            f"| AIRL env steps/s, {args.jax_seeds} seeds (JAX vmapped; torch one after another) | "
+            f"{j['seeds_vmapped_steps_s']:,.0f} | {t_sps:,.0f} | "
+            f"{ratio(j['seeds_vmapped_steps_s'] / t_sps)} |"
         )
         print(
             f"| wall s per AIRL iteration | {j['s_per_iteration']:.3f} | {t_it:.2f} | "
-            f"{t_it / j['s_per_iteration']:.0f}× faster |"
+            f"{ratio(t_it / j['s_per_iteration'])} faster |"
         )
         print(
             f"| final loss, mean ± std (seeds) | {np.mean(j_loss):.2f} ± {np.std(j_loss):.2f} "
@@ -239,6 +302,7 @@ def main() -> None:
             f"{np.mean([r['score'] for r in runs]):.3f} | |"
         )
         rec["ratio_steps_s"] = j["steps_s"] / t_sps
+        rec["ratio_seeds_vmapped_steps_s"] = j["seeds_vmapped_steps_s"] / t_sps
     if not args.no_scaling:
         rows = scaling(cfg, env, key, args.scaling_iterations, args.repeats)
         ceiling = rows[-1]["rollout_ceiling_steps_s"]
@@ -252,7 +316,7 @@ def main() -> None:
             frac = r["steps_s"] / ceiling
             line = f"| {r['tasks']} × {r['seeds']} | {r['steps_s']:,.0f} | {frac:.3f} |"
             if "torch" in rec:
-                line += f" {r['steps_s'] / t_sps:.0f}× |"
+                line += f" {ratio(r['steps_s'] / t_sps)} |"
             print(line)
         print(f"rollout ceiling (100 envs × 100 steps, same policy): {ceiling:,.0f} env steps/s")
     with open(args.out, "a") as f:

@@ -101,3 +101,45 @@ def test_tiny_comparison_end_to_end(tmp_path):
 
     rec = json.loads(out.read_text().splitlines()[-1])
     assert rec["ratio_steps_s"] > 1 and len(rec["torch"]["runs"]) == 1
+
+
+def test_compare_picks_a_task_of_a_saved_demo_set(tmp_path):
+    """compare.py's MuJoCo path reads one task, its demos and its score bounds from a demo set
+    (here a PointMass one: the reader is env-agnostic); bad sets give a DemoFileError."""
+    from benchmarks.compare import demo_set_task
+    from metairl_jax.demos import DemoFileError, optimal_demos, save_demos, task_dict
+
+    env = make("point_mass")
+    tasks = env.sample_tasks(jax.random.PRNGKey(0), 3)
+    demos = jax.vmap(lambda t, k: optimal_demos(env, t, k, 2))(
+        tasks, jax.random.split(jax.random.PRNGKey(1), 3)
+    )
+    meta = {"env": "point_mass", "n_train": 2, "tasks": task_dict(tasks)}
+    save_demos(tmp_path / "bare", demos, meta)
+    with pytest.raises(DemoFileError, match="zero_action_loss"):
+        demo_set_task(env, tmp_path / "bare", None)
+    meta.update(zero_action_loss=[10.0, 20.0, 30.0], reference_loss=[1.0, 2.0, 3.0])
+    save_demos(tmp_path / "d", demos, meta)
+    task, d, zero, expert = demo_set_task(env, tmp_path / "d", None)  # first test task: 2
+    np.testing.assert_array_equal(task.goal_velocity, tasks.goal_velocity[2])
+    np.testing.assert_array_equal(d.obs, demos.obs[2])
+    assert (zero, expert) == (30.0, 3.0)
+    assert demo_set_task(env, tmp_path / "d", 0)[2:] == (10.0, 1.0)
+    with pytest.raises(DemoFileError, match="outside"):
+        demo_set_task(env, tmp_path / "d", 3)
+
+
+def test_half_cheetah_gym_twin_reward_and_observation():
+    pytest.importorskip("mujoco")
+    from benchmarks.torch_reference.envs import HalfCheetahVelGym
+
+    env = HalfCheetahVelGym(1.2)
+    obs, _ = env.reset(seed=0)
+    assert obs.shape == (make("half_cheetah_vel").observation_size,)
+    a = np.linspace(-1.0, 1.0, 6)
+    _, r, term, trunc, info = env.step(a)
+    assert r == pytest.approx(-abs(info["x_velocity"] - 1.2) - 0.05 * float(np.sum(a * a)))
+    assert not term and not trunc
+    for _ in range(149):
+        *_, term, trunc, _ = env.step(np.zeros(6))
+    assert trunc and not term  # 150-step episodes, no early termination

@@ -22,7 +22,16 @@ from imitation.util.networks import RunningNorm
 from stable_baselines3 import PPO
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
-from benchmarks.torch_reference.envs import PointMassGym
+from benchmarks.torch_reference.envs import HalfCheetahVelGym, PointMassGym
+
+
+def env_factory(env_name: str, goal_velocity, friction: float = 1.0):
+    """A picklable-by-closure constructor of the gymnasium twin of one of our tasks."""
+    if env_name in ("point_mass", "point_mass_friction"):
+        return lambda: PointMassGym(goal_velocity, friction)
+    if env_name == "half_cheetah_vel":
+        return lambda: HalfCheetahVelGym(float(np.asarray(goal_velocity).reshape(-1)[0]))
+    raise ValueError(f"no torch reference env for {env_name!r}")
 
 
 def evaluate(policy, make_env, episodes: int, seed: int) -> float:
@@ -41,18 +50,14 @@ def evaluate(policy, make_env, episodes: int, seed: int) -> float:
     return float(np.mean(losses))
 
 
-def run_airl(
-    cfg, goal_velocity, friction: float, trajectories, seed: int, vec: str = "dummy"
-) -> dict:
+def run_airl(cfg, make_env, trajectories, seed: int, vec: str = "dummy") -> dict:
     """Trains one AIRL run for ``cfg.timesteps`` env steps; returns timings and final loss.
+
+    ``make_env``: the gymnasium env's constructor (``env_factory``).
 
     ``vec``: ``dummy`` steps the envs in this process (SB3's default, fastest for cheap envs);
     ``subproc`` one process per env (what users do on a many-core machine)."""
     torch.manual_seed(seed)
-
-    def make_env():
-        return PointMassGym(goal_velocity, friction)
-
     vec_cls = {"dummy": DummyVecEnv, "subproc": SubprocVecEnv}[vec]
     venv = vec_cls([make_env] * cfg.torch_envs)
     venv.seed(seed)
