@@ -22,13 +22,27 @@ if [ ! -f "$experts/experts.json" ]; then
     --preset gpu --seeds 1 --test-tasks "$n_test" --demos 1 --out "$experts" "$@" \
     > "$out/experts.log" 2>&1 || { echo "expert stage failed: $out/experts.log"; exit 1; }
 fi
+# An algorithm whose folder holds a run but no results.json (cut by LIMIT_S or the device
+# call's end) is resumed from its last meta-training checkpoint; a finished one is kept.
+# LIMIT_S sends SIGINT (the run keeps its checkpoints and says how to resume), then kills
+# 30 s later.
 pids=()
 for algo in airl meta_airl policy_meta_airl meta_rnn; do
-  timeout "$limit" python -m experiments.run --algo "$algo" --env "$env_name" --preset gpu \
-    --experts "$experts" --out "$out/$algo" --no-report "$@" > "$out/$algo.log" 2>&1 &
+  if [ -f "$out/$algo/results.json" ]; then
+    echo "$algo: finished earlier, kept"
+    continue
+  elif [ -f "$out/$algo/config.json" ]; then
+    echo "$algo: resuming $out/$algo"
+    timeout -s INT -k 30 "$limit" python -m experiments.run --resume "$out/$algo" --no-report \
+      >> "$out/$algo.log" 2>&1 &
+  else
+    timeout -s INT -k 30 "$limit" python -m experiments.run --algo "$algo" --env "$env_name" \
+      --preset gpu --experts "$experts" --out "$out/$algo" --no-report "$@" \
+      > "$out/$algo.log" 2>&1 &
+  fi
   pids+=($!)
 done
-for p in "${pids[@]}"; do wait "$p"; done
+for p in "${pids[@]}"; do wait "$p"; done  # (none when all were finished)
 done_parts=()
 for algo in airl meta_airl policy_meta_airl meta_rnn; do
   [ -f "$out/$algo/results.json" ] && done_parts+=("$out/$algo")

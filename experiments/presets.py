@@ -158,7 +158,9 @@ def _mjx_presets(name: str, env: str) -> ExperimentConfig:
         meta = _mjx_meta(
             128, 64, meta_iterations=4, meta_batch=10, adapt_timesteps=384_000, eval_every=10
         )
-        return ExperimentConfig(**common, train_demos=20, meta=meta, reoptimize=False)
+        # chunk 1: a checkpoint (and a progress line) after every meta-iteration, so a run cut
+        # by the end of a device call resumes where it was (benchmarks/gpu_algos.sh)
+        return ExperimentConfig(**common, train_demos=20, meta=meta, reoptimize=False, chunk=1)
     # ≈ 10,000 timesteps per batch (64 × 150 = 9,600; 50 × 200 = 10,000), divisible into 8
     # minibatches; Meta-RNN's trials are 2 episodes.
     n_envs, trials = {"half_cheetah_vel": (64, 32), "ant_vel": (50, 24)}[env]
