@@ -77,8 +77,13 @@ _PAPER_META = MetaConfig(
     meta_iterations=100,
     inner_iterations=10,
     meta_batch=1,
-    reward_step=0.5,
-    policy_step=0.5,
+    # Reptile step 0.1 for φ and θ (the paper gives none): with meta-batch 1 a step of 0.5
+    # leaves an initialisation that averages the last two or three training tasks, and 1e6
+    # test-task steps of AIRL from it did worse than AIRL from scratch. 0.1 lifted the mean
+    # k=1 score on PointMass from 0.25–0.55 to 0.74–0.90 (benchmarks/results/
+    # ablation-reptile-step/; the results in README's paper-preset section used 0.5).
+    reward_step=0.1,
+    policy_step=0.1,
     adapt_timesteps=1_000_000,
     eval_every=10,
     rnn_trials=50,
@@ -168,7 +173,9 @@ def _mjx_presets(name: str, env: str) -> ExperimentConfig:
     return ExperimentConfig(
         **common,
         train_demos=100,
-        meta=_mjx_meta(n_envs, trials, meta_iterations=100, meta_batch=1),
+        meta=_mjx_meta(
+            n_envs, trials, meta_iterations=100, meta_batch=1, reward_step=0.1, policy_step=0.1
+        ),  # meta-batch 1: the PointMass paper preset's Reptile step
     )
 
 
