@@ -80,8 +80,9 @@ _PAPER_META = MetaConfig(
     # Reptile step 0.1 for φ and θ (the paper gives none): with meta-batch 1 a step of 0.5
     # leaves an initialisation that averages the last two or three training tasks, and 1e6
     # test-task steps of AIRL from it did worse than AIRL from scratch. 0.1 lifted the mean
-    # k=1 score on PointMass from 0.25–0.55 to 0.74–0.90 (benchmarks/results/
-    # ablation-reptile-step/; the results in README's paper-preset section used 0.5).
+    # k=1 score on PointMass from 0.25–0.55 to 0.74–0.90; on Friction PolicyMetaAIRL 0.86 →
+    # 0.95, Meta-RNN 0.88 → 0.82, Meta-AIRL better in 4 of 5 seeds, one collapsed
+    # (benchmarks/results/ablation-reptile-step/; README's full paper-preset runs used 0.5).
     reward_step=0.1,
     policy_step=0.1,
     adapt_timesteps=1_000_000,
