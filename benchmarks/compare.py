@@ -221,6 +221,8 @@ def main() -> None:
             sys.exit(f"error: {e}")
         args.no_scaling = True  # the scaling table needs analytic demos (PointMass)
     else:
+        if not args.demos.isdigit() or int(args.demos) < 1:
+            sys.exit(f"error: --demos on {args.env} counts analytic demos; got {args.demos!r}")
         task = jax.tree.map(lambda x: x[0], env.sample_tasks(key, 1))
         demos = optimal_demos(env, task, jax.random.fold_in(key, 1), int(args.demos))
         zero, opt = float(env.zero_action_loss(task)), float(env.optimal_loss(task))
