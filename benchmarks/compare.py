@@ -120,7 +120,7 @@ def jax_side(cfg: MatchedConfig, env, task, demos, seeds: int, repeats: int) -> 
     one = jax.jit(train)
     t_one, _ = timed(one, keys[0], task, demos, repeats=repeats)
     many = jax.jit(jax.vmap(train, in_axes=(0, None, None)))
-    t_many, losses = timed(many, keys, task, demos, repeats=1)
+    t_many, losses = timed(many, keys, task, demos, repeats=repeats)  # median, like t_one
     return {
         "wall_s": t_one,
         "env_steps": steps,
