@@ -110,6 +110,10 @@ def validate(cfg: ExperimentConfig, algos: tuple[str, ...]) -> None:
             raise ConfigError(f"meta.{name}={v} must be in (0, 1]")
     if m.meta_airl_policy not in ("task_specific", "random"):
         raise ConfigError("meta.meta_airl_policy must be task_specific or random")
+    if not 0.0 <= m.meta_airl_frozen_fraction < 1.0:
+        raise ConfigError(
+            f"meta.meta_airl_frozen_fraction={m.meta_airl_frozen_fraction} must be in [0, 1)"
+        )
     if any(k not in cfg.shots for k in cfg.reoptimize_shots) and cfg.reoptimize:
         raise ConfigError(
             f"reoptimize_shots {cfg.reoptimize_shots} must be a subset of shots {cfg.shots}"

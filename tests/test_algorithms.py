@@ -110,3 +110,26 @@ def test_meta_batch_of_four(setup):
         jax.random.PRNGKey(0)
     )
     assert np.isfinite(np.asarray(m["loss"])).all()
+
+
+@pytest.mark.parametrize("fraction, first_block_frozen", [(0.25, True), (0.0, False)])
+def test_meta_airl_frozen_reward_phase(setup, fraction, first_block_frozen):
+    """``meta_airl_frozen_fraction`` of the adaptation iterations train the policy only."""
+    env, tr_t, tr_d, te_t, te_d = setup
+    spec = algorithms.get("meta_airl")
+    cfg = dataclasses.replace(SMALL, meta_airl_frozen_fraction=fraction)
+    adapter = algorithms.make_adapter(spec, cfg, env)
+    assert adapter.n_points == 4  # 20 iterations: 0.25 freezes exactly the first block
+    ms = algorithms.init_meta_state(spec, cfg, env, jax.random.PRNGKey(0), 4)
+    key = jax.random.PRNGKey(1)
+    block = jax.jit(adapter.block)
+    s0 = adapter.init(ms, te_t, key)
+    s1, _ = block(s0, te_t, te_d, 2, key, 0)
+    s2, _ = block(s1, te_t, te_d, 2, key, 1)
+
+    def same(a, b):
+        return all(bool(np.all(x == y)) for x, y in zip(jax.tree.leaves(a), jax.tree.leaves(b)))
+
+    assert same(s0.reward.params, s1.reward.params) == first_block_frozen
+    assert not same(s1.reward.params, s2.reward.params)  # both learn after the phase
+    assert not same(s0.policy.policy.params, s1.policy.policy.params)

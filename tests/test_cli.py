@@ -44,6 +44,10 @@ BAD = [
         "not divisible by meta.rnn_minibatches",
     ),
     (["--set", "meta.reward_step=0"], "meta.reward_step=0.0 must be in (0, 1]"),
+    (
+        ["--set", "meta.meta_airl_frozen_fraction=1"],
+        "meta_airl_frozen_fraction=1.0 must be in [0, 1)",
+    ),
     (["--set", "meta.meta_batch=50"], "exceeds the 10 training tasks"),
 ]
 

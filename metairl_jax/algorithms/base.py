@@ -70,6 +70,9 @@ class MetaConfig:
     eval_every: int = 5  # adaptation iterations between two points of the learning curve
     eval_episodes: int = 8
     meta_airl_policy: str = "task_specific"  # or "random"
+    # Meta-AIRL's test-time policy-only phase (reward frozen at the meta-reward), as a fraction
+    # of the adaptation iterations; their code's 0.25. 0 adapts both from the start.
+    meta_airl_frozen_fraction: float = 0.25
     # Meta-RNN's batches are trials: rnn_trials trials of episodes_per_trial episodes each,
     # minibatched over whole trials for back-propagation through time.
     episodes_per_trial: int = 2
@@ -100,7 +103,11 @@ def _broadcast(tree, n: int):
 
 def resolve_spec(spec: AlgorithmSpec, cfg: MetaConfig) -> AlgorithmSpec:
     if spec.name == "meta_airl":
-        return dataclasses.replace(spec, policy_transfer=cfg.meta_airl_policy)
+        return dataclasses.replace(
+            spec,
+            policy_transfer=cfg.meta_airl_policy,
+            frozen_reward_fraction=cfg.meta_airl_frozen_fraction,
+        )
     return spec
 
 
