@@ -128,7 +128,10 @@ def test_meta_airl_frozen_reward_phase(setup, fraction, first_block_frozen):
     s2, _ = block(s1, te_t, te_d, 2, key, 1)
 
     def same(a, b):
-        return all(bool(np.all(x == y)) for x, y in zip(jax.tree.leaves(a), jax.tree.leaves(b)))
+        return all(
+            bool(np.all(x == y))
+            for x, y in zip(jax.tree.leaves(a), jax.tree.leaves(b), strict=True)
+        )
 
     assert same(s0.reward.params, s1.reward.params) == first_block_frozen
     assert not same(s1.reward.params, s2.reward.params)  # both learn after the phase
