@@ -465,6 +465,11 @@ def _run_keys(cfg: ExperimentConfig, stream: int, algo: str, n_inner: int) -> ja
     return jax.vmap(lambda k: jax.random.split(k, P * n_inner))(keys).reshape(-1, 2)
 
 
+def adapt_keys(cfg: ExperimentConfig, algo: str) -> jax.Array:
+    """The key of every flattened adaptation run (seed-major, then test task, then k)."""
+    return _run_keys(cfg, 13, algo, len(cfg.shots))
+
+
 def _unflat(cfg: ExperimentConfig, n_inner: int, tree):
     return jax.tree.map(
         lambda x: x.reshape(cfg.seeds, cfg.n_test_tasks, n_inner, *x.shape[1:]), tree
@@ -487,7 +492,7 @@ def adapt_all(
     run_tasks = _take(data.test_tasks, p_i)
     run_demos = _take(data.test_demos, p_i)
     run_shots = jnp.asarray(cfg.shots)[k_i]
-    keys = _run_keys(cfg, 13, algo, len(cfg.shots))
+    keys = adapt_keys(cfg, algo)
     init = sharded(jax.vmap(adapter.init), 3, mesh)
     block = sharded(jax.vmap(adapter.block, in_axes=(0, 0, 0, 0, 0, None)), 5, mesh)
     evaluate = sharded(jax.vmap(adapter.evaluate, in_axes=(0, 0, 0, None)), 3, mesh)

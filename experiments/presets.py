@@ -271,6 +271,16 @@ def override(cfg, dotted: str, value: str):
     return dataclasses.replace(cfg, **{head: new})
 
 
+def apply_sets(cfg, items) -> ExperimentConfig:
+    """``cfg`` with every ``--set FIELD=VALUE`` of ``items`` applied, in order."""
+    for item in items:
+        if "=" not in item:
+            raise ConfigError(f"--set takes FIELD=VALUE, got {item!r}")
+        k, v = item.split("=", 1)
+        cfg = override(cfg, k.strip(), v.strip())
+    return cfg
+
+
 def to_dict(cfg) -> dict:
     return dataclasses.asdict(cfg)
 

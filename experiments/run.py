@@ -197,7 +197,7 @@ def _int_list(text: str, name: str) -> tuple[int, ...]:
 def config_from_args(args):
     """Preset + flags + ``--set`` overrides → (ExperimentConfig, algos, demo path or None)."""
     from experiments.pipeline import ALGO_CHOICES
-    from experiments.presets import ALL_ALGOS, ConfigError, override, preset
+    from experiments.presets import ALL_ALGOS, ConfigError, apply_sets, preset
 
     names_given = tuple(a.strip() for a in args.algo.split(","))
     for a in names_given:
@@ -249,12 +249,7 @@ def config_from_args(args):
     cfg = dataclasses.replace(cfg, **rep)
     if args.algo == "expert" and args.shots is None:
         cfg = dataclasses.replace(cfg, shots=(cfg.train_demos,), reoptimize_shots=())
-    for item in args.set:
-        if "=" not in item:
-            raise ConfigError(f"--set takes FIELD=VALUE, got {item!r}")
-        k, v = item.split("=", 1)
-        cfg = override(cfg, k.strip(), v.strip())
-    return cfg, algos, demo_path
+    return apply_sets(cfg, args.set), algos, demo_path
 
 
 class Scalars:
