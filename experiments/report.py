@@ -150,6 +150,32 @@ def curves_figure(res: dict, path: Path) -> None:
     plt.close(fig)
 
 
+def curve_table(res: dict, fractions=(0.0, 0.1, 0.3, 1.0)) -> str:
+    """Mean loss after a fraction of the test-task budget (the adaptation curves at a few
+    points: 0 = zero-shot), smallest and largest k: how fast each start adapts."""
+    shots = res["config"]["shots"]
+    steps = next(iter(res["curves"].values()))["steps"]
+    idx = sorted(
+        {min(range(len(steps)), key=lambda i: abs(steps[i] - f * steps[-1])) for f in fractions}
+    )
+    head = " | ".join(f"{steps[i]:,}" for i in idx)
+    lines = []
+    for k in sorted({shots[0], shots[-1]}):
+        lines += [
+            f"k = {k}, mean loss after N test-task env steps:",
+            "",
+            f"| algorithm | {head} |",
+            "|---|" + "---|" * len(idx),
+        ]
+        for algo in res["algos"]:
+            c = res["curves"][algo]["loss"][str(k)]
+            lines.append(
+                f"| {LABELS.get(algo, algo)} | " + " | ".join(f"{c[i]:.2f}" for i in idx) + " |"
+            )
+        lines.append("")
+    return "\n".join(lines)
+
+
 def report_md(res: dict, timing: dict | None) -> str:
     env = ENV_LABELS.get(res["env"], res["env"])
     cfg = res["config"]
@@ -191,6 +217,9 @@ def report_md(res: dict, timing: dict | None) -> str:
         table1(res),
         "![Adaptation curves](curves.png)",
         "",
+        "## Adaptation speed",
+        "",
+        curve_table(res),
     ]
     if "meta_rnn" in res["algos"]:
         s = res["summary"]["meta_rnn"]

@@ -356,3 +356,27 @@ def test_experts_reused_give_identical_results(tmp_path, capsys, tiny_cli_args):
         ["--algo", "airl", "--experts", str(tmp_path), "--out", str(tmp_path / "x")], capsys
     )
     assert code == 2 and "no experts.json and experts/ there" in err, err
+
+
+def test_report_curve_table_reads_the_curves():
+    """The report's adaptation-speed table: the curves' values at 0, ~10 %, ~30 % and 100 % of
+    the budget, for the smallest and largest k."""
+    from experiments.report import curve_table
+
+    steps = [0, 100, 200, 300, 400, 500, 600, 700, 800, 900, 1000]
+    res = {
+        "config": {"shots": [1, 4, 16]},
+        "algos": ["airl", "meta_rnn"],
+        "curves": {
+            a: {
+                "steps": steps,
+                "loss": {str(k): [k + o + i for i in range(11)] for k in (1, 4, 16)},
+            }
+            for a, o in (("airl", 0.0), ("meta_rnn", 0.5))
+        },
+    }
+    text = curve_table(res)
+    assert "| algorithm | 0 | 100 | 300 | 1,000 |" in text
+    assert "| AIRL (single task) | 1.00 | 2.00 | 4.00 | 11.00 |" in text
+    assert "| Meta-RNN | 16.50 | 17.50 | 19.50 | 26.50 |" in text  # k = 16 block
+    assert "k = 4" not in text
