@@ -23,8 +23,6 @@ from pathlib import Path
 
 from experiments.presets import ConfigError
 
-COLUMNS = ("block", "env_steps", "loss", "mean_action", "f_policy", "f_demos", "log_std")
-
 
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
@@ -121,6 +119,9 @@ def trace(args) -> list[dict]:
             "log_std": log_std[0] if log_std else jnp.zeros(()),
         }
 
+    def vec(v):
+        return "[" + ", ".join(f"{x:+.2f}" for x in np.ravel(v)) + "]"
+
     block = jax.jit(adapter.block)
     state = jax.jit(adapter.init)(m, task, key)
     rows = []
@@ -136,7 +137,6 @@ def trace(args) -> list[dict]:
             }
         )
         r = rows[-1]
-        vec = lambda v: "[" + ", ".join(f"{x:+.2f}" for x in np.ravel(v)) + "]"  # noqa: E731
         print(
             f"block {j:3d}  steps {r['env_steps']:>9,}  loss {r['loss']:9.2f}  "
             f"action {vec(r['mean_action'])}  f policy {r['f_policy']:8.2f}  "

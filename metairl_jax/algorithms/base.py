@@ -49,7 +49,7 @@ class AlgorithmSpec:
     transfer_reward: bool = True
     transfer_policy: bool = True  # start test-time adaptation from the meta-learned policy
     continuous_policy: bool = False  # β := 1 (Meta-RNN: θ trained continuously across tasks)
-    frozen_reward_fraction: float = 0.0  # Meta-AIRL fine-tuning: policy-only phase first
+    frozen_reward_fraction: float = 0.0  # policy-only phase first (Meta-AIRL: from MetaConfig)
 
     @property
     def meta_trains(self) -> bool:

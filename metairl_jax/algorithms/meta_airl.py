@@ -14,7 +14,7 @@ SPEC = AlgorithmSpec(
     policy_transfer="task_specific",
     transfer_reward=True,
     transfer_policy=False,
-    frozen_reward_fraction=0.25,  # replaced by MetaConfig.meta_airl_frozen_fraction
+    # frozen_reward_fraction comes from MetaConfig.meta_airl_frozen_fraction (resolve_spec)
 )
 
 __all__ = ["SPEC", "make_adapt", "meta_train"]
