@@ -226,9 +226,9 @@ def _coerce(value: str, annotation: Any, current: Any) -> Any:
     except (ValueError, SyntaxError):
         parsed = value  # bare strings
     if isinstance(current, bool):
-        if not isinstance(parsed, bool):
-            raise ConfigError(f"expected True or False, got {value!r}")
-        return parsed
+        if value.lower() in ("true", "false"):
+            return value.lower() == "true"
+        raise ConfigError(f"expected true or false, got {value!r}")
     if isinstance(current, int) and not isinstance(current, bool):
         if not isinstance(parsed, int) or isinstance(parsed, bool):
             raise ConfigError(f"expected an integer, got {value!r}")

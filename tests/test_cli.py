@@ -40,6 +40,7 @@ BAD = [
     (["--set", "meta.bogus=1"], "unknown config field 'bogus'"),
     (["--set", "seeds=many"], "expected an integer"),
     (["--set", "nokey"], "--set takes FIELD=VALUE"),
+    (["--set", "reoptimize=1"], "--set reoptimize=1: expected true or false"),
     (
         ["--algo", "meta_rnn", "--set", "meta.rnn_trials=5", "--set", "meta.rnn_minibatches=2"],
         "not divisible by meta.rnn_minibatches",
@@ -380,3 +381,11 @@ def test_report_curve_table_reads_the_curves():
     assert "| AIRL (single task) | 1.00 | 2.00 | 4.00 | 11.00 |" in text
     assert "| Meta-RNN | 16.50 | 17.50 | 19.50 | 26.50 |" in text  # k = 16 block
     assert "k = 4" not in text
+
+
+def test_set_parses_booleans_in_any_case():
+    from experiments.presets import apply_sets, preset
+
+    cfg = preset("quick", "point_mass")
+    for value, want in (("false", False), ("False", False), ("TRUE", True), ("true", True)):
+        assert apply_sets(cfg, [f"reoptimize={value}"]).reoptimize is want

@@ -71,22 +71,35 @@ def test_sigkill_mid_checkpoint_then_resume_matches_uninterrupted(tmp_path, tiny
     """Kill -9 while orbax writes checkpoint 2; checkpoint 1 survives, a corrupt or foreign
     checkpoint is refused in one line without touching the run folder, and ``--resume``
     finishes with results identical to an uninterrupted run."""
-    args = ["--algo", "policy_meta_airl", *tiny_cli_args, "--set", "meta.meta_iterations=4"]
+    args = [
+        "--algo",
+        "policy_meta_airl",
+        *tiny_cli_args,
+        "--set",
+        "meta.meta_iterations=4",
+        "--set",
+        "reoptimize=false",  # not what is tested here
+    ]
     env = {**os.environ, "METAIRL_NO_BAR": "1", "PYTHONUNBUFFERED": "1"}
     full, cut = tmp_path / "full", tmp_path / "cut"
-    _cli([*args, "--out", str(full)], env)
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "experiments.run", *args, "--out", str(cut)],
-        cwd=ROOT,
-        env=env,
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
-    )
+
+    def start(out):
+        return subprocess.Popen(
+            [sys.executable, "-m", "experiments.run", *args, "--out", str(out)],
+            cwd=ROOT,
+            env=env,
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
+
+    # The uninterrupted run goes on beside the one that is killed (CI has 2 cores).
+    uninterrupted, proc = start(full), start(cut)
     ckpt = cut / "checkpoints" / "policy_meta_airl"
     saving = ckpt / "2.orbax-checkpoint-tmp"  # orbax's in-progress folder for step 2
     deadline = time.time() + 300
     while time.time() < deadline and not saving.exists() and proc.poll() is None:
-        pass  # busy-wait: a save lasts ~50 ms
+        time.sleep(0.002)  # a save lasts ~50 ms
     proc.send_signal(signal.SIGKILL)
     proc.wait()
     assert saving.exists() and not (ckpt / "2").exists(), "not killed during the save"
@@ -116,6 +129,8 @@ def test_sigkill_mid_checkpoint_then_resume_matches_uninterrupted(tmp_path, tiny
         assert "Traceback" not in r.stderr
         assert _digest(bad) == before
 
+    _, err = uninterrupted.communicate(timeout=600)
+    assert uninterrupted.returncode == 0, err
     _cli(["--resume", str(cut)], env)
     assert "resumed meta-training after chunk 1/4" in (cut / "run.log").read_text()
     assert _results(cut) == _results(full)
