@@ -84,14 +84,14 @@ def test_sigkill_mid_checkpoint_then_resume_matches_uninterrupted(tmp_path, tiny
     full, cut = tmp_path / "full", tmp_path / "cut"
 
     def start(out):
-        return subprocess.Popen(
-            [sys.executable, "-m", "experiments.run", *args, "--out", str(out)],
-            cwd=ROOT,
-            env=env,
-            stdout=subprocess.DEVNULL,
-            stderr=subprocess.PIPE,
-            text=True,
-        )
+        with open(tmp_path / f"{out.name}.stderr", "w") as err:  # a file: no pipe to fill
+            return subprocess.Popen(
+                [sys.executable, "-m", "experiments.run", *args, "--out", str(out)],
+                cwd=ROOT,
+                env=env,
+                stdout=subprocess.DEVNULL,
+                stderr=err,
+            )
 
     # The uninterrupted run goes on beside the one that is killed (CI has 2 cores).
     uninterrupted, proc = start(full), start(cut)
@@ -129,8 +129,7 @@ def test_sigkill_mid_checkpoint_then_resume_matches_uninterrupted(tmp_path, tiny
         assert "Traceback" not in r.stderr
         assert _digest(bad) == before
 
-    _, err = uninterrupted.communicate(timeout=600)
-    assert uninterrupted.returncode == 0, err
+    assert uninterrupted.wait(timeout=600) == 0, (tmp_path / "full.stderr").read_text()
     _cli(["--resume", str(cut)], env)
     assert "resumed meta-training after chunk 1/4" in (cut / "run.log").read_text()
     assert _results(cut) == _results(full)
