@@ -160,7 +160,7 @@ def curve_table(res: dict, fractions=(0.0, 0.1, 0.3, 1.0)) -> str:
     )
     head = " | ".join(f"{steps[i]:,}" for i in idx)
     lines = []
-    for k in sorted({shots[0], shots[-1]}):
+    for k in sorted({min(shots), max(shots)}):  # --shots keeps the order it was given
         lines += [
             f"k = {k}, mean loss after N test-task env steps:",
             "",
