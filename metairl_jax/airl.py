@@ -37,6 +37,10 @@ class AIRLConfig:
     disc_updates: int = 10
     disc_batch: int = 256
     disc_lr: float = 3e-3
+    # > 0: the discriminator's learning rate decays linearly to 0 over this many AIRL iterations
+    # (counted in discriminator updates: Meta-AIRL's frozen phase does not advance it); the
+    # reward then stops moving and the generator optimises a fixed f. 0: constant.
+    disc_anneal_iterations: int = 0
     reward_hidden: tuple[int, ...] = (32, 32)
     use_state: bool = True
     use_action: bool = True
@@ -77,7 +81,10 @@ def init_reward(cfg: AIRLConfig, env, key: jax.Array) -> RewardVars:
 
 
 def disc_optimizer(cfg: AIRLConfig) -> optax.GradientTransformation:
-    return optax.adam(cfg.disc_lr)
+    lr = cfg.disc_lr
+    if cfg.disc_anneal_iterations > 0:
+        lr = optax.linear_schedule(cfg.disc_lr, 0.0, cfg.disc_anneal_iterations * cfg.disc_updates)
+    return optax.adam(lr)
 
 
 def init_airl_state(cfg: AIRLConfig, pvars: PolicyVars, rvars: RewardVars) -> AIRLState:
