@@ -114,17 +114,15 @@ def test_disc_anneal_stops_the_reward(point_mass, pm_tasks):
     s0 = init_airl_state(
         cfg, pol.init(jax.random.PRNGKey(1)), init_reward(cfg, point_mass, jax.random.PRNGKey(2))
     )
-    s1, _ = airl_iteration(cfg, pol, point_mass, s0, task, demos, 2, jax.random.PRNGKey(3))
-    s2, _ = airl_iteration(cfg, pol, point_mass, s1, task, demos, 2, jax.random.PRNGKey(4))
+    step = jax.jit(lambda s, k: airl_iteration(cfg, pol, point_mass, s, task, demos, 2, k)[0])
+    s1 = step(s0, jax.random.PRNGKey(3))
+    s2 = step(s1, jax.random.PRNGKey(4))
     moved = jax.tree.map(lambda a, b: bool(jnp.any(a != b)), s1.reward.params, s0.reward.params)
     assert all(jax.tree.leaves(moved))
     still = jax.tree.map(lambda a, b: bool(jnp.all(a == b)), s2.reward.params, s1.reward.params)
+    # (a constant rate moves it again: test_frozen_reward_is_not_updated)
     assert all(jax.tree.leaves(still))
-    # the constant rate keeps moving it
-    c1, _ = airl_iteration(TINY, pol, point_mass, s0, task, demos, 2, jax.random.PRNGKey(3))
-    c2, _ = airl_iteration(TINY, pol, point_mass, c1, task, demos, 2, jax.random.PRNGKey(4))
-    diff = jax.tree.map(lambda a, b: bool(jnp.any(a != b)), c2.reward.params, c1.reward.params)
-    assert any(jax.tree.leaves(diff))
+    assert int(s2.reward_opt[-1].count) == 2 * cfg.disc_updates
 
 
 def test_only_first_k_demos_are_used(point_mass, pm_tasks):
