@@ -120,7 +120,7 @@ def test_disc_anneal_stops_the_reward(point_mass, pm_tasks):
     moved = jax.tree.map(lambda a, b: bool(jnp.any(a != b)), s1.reward.params, s0.reward.params)
     assert all(jax.tree.leaves(moved))
     still = jax.tree.map(lambda a, b: bool(jnp.all(a == b)), s2.reward.params, s1.reward.params)
-    # (a constant rate moves it again: test_frozen_reward_is_not_updated)
+    # (with the constant rate an iteration moves it: test_frozen_reward_is_not_updated)
     assert all(jax.tree.leaves(still))
     assert int(s2.reward_opt[-1].count) == 2 * cfg.disc_updates
 
