@@ -40,46 +40,62 @@ def stacked_optimal_demos(env, tasks, key, n_demos):
     return jax.vmap(lambda t, k: optimal_demos(env, t, k, n_demos))(tasks, jax.random.split(key, n))
 
 
+# Flags that make a CLI run take seconds.
+TINY_CLI_ARGS = (
+    "--seeds",
+    "2",
+    "--tasks",
+    "3",
+    "--test-tasks",
+    "2",
+    "--shots",
+    "1,2",
+    "--set",
+    "expert.iterations=10",
+    "--set",
+    "meta.meta_iterations=2",
+    "--set",
+    "meta.inner_iterations=2",
+    "--set",
+    "meta.adapt_timesteps=4000",
+    "--set",
+    "meta.eval_every=1",
+    "--set",
+    "reopt.iterations=2",
+    "--set",
+    "chunk=1",
+    "--set",
+    "meta.airl.ppo.n_envs=4",
+    "--set",
+    "meta.airl.ppo.num_minibatches=2",
+    "--set",
+    "expert.ppo.n_envs=4",
+    "--set",
+    "reopt.ppo.n_envs=4",
+    "--set",
+    "meta.rnn_trials=2",
+    "--set",
+    "meta.eval_episodes=2",
+    "--no-report",
+)
+
+
 @pytest.fixture
 def tiny_cli_args():
     """Flags that make a CLI run take seconds."""
-    return [
-        "--seeds",
-        "2",
-        "--tasks",
-        "3",
-        "--test-tasks",
-        "2",
-        "--shots",
-        "1,2",
-        "--set",
-        "expert.iterations=10",
-        "--set",
-        "meta.meta_iterations=2",
-        "--set",
-        "meta.inner_iterations=2",
-        "--set",
-        "meta.adapt_timesteps=4000",
-        "--set",
-        "meta.eval_every=1",
-        "--set",
-        "reopt.iterations=2",
-        "--set",
-        "chunk=1",
-        "--set",
-        "meta.airl.ppo.n_envs=4",
-        "--set",
-        "meta.airl.ppo.num_minibatches=2",
-        "--set",
-        "expert.ppo.n_envs=4",
-        "--set",
-        "reopt.ppo.n_envs=4",
-        "--set",
-        "meta.rnn_trials=2",
-        "--set",
-        "meta.eval_episodes=2",
-        "--no-report",
-    ]
+    return list(TINY_CLI_ARGS)
+
+
+@pytest.fixture(scope="session")
+def tiny_pma_run(tmp_path_factory):
+    """One tiny PolicyMetaAIRL CLI run (with --tensorboard), shared read-only by the tests that
+    inspect a finished run folder; copy it before changing anything in it."""
+    from experiments.run import main
+
+    out = tmp_path_factory.mktemp("tiny") / "policy_meta_airl"
+    args = ["--algo", "policy_meta_airl", "--out", str(out), *TINY_CLI_ARGS, "--tensorboard"]
+    assert main(args) == 0
+    return out
 
 
 def jnp_close(a, b, tol=1e-5):

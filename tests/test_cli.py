@@ -187,12 +187,15 @@ def _tensorboard_scalars(folder) -> dict:
 
 
 @pytest.mark.parametrize("algo", ["policy_meta_airl", "meta_rnn"])
-def test_tiny_pipeline_run(tmp_path, capsys, tiny_cli_args, algo):
-    out = tmp_path / algo
-    code, err = _run_cli(
-        ["--algo", algo, "--out", str(out), *tiny_cli_args, "--tensorboard"], capsys
-    )
-    assert code == 0, err
+def test_tiny_pipeline_run(tmp_path, capsys, tiny_cli_args, algo, request):
+    if algo == "policy_meta_airl":  # shared with test_reproducibility (one run fewer in CI)
+        out = request.getfixturevalue("tiny_pma_run")
+    else:
+        out = tmp_path / algo
+        code, err = _run_cli(
+            ["--algo", algo, "--out", str(out), *tiny_cli_args, "--tensorboard"], capsys
+        )
+        assert code == 0, err
     res = json.loads((out / "results.json").read_text())
     scalars = _tensorboard_scalars(out / "tensorboard")
     assert {f"{algo}/meta_train/loss", f"{algo}/adapt/loss", "experts/loss"} <= set(scalars)

@@ -22,11 +22,11 @@ def _results(path: Path) -> dict:
     return json.loads((path / "results.json").read_text())
 
 
-def test_same_seed_identical_results(tmp_path, tiny_cli_args, capsys):
-    for name in ("a", "b"):
-        assert (
-            main(["--algo", "policy_meta_airl", "--out", str(tmp_path / name), *tiny_cli_args]) == 0
-        )
+def test_same_seed_identical_results(tmp_path, tiny_cli_args, tiny_pma_run, capsys):
+    """A second run with the same seed and config (without --tensorboard, which must not change
+    anything) gives the shared tiny run's results.json exactly."""
+    shutil.copytree(tiny_pma_run, tmp_path / "a", ignore=shutil.ignore_patterns("tensorboard"))
+    assert main(["--algo", "policy_meta_airl", "--out", str(tmp_path / "b"), *tiny_cli_args]) == 0
     capsys.readouterr()
     assert _results(tmp_path / "a") == _results(tmp_path / "b")
     # experiments.report rebuilds byte-identical tables from results.json alone ...
