@@ -136,3 +136,36 @@ def test_meta_airl_frozen_reward_phase(setup, fraction, first_block_frozen):
     assert same(s0.reward.params, s1.reward.params) == first_block_frozen
     assert not same(s1.reward.params, s2.reward.params)  # both learn after the phase
     assert not same(s0.policy.policy.params, s1.policy.policy.params)
+
+
+def test_adapt_disc_anneal_spans_the_learning_iterations(setup):
+    """``adapt_disc_anneal`` decays the test-time discriminator rate to 0 over the iterations
+    in which the reward learns: for Meta-AIRL the 3 of 4 after the frozen one, the same as
+    ``airl.disc_anneal_iterations=3`` and not 4; meta-training keeps the constant rate."""
+    env, _, _, te_t, te_d = setup
+    spec = algorithms.get("meta_airl")
+    cfg = dataclasses.replace(SMALL, adapt_timesteps=3200, eval_every=1)
+    ms = algorithms.init_meta_state(spec, cfg, env, jax.random.PRNGKey(0), 4)
+    key = jax.random.PRNGKey(1)
+
+    def final_reward(c):
+        adapter = algorithms.make_adapter(spec, c, env)
+        assert adapter.n_points == 4
+        block = jax.jit(adapter.block)
+        s = adapter.init(ms, te_t, key)
+        for j in range(adapter.n_points):
+            s, _ = block(s, te_t, te_d, 2, key, j)
+        return jax.tree.leaves(s.reward.params)
+
+    def with_anneal(n):
+        return dataclasses.replace(
+            cfg, airl=dataclasses.replace(cfg.airl, disc_anneal_iterations=n)
+        )
+
+    annealed = final_reward(dataclasses.replace(cfg, adapt_disc_anneal=True))
+    for n, equal in ((3, True), (4, False)):
+        other = final_reward(with_anneal(n))
+        assert all(np.array_equal(a, b) for a, b in zip(annealed, other, strict=True)) == equal
+    # Meta-training's chunk builds its AIRL config without the test-time override.
+    chunk_cfg = algorithms.airl_config_for(spec, dataclasses.replace(cfg, adapt_disc_anneal=True))
+    assert chunk_cfg.disc_anneal_iterations == 0

@@ -73,6 +73,10 @@ class MetaConfig:
     # Meta-AIRL's test-time policy-only phase (reward frozen at the meta-reward), as a fraction
     # of the adaptation iterations; their code's 0.25. 0 adapts both from the start.
     meta_airl_frozen_fraction: float = 0.25
+    # Test time only: decay the discriminator's rate linearly to 0 over the adaptation
+    # iterations in which the reward learns (after Meta-AIRL's frozen phase); meta-training
+    # keeps airl.disc_anneal_iterations. Overrides that field for the adaptation.
+    adapt_disc_anneal: bool = False
     # Meta-RNN's batches are trials: rnn_trials trials of episodes_per_trial episodes each,
     # minibatched over whole trials for back-propagation through time.
     episodes_per_trial: int = 2
@@ -222,6 +226,8 @@ def make_adapter(spec: AlgorithmSpec, cfg: MetaConfig, env) -> Adapter:
             f"({cfg.eval_every} iterations × {per_iter} steps)"
         )
     frozen = int(round(spec.frozen_reward_fraction * n_iter))
+    if cfg.adapt_disc_anneal:
+        acfg = dataclasses.replace(acfg, disc_anneal_iterations=n_iter - frozen)
 
     def evaluate(state: AIRLState, task, key, j):
         k = jax.random.fold_in(jax.random.fold_in(key, 1), j)
