@@ -109,7 +109,7 @@ def _write_csv_and_report(out: Path, rows: list, algos_t: dict, report: bool) ->
 
 def merge(out: Path, report: bool = True) -> dict:
     """Merges ``OUT/host-*/results.json`` into ``OUT/results.json`` (+ csv, timing, report)."""
-    from experiments.presets import from_dict
+    from experiments.presets import from_dict, to_dict
     from experiments.run import summarize
     from metairl_jax.fileio import atomic_write_json
 
@@ -123,6 +123,7 @@ def merge(out: Path, report: bool = True) -> dict:
     first = res[0]
     cfg_d = {**first["config"], "seeds": sum(seeds), "first_seed": res[0]["config"]["first_seed"]}
     cfg = from_dict(cfg_d)
+    cfg_d = to_dict(cfg)  # fields newer than the run folders take their defaults
     rows = sorted(
         (row for r in res for row in r["rows"]),
         key=lambda row: (
@@ -178,7 +179,7 @@ def merge_algos(out: Path, parts: list[Path], report: bool = True) -> dict:
     one process per algorithm on one GPU, each with ``--experts`` from one expert run) into
     ``OUT/results.json`` (+ csv, timing, report). Rows keep their seeds; the config, demos'
     reference losses and shots must be identical, the algorithms disjoint."""
-    from experiments.presets import ALL_ALGOS, from_dict
+    from experiments.presets import ALL_ALGOS, from_dict, to_dict
     from experiments.run import summarize
     from metairl_jax.fileio import atomic_write_json
 
@@ -190,6 +191,8 @@ def merge_algos(out: Path, parts: list[Path], report: bool = True) -> dict:
             raise ConfigError(f"{path} not found (that run has not finished an algorithm)")
         res.append(json.loads(path.read_text()))
         timings.append(json.loads((Path(p) / "timing.json").read_text()))
+    for r in res:  # a folder from before a config field existed has that field's default
+        r["config"] = to_dict(from_dict(r["config"]))
     first = res[0]
     for p, r in zip(parts, res, strict=True):
         for key in ("config", "experts"):

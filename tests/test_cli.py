@@ -337,6 +337,21 @@ def test_experts_reused_give_identical_results(tmp_path, capsys, tiny_cli_args):
     capsys.readouterr()
     assert hosts.main([str(tmp_path / "m2"), "--algos", str(first), str(second)]) == 2
     assert "share algorithms" in capsys.readouterr().err
+    # A folder from before a config field existed merges as if it had the field's default.
+    import shutil
+
+    old = tmp_path / "old"
+    shutil.copytree(first, old, ignore=shutil.ignore_patterns("experts", "checkpoints"))
+    old_res = json.loads((old / "results.json").read_text())
+    del old_res["config"]["meta"]["adapt_disc_anneal"]
+    (old / "results.json").write_text(json.dumps(old_res))
+    assert hosts.main([str(tmp_path / "m3"), "--algos", str(old), str(third)]) == 0
+    m3 = json.loads((tmp_path / "m3" / "results.json").read_text())
+    assert m3["config"]["meta"]["adapt_disc_anneal"] is False and m3["rows"] == merged["rows"]
+    old_res["config"]["meta"]["adapt_disc_anneal"] = True  # a real difference still refuses
+    (old / "results.json").write_text(json.dumps(old_res))
+    assert hosts.main([str(tmp_path / "m4"), "--algos", str(old), str(third)]) == 2
+    assert "config differs" in capsys.readouterr().err
 
     # Mismatches and damage: one line naming the problem, nothing written.
     bad = [
