@@ -1,6 +1,7 @@
 """CLI behaviour: bad input → one clear line and exit 2; tiny runs write their outputs."""
 
 import json
+import shutil
 import subprocess
 import sys
 
@@ -338,8 +339,6 @@ def test_experts_reused_give_identical_results(tmp_path, capsys, tiny_cli_args):
     assert hosts.main([str(tmp_path / "m2"), "--algos", str(first), str(second)]) == 2
     assert "share algorithms" in capsys.readouterr().err
     # A folder from before a config field existed merges as if it had the field's default.
-    import shutil
-
     old = tmp_path / "old"
     shutil.copytree(first, old, ignore=shutil.ignore_patterns("experts", "checkpoints"))
     old_res = json.loads((old / "results.json").read_text())
