@@ -240,6 +240,16 @@ def reference_losses(env, tasks, expert_loss: np.ndarray) -> tuple[np.ndarray, n
     return zero, ref
 
 
+def expert_quality(env, expert_loss, zero, ref) -> str:
+    """One log phrase on how good the experts are. With an analytic optimum (PointMass) that
+    is the normalised score; without one the experts are the reference (score 1 by
+    definition), so the phrase gives their loss as a fraction of the zero-action loss."""
+    if hasattr(env, "optimal_loss"):
+        return f"normalised score min {normalized_score(expert_loss, zero, ref).min():.3f}"
+    frac = np.asarray(expert_loss) / np.asarray(zero)
+    return f"loss / zero-action loss median {np.median(frac):.3f}, max {frac.max():.3f}"
+
+
 EXPERTS_VERSION = 1
 
 
@@ -368,10 +378,8 @@ def make_data(
         "zero_action_loss": zero.tolist(),
     }
     save_demos(out / "demos", demos, meta)
-    log(
-        f"experts: normalised score min {normalized_score(expert_loss, zero, ref).min():.3f}, "
-        f"demos saved to {out / 'demos.npz'}"
-    )
+    quality = expert_quality(env, expert_loss, zero, ref)
+    log(f"experts: {quality}, demos saved to {out / 'demos.npz'}")
     return split_data(cfg, tasks, demos, meta)
 
 

@@ -679,8 +679,8 @@ def run_expert_only(cfg, env, out: Path, log: Log, mesh=None) -> None:
     )
     log(
         f"experts: {cfg.seeds} seeds × {cfg.n_tasks} tasks in {wall:.1f}s "
-        f"({steps / wall:,.0f} env steps/s); normalised score min {score.min():.3f} "
-        f"mean {score.mean():.3f}; demos in {out / 'demos.npz'}"
+        f"({steps / wall:,.0f} env steps/s); {pipeline.expert_quality(env, final, zero, ref)}; "
+        f"demos in {out / 'demos.npz'}"
     )
 
 

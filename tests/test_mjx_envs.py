@@ -121,3 +121,17 @@ def test_diverged_physics_terminates_and_stays_finite(env, jitted):
     assert bool(s2.terminated)
     assert bool(jnp.isfinite(s2.obs).all()) and bool(jnp.isfinite(s2.reward))
     assert not bool(step(s, jnp.zeros(env.action_size), task).terminated)
+
+
+def test_expert_quality_without_an_optimum_is_the_zero_action_fraction():
+    """MJX envs have no analytic optimum, so the experts are their own reference (score 1 by
+    definition; a near-zero-action expert made it 0/0): the log gives loss / zero-action."""
+    from experiments.pipeline import expert_quality
+
+    loss, zero = np.array([[3.0, 20.0, 9.6]]), np.array([30.0, 200.0, 9.6])
+    phrase = expert_quality(make("half_cheetah_vel"), loss, zero, loss[0])
+    assert phrase == "loss / zero-action loss median 0.100, max 1.000"
+    pm = make("point_mass")
+    assert expert_quality(pm, np.array([2.0]), np.array([10.0]), np.array([0.0])).startswith(
+        "normalised score min 0.800"
+    )
