@@ -7,7 +7,8 @@
 #   bash benchmarks/gpu_compare.sh DEADLINE_S [hc] [pm]   # needs .whl and .whl_bench carried
 #
 # HalfCheetahVel takes ≈ 480 s on an H100 (experts 230, JAX side with its two MJX compiles
-# ≈ 190, torch 10 rounds ≈ 50); PointMass ≈ 190 s (two torch seeds of 70 s).
+# ≈ 190, torch 10 rounds ≈ 50); PointMass ≈ 190 s (two torch seeds of 70 s). REPEATS=1 (timed
+# runs per JAX measurement after the compile; default 3) saves ≈ 35 s.
 set -u
 deadline=$1
 shift
@@ -40,14 +41,14 @@ if [[ $parts == *hc* ]]; then
   echo "[$(elapsed)s] HalfCheetahVel comparison"
   timeout -s INT -k 10 $((deadline - 10 - $(elapsed))) python benchmarks/compare.py \
     --env half_cheetah_vel --demos "$exp/demos" --vec subproc --torch-seeds 1 \
-    --timesteps 100000 --no-scaling --out "$OUT/compare_hc.jsonl" 2>&1 \
+    --timesteps 100000 --no-scaling --repeats "${REPEATS:-3}" --out "$OUT/compare_hc.jsonl" 2>&1 \
     | clean | tee "$OUT/compare_hc.log"
   cp "$exp/results.json" "$OUT/experts_hc_results.json" 2> /dev/null
 fi
 if [[ $parts == *pm* ]] && [ $((deadline - $(elapsed))) -gt 190 ]; then
   echo "[$(elapsed)s] PointMass comparison"
   timeout -s INT -k 10 $((deadline - 10 - $(elapsed))) python benchmarks/compare.py \
-    --env point_mass --vec subproc --torch-seeds 2 --no-scaling \
+    --env point_mass --vec subproc --torch-seeds 2 --no-scaling --repeats "${REPEATS:-3}" \
     --out "$OUT/compare_pm.jsonl" 2>&1 | clean | tee "$OUT/compare_pm.log"
 fi
 # the experts (not their demos, rolled out again from them) for later calls' --experts
