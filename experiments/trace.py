@@ -34,6 +34,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--task", type=int, default=0, help="test-task index")
     p.add_argument("--k", type=int, default=1, help="number of demos (one of the run's shots)")
     p.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE")
+    p.add_argument(
+        "--fresh-reward-stats",
+        action="store_true",
+        help="start the transferred reward's observation normaliser from scratch (count 0) "
+        "instead of the meta-training statistics (an ablation of what transfers)",
+    )
     p.add_argument("--out", help="write the trace as JSON here")
     return p
 
@@ -75,6 +81,7 @@ def trace(args) -> list[dict]:
     from metairl_jax.airl import make_airl_policy, shaped_reward
     from metairl_jax.checkpoint import Checkpointer
     from metairl_jax.rollout import rollout
+    from metairl_jax.types import RunningStats
 
     run, cfg, env, data = _load(args)
     trainer = pipeline.MetaTrainer(args.algo, cfg, env, data)
@@ -97,6 +104,9 @@ def trace(args) -> list[dict]:
     all_demos = jax.tree.map(lambda x: x[args.task], data.test_demos)  # as adapt_all passes
     demos = jax.tree.map(lambda x: x[: args.k], all_demos)
     m = jax.tree.map(lambda x: x[args.seed], ms)
+    if args.fresh_reward_stats:
+        fresh = RunningStats.create(env.observation_size)
+        m = m.replace(reward=m.reward.replace(obs_stats=fresh))
 
     @jax.jit
     def probe(state, j):
