@@ -8,7 +8,8 @@
 #
 # HalfCheetahVel takes ≈ 480 s on an H100 (experts 230, JAX side with its two MJX compiles
 # ≈ 190, torch 10 rounds ≈ 50); PointMass ≈ 190 s (two torch seeds of 70 s). REPEATS=1 (timed
-# runs per JAX measurement after the compile; default 3) saves ≈ 35 s.
+# runs per JAX measurement after the compile; default 3) saves ≈ 35 s; EXPERT_ITERS (default
+# 120, run6's) sets the experts' PPO iterations.
 set -u
 deadline=$1
 shift
@@ -33,7 +34,7 @@ if [[ $parts == *hc* ]] && [ ! -f "$exp/demos.npz" ]; then
   echo "[$(elapsed)s] HalfCheetahVel experts -> $exp"
   XLA_PYTHON_CLIENT_MEM_FRACTION=0.9 python -m experiments.run --algo expert \
     --env half_cheetah_vel --preset gpu --seeds 1 --test-tasks 3 --demos 4 --out "$exp" \
-    --set expert.iterations=120 > "$OUT/experts_hc.log" 2>&1
+    --set expert.iterations="${EXPERT_ITERS:-120}" > "$OUT/experts_hc.log" 2>&1
   grep -E "experts:" "$OUT/experts_hc.log"
 fi
 clean() { tr '\r' '\n' | grep --line-buffered -v -E "round: |settotalmass|warp"; }
