@@ -23,6 +23,10 @@ from pathlib import Path
 
 from experiments.presets import ConfigError
 
+# what ``--fresh`` can reset: the reward's observation normaliser (count 0), the whole reward
+# (parameters and normaliser), the policy's value head, the policy's log std (to its init)
+FRESH_PARTS = ("reward_stats", "reward", "value", "log_std")
+
 
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
@@ -35,10 +39,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--k", type=int, default=1, help="number of demos (one of the run's shots)")
     p.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE")
     p.add_argument(
-        "--fresh-reward-stats",
-        action="store_true",
-        help="start the transferred reward's observation normaliser from scratch (count 0) "
-        "instead of the meta-training statistics (an ablation of what transfers)",
+        "--fresh",
+        default="",
+        metavar="PARTS",
+        help="comma-separated parts of the transferred state to start from scratch instead "
+        f"(an ablation of what transfers): {', '.join(FRESH_PARTS)}",
     )
     p.add_argument("--out", help="write the trace as JSON here")
     return p
@@ -71,6 +76,32 @@ def _load(args):
     return run, cfg, env, data
 
 
+def _fresh(m, parts: str, acfg, policy, env, key):
+    """``m`` with the ``--fresh`` parts replaced by freshly initialised ones."""
+    import jax
+
+    from metairl_jax.airl import init_reward
+    from metairl_jax.types import RunningStats
+
+    names = [p for p in parts.split(",") if p]
+    bad = [p for p in names if p not in FRESH_PARTS]
+    if bad:
+        raise ConfigError(f"--fresh {bad[0]!r}: choose from {', '.join(FRESH_PARTS)}")
+    k_r, k_p = jax.random.split(key)
+    if "reward_stats" in names:
+        m = m.replace(reward=m.reward.replace(obs_stats=RunningStats.create(env.observation_size)))
+    if "reward" in names:
+        m = m.replace(reward=init_reward(acfg, env, k_r))
+    new = policy.init(k_p).params["params"]
+    params = dict(m.policy.params["params"])
+    for part, leaf in (("value", "v"), ("log_std", "log_std")):
+        if part in names:
+            if leaf not in params:
+                raise ConfigError(f"--fresh {part}: this algorithm's policy has no {leaf!r}")
+            params[leaf] = new[leaf]
+    return m.replace(policy=m.policy.replace(params={**m.policy.params, "params": params}))
+
+
 def trace(args) -> list[dict]:
     import jax
     import jax.numpy as jnp
@@ -81,7 +112,6 @@ def trace(args) -> list[dict]:
     from metairl_jax.airl import make_airl_policy, shaped_reward
     from metairl_jax.checkpoint import Checkpointer
     from metairl_jax.rollout import rollout
-    from metairl_jax.types import RunningStats
 
     run, cfg, env, data = _load(args)
     trainer = pipeline.MetaTrainer(args.algo, cfg, env, data)
@@ -104,9 +134,7 @@ def trace(args) -> list[dict]:
     all_demos = jax.tree.map(lambda x: x[args.task], data.test_demos)  # as adapt_all passes
     demos = jax.tree.map(lambda x: x[: args.k], all_demos)
     m = jax.tree.map(lambda x: x[args.seed], ms)
-    if args.fresh_reward_stats:
-        fresh = RunningStats.create(env.observation_size)
-        m = m.replace(reward=m.reward.replace(obs_stats=fresh))
+    m = _fresh(m, args.fresh, acfg, policy, env, jax.random.fold_in(key, 7))
 
     @jax.jit
     def probe(state, j):

@@ -227,10 +227,12 @@ def _check_trace(out, algo, res, tmp_path, capsys):
     np.testing.assert_allclose(rows[0]["loss"], row["zero_shot_loss"], rtol=1e-4)
     np.testing.assert_allclose(rows[-1]["loss"], row["loss"], rtol=0.1)
     # a fresh reward normaliser changes f but not the transferred policy's zero-shot loss
-    assert trace.main([*args, "--fresh-reward-stats", "--out", str(tmp_path / "f.json")]) == 0
+    assert trace.main([*args, "--fresh", "reward_stats", "--out", str(tmp_path / "f.json")]) == 0
     fresh = json.loads((tmp_path / "f.json").read_text())["rows"]
     assert fresh[0]["loss"] == rows[0]["loss"] and fresh[0]["f_demos"] != rows[0]["f_demos"]
     capsys.readouterr()
+    assert trace.main([*args, "--fresh", "reward,policy"]) == 2
+    assert "--fresh 'policy': choose from reward_stats, reward, value" in capsys.readouterr().err
     assert trace.main([*args[:-1], "3"]) == 2
     assert capsys.readouterr().err.strip() == "error: --k 3 is not one of the run's shots (1, 2)"
     assert trace.main([str(tmp_path / "nothing"), "--algo", algo]) == 2
