@@ -92,13 +92,17 @@ def _fresh(m, parts: str, acfg, policy, env, key):
         m = m.replace(reward=m.reward.replace(obs_stats=RunningStats.create(env.observation_size)))
     if "reward" in names:
         m = m.replace(reward=init_reward(acfg, env, k_r))
+    policy_parts = [(p, leaf) for p, leaf in (("value", "v"), ("log_std", "log_std")) if p in names]
+    if not policy_parts:
+        return m
     new = policy.init(k_p).params["params"]
-    params = dict(m.policy.params["params"])
-    for part, leaf in (("value", "v"), ("log_std", "log_std")):
-        if part in names:
-            if leaf not in params:
-                raise ConfigError(f"--fresh {part}: this algorithm's policy has no {leaf!r}")
-            params[leaf] = new[leaf]
+    params = dict(getattr(m.policy, "params", None) or {}).get("params", {})
+    params = dict(params)
+    for part, leaf in policy_parts:
+        shapes = jax.tree.map(lambda x: x.shape, (params.get(leaf), new[leaf]))
+        if leaf not in params or shapes[0] != shapes[1]:
+            raise ConfigError(f"--fresh {part}: this algorithm transfers no global policy {leaf!r}")
+        params[leaf] = new[leaf]
     return m.replace(policy=m.policy.replace(params={**m.policy.params, "params": params}))
 
 
