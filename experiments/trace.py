@@ -78,7 +78,10 @@ def _load(args):
 
 def _fresh(m, parts: str, acfg, policy, env, key):
     """``m`` with the ``--fresh`` parts replaced by freshly initialised ones."""
+    from functools import partial
+
     import jax
+    import jax.numpy as jnp
 
     from metairl_jax.airl import init_reward
     from metairl_jax.types import RunningStats
@@ -96,11 +99,10 @@ def _fresh(m, parts: str, acfg, policy, env, key):
     if not policy_parts:
         return m
     new = policy.init(k_p).params["params"]
-    params = dict(getattr(m.policy, "params", None) or {}).get("params", {})
-    params = dict(params)
+    params = dict(m.policy.params["params"])
+    shape = partial(jax.tree.map, jnp.shape)
     for part, leaf in policy_parts:
-        shapes = jax.tree.map(lambda x: x.shape, (params.get(leaf), new[leaf]))
-        if leaf not in params or shapes[0] != shapes[1]:
+        if leaf not in params or shape(params[leaf]) != shape(new[leaf]):  # e.g. stacked per task
             raise ConfigError(f"--fresh {part}: this algorithm transfers no global policy {leaf!r}")
         params[leaf] = new[leaf]
     return m.replace(policy=m.policy.replace(params={**m.policy.params, "params": params}))
