@@ -24,8 +24,11 @@ from pathlib import Path
 from experiments.presets import ConfigError
 
 # what ``--fresh`` can reset: the reward's observation normaliser (count 0), the whole reward
-# (parameters and normaliser), the policy's value head, the policy's log std (to its init)
-FRESH_PARTS = ("reward_stats", "reward", "value", "log_std")
+# (parameters and normaliser), the policy's value head, the policy's log std (to its init), and
+# the count of the policy's observation normaliser (mean and variance kept, so the zero-shot
+# policy is unchanged; its first update moves them to the test task's statistics, as in
+# single-task AIRL, instead of leaving them at meta-training's)
+FRESH_PARTS = ("reward_stats", "reward", "value", "log_std", "policy_stats")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -95,6 +98,12 @@ def _fresh(m, parts: str, acfg, policy, env, key):
         m = m.replace(reward=m.reward.replace(obs_stats=RunningStats.create(env.observation_size)))
     if "reward" in names:
         m = m.replace(reward=init_reward(acfg, env, k_r))
+    if "policy_stats" in names:
+        stats = m.policy.obs_stats
+        if stats.count.ndim:  # per-task policies (Meta-AIRL): nothing global to forget
+            raise ConfigError("--fresh policy_stats: this algorithm transfers no global policy")
+        fresh_count = RunningStats.create(env.observation_size).count
+        m = m.replace(policy=m.policy.replace(obs_stats=stats.replace(count=fresh_count)))
     policy_parts = [(p, leaf) for p, leaf in (("value", "v"), ("log_std", "log_std")) if p in names]
     if not policy_parts:
         return m

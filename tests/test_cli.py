@@ -230,6 +230,10 @@ def _check_trace(out, algo, res, tmp_path, capsys):
     assert trace.main([*args, "--fresh", "reward_stats", "--out", str(tmp_path / "f.json")]) == 0
     fresh = json.loads((tmp_path / "f.json").read_text())["rows"]
     assert fresh[0]["loss"] == rows[0]["loss"] and fresh[0]["f_demos"] != rows[0]["f_demos"]
+    # a policy normaliser that forgets its count: same zero-shot policy, then a different run
+    assert trace.main([*args, "--fresh", "policy_stats", "--out", str(tmp_path / "p.json")]) == 0
+    fresh = json.loads((tmp_path / "p.json").read_text())["rows"]
+    assert fresh[0]["loss"] == rows[0]["loss"] and fresh[-1]["loss"] != rows[-1]["loss"]
     capsys.readouterr()
     assert trace.main([*args, "--fresh", "reward,policy"]) == 2
     assert "--fresh 'policy': choose from reward_stats, reward, value" in capsys.readouterr().err
