@@ -17,6 +17,7 @@ import math
 import os
 import platform
 import shutil
+import signal
 import sys
 import time
 import warnings
@@ -35,6 +36,38 @@ if "xla_force_host_platform_device_count" not in os.environ.get("XLA_FLAGS", "")
 
 class RunError(RuntimeError):
     """The run cannot go on (NaN, interrupted state); results so far are kept."""
+
+
+class _Stop:
+    """SIGINT/SIGTERM that cannot be lost. Python raises ``KeyboardInterrupt`` wherever the
+    main thread happens to be, and where that is a garbage-collector or ``__del__`` callback
+    (jax registers one) the exception is printed and dropped, so the run went on until
+    ``timeout -k`` killed it (device run8, session 12). The handler also records the signal,
+    and ``check()`` raises again at the run's safe points: between meta-training chunks,
+    adaptation blocks and algorithms."""
+
+    signum: int | None = None
+
+    @classmethod
+    def handler(cls, signum, frame):
+        cls.signum = signum
+        raise KeyboardInterrupt
+
+    @classmethod
+    def check(cls) -> None:
+        if cls.signum is not None:
+            raise KeyboardInterrupt
+
+    @classmethod
+    def install(cls) -> dict:
+        """Installs the handler (main thread only); returns the handlers it replaced."""
+        import threading
+
+        cls.signum = None
+        if threading.current_thread() is not threading.main_thread():
+            return {}
+        sigs = (signal.SIGINT, signal.SIGTERM)
+        return {s: signal.signal(s, cls.handler) for s in sigs}
 
 
 def _quiet() -> None:
@@ -389,6 +422,7 @@ def run_algo(
     bar = _bar(m.meta_iterations, f"{algo} meta-train")
     bar.update(min(start * cfg.chunk, m.meta_iterations))
     for c in range(start, n_chunks):
+        _Stop.check()
         n = min(cfg.chunk, m.meta_iterations - c * cfg.chunk)
         t0 = time.perf_counter()
         new_ms, metrics = trainer.run_chunk(ms, c, n)
@@ -440,6 +474,7 @@ def run_algo(
     abar = _bar(0, f"{algo} adapt")
 
     def adapt_progress(j, n, sps, loss):
+        _Stop.check()
         abar.total = n
         abar.set_postfix(steps_s=f"{sps:,.0f}", loss=f"{loss:.2f}")
         abar.update(1)
@@ -780,6 +815,7 @@ def run(args) -> int:
         prev_timing = json.loads((out / "timing.json").read_text())["algos"]
         extras = {a: {"curves": prev["curves"][a], "timing": prev_timing[a]} for a in prev["algos"]}
     for algo in algos:
+        _Stop.check()
         if algo in extras:
             log(f"{algo}: already finished, kept")
             continue
@@ -818,6 +854,7 @@ def main(argv=None) -> int:
     from metairl_jax.checkpoint import CheckpointError
     from metairl_jax.demos import DemoFileError
 
+    previous = _Stop.install()
     try:
         return run(args)
     except (ConfigError, DemoFileError, CheckpointError, RunError) as e:
@@ -826,12 +863,16 @@ def main(argv=None) -> int:
         print(f"error: {e}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
+        term = _Stop.signum == signal.SIGTERM
         print(
-            "interrupted: finished results and checkpoints are kept; continue with "
-            f"--resume {args.resume or args.out or 'RUN_DIR'}",
+            f"{'terminated (SIGTERM)' if term else 'interrupted'}: finished results and "
+            f"checkpoints are kept; continue with --resume {args.resume or args.out or 'RUN_DIR'}",
             file=sys.stderr,
         )
-        return 130
+        return 143 if term else 130
+    finally:
+        for sig, h in previous.items():
+            signal.signal(sig, h)
 
 
 if __name__ == "__main__":

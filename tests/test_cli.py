@@ -212,6 +212,64 @@ def test_tiny_pipeline_run(tmp_path, capsys, tiny_cli_args, algo, request):
         _check_trace(out, algo, res, tmp_path, capsys)
 
 
+def test_interrupt_lost_in_a_callback_still_stops_the_run(tmp_path, capsys, tiny_cli_args):
+    """A SIGINT whose ``KeyboardInterrupt`` is dropped where it lands, as in a garbage-collector
+    callback (device run8), still stops the run at the next chunk: one line, exit 130,
+    checkpoint 1 kept, no results written, the previous handler back."""
+    import signal
+
+    from experiments import pipeline
+
+    real, chunks = pipeline.MetaTrainer.run_chunk, []
+
+    def run_chunk(self, ms, c, n):
+        result = real(self, ms, c, n)
+        chunks.append(c)
+        if c == 0:
+            try:
+                signal.raise_signal(signal.SIGINT)
+            except KeyboardInterrupt:
+                pass  # dropped, as Python does inside gc and __del__ callbacks
+        return result
+
+    out = tmp_path / "run"
+    mp = pytest.MonkeyPatch()
+    mp.setattr(pipeline.MetaTrainer, "run_chunk", run_chunk)
+    try:
+        args = ["--algo", "policy_meta_airl", "--out", str(out), *tiny_cli_args, "--no-report"]
+        code, err = _run_cli(args, capsys)
+    finally:
+        mp.undo()
+    assert code == 130, err
+    assert chunks == [0]  # stopped before chunk 1
+    assert (out / "checkpoints" / "policy_meta_airl" / "1").is_dir()
+    assert not (out / "results.json").exists()
+    assert err.strip().splitlines()[-1] == (
+        f"interrupted: finished results and checkpoints are kept; continue with --resume {out}"
+    )
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+
+
+def test_sigterm_stops_like_an_interrupt(tmp_path, capsys, monkeypatch):
+    """SIGTERM (a scheduler's pre-emption) takes the interrupt's way out, with exit 143."""
+    import signal
+
+    from experiments import run as run_mod
+
+    def fake_run(args):
+        signal.raise_signal(signal.SIGTERM)
+        raise AssertionError("SIGTERM did not stop the run")
+
+    monkeypatch.setattr(run_mod, "run", fake_run)
+    code, err = _run_cli(["--out", str(tmp_path / "r")], capsys)
+    assert code == 143
+    assert err.strip() == (
+        "terminated (SIGTERM): finished results and checkpoints are kept; continue with "
+        f"--resume {tmp_path / 'r'}"
+    )
+    assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL
+
+
 def _check_trace(out, algo, res, tmp_path, capsys):
     """``experiments.trace`` reruns one (seed, task, k) adaptation of a run folder with the
     run's keys and meta-state: its zero-shot loss is the run's exactly; its final loss is the
