@@ -160,7 +160,14 @@ class MJXVelEnv:
 
     def zero_action_loss(self, task: VelTask) -> jax.Array:
         """Loss of the zero action over one episode (simulated, fixed initial-state key)."""
+        g = jnp.asarray(task.goal_velocity)
+        return self._zero_action_losses(g.reshape(-1)).reshape(g.shape)
 
+    @functools.cached_property
+    def _zero_action_losses(self):
+        # Compiled once per env: run op by op, the MJX reset and the scan's setup took 43 s
+        # for 13 HalfCheetah tasks on the 2-core CPU (8.7 s when warm) against 6.9 s to
+        # compile and ~0 s to run, in every run that rolls out demos from experts.
         def one(goal):
             t = VelTask(goal)
             s = self.reset(jax.random.PRNGKey(0), t)
@@ -172,8 +179,7 @@ class MJXVelEnv:
             _, r = jax.lax.scan(body, s, None, length=self.episode_length)
             return -r.sum()
 
-        g = jnp.asarray(task.goal_velocity)
-        return jax.vmap(one)(g.reshape(-1)).reshape(g.shape)
+        return jax.jit(jax.vmap(one))
 
 
 def HalfCheetahVel(**kw) -> MJXVelEnv:  # noqa: N802 (an env constructor, like a class)

@@ -135,3 +135,22 @@ def test_expert_quality_without_an_optimum_is_the_zero_action_fraction():
     assert expert_quality(pm, np.array([2.0]), np.array([10.0]), np.array([0.0])).startswith(
         "normalised score min 0.800"
     )
+
+
+def test_zero_action_loss_is_one_compiled_program():
+    """The zero-action loss (each run's score bound) equals the return of zero actions stepped
+    one by one, and is one compiled program: run op by op it cost 43 s per run for 13
+    HalfCheetah tasks on the 2-core CPU."""
+    from envs.mjx_vel import HalfCheetahVel
+
+    env = HalfCheetahVel(episode_length=4)
+    goals = jnp.asarray([0.3, 1.7])
+    z = env.zero_action_loss(VelTask(goals))
+    reset, step = jax.jit(env.reset), jax.jit(env.step)
+    s, ret = reset(jax.random.PRNGKey(0), VelTask(goals[1])), 0.0
+    for _ in range(env.episode_length):
+        s = step(s, jnp.zeros(env.action_size), VelTask(goals[1]))
+        ret += float(s.reward)
+    np.testing.assert_allclose(float(z[1]), -ret, rtol=1e-5)
+    assert env.zero_action_loss(VelTask(jnp.asarray([0.1, 0.2]))).shape == (2,)
+    assert env._zero_action_losses._cache_size() == 1  # compiled once, not re-traced
