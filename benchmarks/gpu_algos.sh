@@ -41,6 +41,7 @@ for algo in airl meta_airl policy_meta_airl meta_rnn; do
       > "$out/$algo.log" 2>&1 &
   fi
   pids+=($!)
+  echo "[$(date +%T)] $algo: process started"  # against its run.log's first line: start-up time
 done
 for p in "${pids[@]}"; do wait "$p"; done  # (none when all were finished)
 done_parts=()
