@@ -27,7 +27,7 @@ from experiments.presets import ConfigError
 # (parameters and normaliser), the policy's value head, the policy's log std (to its init), and
 # the count of the policy's observation normaliser (mean and variance kept, so the zero-shot
 # policy is unchanged; its first update moves them to the test task's statistics, as in
-# single-task AIRL, instead of leaving them at meta-training's)
+# single-task AIRL, instead of drifting slowly from meta-training's, count 1e6 on PointMass)
 FRESH_PARTS = ("reward_stats", "reward", "value", "log_std", "policy_stats")
 
 
