@@ -24,7 +24,8 @@ def load(pattern: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         sys.exit(f"error: no trace files match {pattern!r}")
     gaps, losses, stds = [], [], []
     for f in files:
-        rows = json.load(open(f))["rows"]
+        with open(f) as fh:
+            rows = json.load(fh)["rows"]
         gaps.append([r["f_demos"] - r["f_policy"] for r in rows])
         losses.append([r["loss"] for r in rows])
         stds.append(np.mean(rows[-1]["log_std"]))

@@ -19,6 +19,7 @@ import platform
 import shutil
 import signal
 import sys
+import threading
 import time
 import warnings
 from pathlib import Path
@@ -61,8 +62,6 @@ class _Stop:
     @classmethod
     def install(cls) -> dict:
         """Installs the handler (main thread only); returns the handlers it replaced."""
-        import threading
-
         cls.signum = None
         if threading.current_thread() is not threading.main_thread():
             return {}

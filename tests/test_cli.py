@@ -212,7 +212,9 @@ def test_tiny_pipeline_run(tmp_path, capsys, tiny_cli_args, algo, request):
         _check_trace(out, algo, res, tmp_path, capsys)
 
 
-def test_interrupt_lost_in_a_callback_still_stops_the_run(tmp_path, capsys, tiny_cli_args):
+def test_interrupt_lost_in_a_callback_still_stops_the_run(
+    tmp_path, capsys, tiny_cli_args, monkeypatch
+):
     """A SIGINT whose ``KeyboardInterrupt`` is dropped where it lands, as in a garbage-collector
     callback (device run8), still stops the run at the next chunk: one line, exit 130,
     checkpoint 1 kept, no results written, the previous handler back."""
@@ -233,13 +235,9 @@ def test_interrupt_lost_in_a_callback_still_stops_the_run(tmp_path, capsys, tiny
         return result
 
     out = tmp_path / "run"
-    mp = pytest.MonkeyPatch()
-    mp.setattr(pipeline.MetaTrainer, "run_chunk", run_chunk)
-    try:
-        args = ["--algo", "policy_meta_airl", "--out", str(out), *tiny_cli_args, "--no-report"]
-        code, err = _run_cli(args, capsys)
-    finally:
-        mp.undo()
+    monkeypatch.setattr(pipeline.MetaTrainer, "run_chunk", run_chunk)
+    args = ["--algo", "policy_meta_airl", "--out", str(out), *tiny_cli_args, "--no-report"]
+    code, err = _run_cli(args, capsys)
     assert code == 130, err
     assert chunks == [0]  # stopped before chunk 1
     assert (out / "checkpoints" / "policy_meta_airl" / "1").is_dir()
