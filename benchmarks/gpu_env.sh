@@ -10,6 +10,11 @@
 # carried back into the next call to resume:
 #   bash benchmarks/gpu_env.sh half_cheetah_vel 560 --set expert.iterations=120 \
 #     --set meta.meta_iterations=2 --set meta.adapt_timesteps=192000
+#
+# ALSO_EXPERTS="ENV2 [flags...]" trains ENV2's experts (into runs/exp_ENV2) as a fifth process
+# beside the four algorithms, so one call gives this env's k-shot results and the next env's
+# experts (an expert run is one jitted program, with no checkpoint to resume from: it gets
+# the same deadline as the rest and is lost if cut).
 set -u
 env_name=$1 deadline=$2
 shift 2
@@ -17,9 +22,28 @@ short=${env_name%_vel}
 exp=runs/exp_$short out=runs/gpu_$short
 source benchmarks/gpu_setup.sh "mujoco.mjx, brax" .whl
 mkdir -p "$out"
+also_pid="" also_short=""
+if [ -n "${ALSO_EXPERTS:-}" ]; then
+  read -r also_env also_flags <<< "$ALSO_EXPERTS"
+  also_short=${also_env%_vel}
+  if [ ! -f "runs/exp_$also_short/experts.json" ]; then
+    mkdir -p "runs/gpu_$also_short"
+    echo "[$(elapsed)s] $also_env experts -> runs/exp_$also_short (beside the algorithms)"
+    # the four algorithms get 0.18 of the card each, this one 0.14
+    export XLA_PYTHON_CLIENT_MEM_FRACTION=0.18
+    # shellcheck disable=SC2086  # also_flags: separate run.py flags
+    XLA_PYTHON_CLIENT_MEM_FRACTION=0.14 timeout -s INT -k 20 $((deadline - 90 - $(elapsed))) \
+      python -m experiments.run --algo expert --env "$also_env" --preset gpu --seeds 1 \
+      --test-tasks 3 --demos 1 --out "runs/exp_$also_short" $also_flags \
+      > "runs/gpu_$also_short/experts.log" 2>&1 &
+    also_pid=$!
+  fi
+fi
+main_frac=0.9
+[ -n "$also_pid" ] && main_frac=0.7
 if [ ! -f "$exp/experts.json" ]; then
   echo "[$(elapsed)s] experts -> $exp"
-  XLA_PYTHON_CLIENT_MEM_FRACTION=0.9 timeout -s INT -k 20 $((deadline - 90 - $(elapsed))) \
+  XLA_PYTHON_CLIENT_MEM_FRACTION=$main_frac timeout -s INT -k 20 $((deadline - 90 - $(elapsed))) \
     python -m experiments.run --algo expert --env "$env_name" --preset gpu --seeds 1 \
     --test-tasks 3 --demos 1 --out "$exp" "$@" > "$out/experts.log" 2>&1
   tail -n 3 "$out/experts.log"
@@ -34,7 +58,15 @@ if [ -f "$exp/experts.json" ] && [ "$left" -gt 60 ]; then
     [ -f "$out/$a.log" ] && { echo "--- $a"; grep -v -i -E "warning|warp" "$out/$a.log" | tail -n 4; }
   done
 fi
+if [ -n "$also_pid" ]; then
+  wait "$also_pid"
+  rc=$?
+  echo "[$(elapsed)s] $also_env experts: exit $rc"
+  tail -n 3 "runs/gpu_$also_short/experts.log"
+fi
 echo "[$(elapsed)s] packing"
-find runs/exp_"$short" runs/gpu_"$short" -type f ! -name demos.npz -size -15M \
-  | tar czf "$OUT/runs_$short.tgz" -T -
+for s in $short $also_short; do
+  find runs/exp_"$s" runs/gpu_"$s" -type f ! -name demos.npz -size -15M \
+    | tar czf "$OUT/runs_$s.tgz" -T -
+done
 ls -la "$OUT"
