@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import math
 import os
 import sys
 import time
@@ -174,6 +175,21 @@ def merge(out: Path, report: bool = True) -> dict:
     return merged
 
 
+def _close(a, b, rel: float = 1e-5) -> bool:
+    """Equal pytrees of JSON values, floats to ``rel``: processes on one GPU that roll out
+    the same demos from the same experts may sum a loss in another order (seen on an H200:
+    zero-action losses 253.38192 vs 253.38184)."""
+    if isinstance(a, dict) and isinstance(b, dict):
+        return a.keys() == b.keys() and all(_close(a[k], b[k], rel) for k in a)
+    if isinstance(a, list) and isinstance(b, list):
+        return len(a) == len(b) and all(_close(x, y, rel) for x, y in zip(a, b, strict=True))
+    if isinstance(a, float) or isinstance(b, float):
+        return isinstance(a, int | float) and isinstance(b, int | float) and (
+            math.isclose(a, b, rel_tol=rel, abs_tol=rel)
+        )
+    return a == b
+
+
 def merge_algos(out: Path, parts: list[Path], report: bool = True) -> dict:
     """Merges run folders that ran *different algorithms* on the same config and data (e.g.
     one process per algorithm on one GPU, each with ``--experts`` from one expert run) into
@@ -195,9 +211,10 @@ def merge_algos(out: Path, parts: list[Path], report: bool = True) -> dict:
         r["config"] = to_dict(from_dict(r["config"]))
     first = res[0]
     for p, r in zip(parts, res, strict=True):
-        for key in ("config", "experts"):
-            if r[key] != first[key]:
-                raise ConfigError(f"{p}: its {key} differs from {parts[0]}'s; cannot merge")
+        if r["config"] != first["config"]:
+            raise ConfigError(f"{p}: its config differs from {parts[0]}'s; cannot merge")
+        if not _close(r["experts"], first["experts"]):
+            raise ConfigError(f"{p}: its experts differ from {parts[0]}'s; cannot merge")
     algos = [a for r in res for a in r["algos"]]
     if len(set(algos)) != len(algos):
         raise ConfigError(f"the folders share algorithms ({', '.join(algos)}); cannot merge")

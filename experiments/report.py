@@ -75,7 +75,12 @@ def score_table(res: dict) -> str:
 
 def table1(res: dict) -> str:
     """The paper's Table 1: ground-truth loss of a fresh PPO trained on each learned reward."""
-    shots = [k for k in res["config"]["reoptimize_shots"]] if res["config"]["reoptimize"] else []
+    if not res["config"]["reoptimize"]:
+        return (
+            "No reoptimisation in this run (config `reoptimize` is false; "
+            "`--set reoptimize=true` adds it).\n"
+        )
+    shots = list(res["config"]["reoptimize_shots"])
     ref = _mean(res["experts"]["reference_loss"][res["experts"]["n_train"] :])
     env = ENV_LABELS.get(res["env"], res["env"])
     lines = [

@@ -417,6 +417,17 @@ def test_experts_reused_give_identical_results(tmp_path, capsys, tiny_cli_args):
     (old / "results.json").write_text(json.dumps(old_res))
     assert hosts.main([str(tmp_path / "m4"), "--algos", str(old), str(third)]) == 2
     assert "config differs" in capsys.readouterr().err
+    # Reference losses summed in another order (two processes on one GPU) still merge; a
+    # real difference in the experts refuses.
+    old_res = json.loads((first / "results.json").read_text())
+    for scale, code in ((1 + 3e-7, 0), (1.01, 2)):
+        zero = old_res["experts"]["zero_action_loss"]
+        old_res["experts"]["zero_action_loss"] = [z * scale for z in zero]
+        (old / "results.json").write_text(json.dumps(old_res))
+        old_res["experts"]["zero_action_loss"] = zero
+        merged_to = tmp_path / f"m5-{code}"
+        assert hosts.main([str(merged_to), "--algos", str(old), str(third)]) == code
+    assert "experts differ from" in capsys.readouterr().err
 
     # Mismatches and damage: one line naming the problem, nothing written.
     bad = [
@@ -464,6 +475,14 @@ def test_report_curve_table_reads_the_curves():
     assert "| AIRL (single task) | 1.00 | 2.00 | 4.00 | 11.00 |" in text
     assert "| Meta-RNN | 16.50 | 17.50 | 19.50 | 26.50 |" in text  # k = 16 block
     assert "k = 4" not in text
+
+
+def test_table1_without_reoptimisation_says_so():
+    """A run without reoptimisation (the gpu preset's) gets a sentence, not an empty table."""
+    from experiments.report import table1
+
+    res = {"config": {"reoptimize": False, "reoptimize_shots": [1]}, "env": "point_mass"}
+    assert table1(res).startswith("No reoptimisation in this run") and "|" not in table1(res)
 
 
 def test_set_parses_booleans_in_any_case():
