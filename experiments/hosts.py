@@ -184,8 +184,10 @@ def _close(a, b, rel: float = 1e-5) -> bool:
     if isinstance(a, list) and isinstance(b, list):
         return len(a) == len(b) and all(_close(x, y, rel) for x, y in zip(a, b, strict=True))
     if isinstance(a, float) or isinstance(b, float):
-        return isinstance(a, int | float) and isinstance(b, int | float) and (
-            math.isclose(a, b, rel_tol=rel, abs_tol=rel)
+        return (
+            isinstance(a, int | float)
+            and isinstance(b, int | float)
+            and (math.isclose(a, b, rel_tol=rel, abs_tol=rel))
         )
     return a == b
 
