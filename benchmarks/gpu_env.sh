@@ -42,10 +42,17 @@ fi
 main_frac=0.9
 [ -n "$also_pid" ] && main_frac=0.7
 if [ ! -f "$exp/experts.json" ]; then
-  echo "[$(elapsed)s] experts -> $exp"
+  # a folder cut mid-training (config.json, no experts.json) resumes from its last chunk
+  if [ -f "$exp/config.json" ]; then
+    echo "[$(elapsed)s] experts: resuming $exp"
+    expert_cmd=(python -m experiments.run --resume "$exp")
+  else
+    echo "[$(elapsed)s] experts -> $exp"
+    expert_cmd=(python -m experiments.run --algo expert --env "$env_name" --preset gpu --seeds 1
+      --test-tasks 3 --demos 1 --out "$exp" "$@")
+  fi
   XLA_PYTHON_CLIENT_MEM_FRACTION=$main_frac timeout -s INT -k 20 $((deadline - 90 - $(elapsed))) \
-    python -m experiments.run --algo expert --env "$env_name" --preset gpu --seeds 1 \
-    --test-tasks 3 --demos 1 --out "$exp" "$@" > "$out/experts.log" 2>&1
+    "${expert_cmd[@]}" >> "$out/experts.log" 2>&1
   tail -n 3 "$out/experts.log"
 fi
 # gpu_algos.sh kills 30 s after its limit; 30 s more for the merge and the packing

@@ -178,12 +178,23 @@ def _flat_runs(keys: jax.Array, tasks, n_tasks: int):
     return flat_keys, flat_tasks
 
 
-def train_experts(cfg: ExperimentConfig, env, tasks, keys, progress=None, mesh=None):
+def expert_ckpt(out: Path) -> Path:
+    """Where a run folder's expert training keeps its per-chunk checkpoints."""
+    return Path(out) / "checkpoints" / "experts_training"
+
+
+def train_experts(cfg: ExperimentConfig, env, tasks, keys, progress=None, mesh=None, ckpt_dir=None):
     """PPO experts for ``keys [S]`` × ``tasks [n]`` in chunks of one jitted, vmapped call
     (the seed × task runs flattened into one axis, sharded over the devices of ``mesh``).
 
+    With ``ckpt_dir`` the states and curves are checkpointed after every chunk, and training
+    continues from the latest checkpoint there: an interrupted run's resume gives the same
+    experts as an uninterrupted run (each chunk's keys depend on the chunk index only).
+
     Returns ``(states [S, n], final losses [S, n], curve [S, n, iterations])``.
     """
+    from metairl_jax.checkpoint import Checkpointer, CheckpointError
+
     init, chunk, final_loss = make_expert(cfg.expert, env)
     n_tasks = jax.tree.leaves(tasks)[0].shape[0]
     S = keys.shape[0]
@@ -197,6 +208,17 @@ def train_experts(cfg: ExperimentConfig, env, tasks, keys, progress=None, mesh=N
         static_argnums=(3,),
     )
     curves, done, c = [], 0, 0
+    ckpt = None if ckpt_dir is None else Checkpointer(ckpt_dir, max_to_keep=1)
+    if ckpt is not None and (step := ckpt.latest_step()) is not None:
+        n_runs = jax.tree.leaves(states)[0].shape[0]
+        like = {"states": states, "curve": np.zeros((n_runs, step), np.float32)}
+        try:
+            saved = ckpt.restore(step, like)
+        except CheckpointError as e:
+            raise ConfigError(f"expert training: {e}") from None
+        states, curves, done, c = saved["states"], [saved["curve"]], step, step // n_chunk
+        if progress is not None:
+            progress(done, None, {"loss": float(saved["curve"][:, -1].mean())})
     steps_per_it = cfg.expert.steps_per_iteration(env) * S * n_tasks
     while done < cfg.expert.iterations:
         n = min(n_chunk, cfg.expert.iterations - done)
@@ -205,11 +227,15 @@ def train_experts(cfg: ExperimentConfig, env, tasks, keys, progress=None, mesh=N
         states, m = run_chunk(states, run_tasks, ks, n)
         loss = float(m["loss"][..., -1].mean())
         dt = time.perf_counter() - t0
-        curves.append(np.asarray(m["loss"]))
+        curves.append(np.asarray(m["loss"], np.float32))
         done += n
         c += 1
+        if ckpt is not None:
+            ckpt.save(done, {"states": states, "curve": np.concatenate(curves, axis=-1)})
         if progress is not None:
             progress(n, n * steps_per_it / dt, {"loss": loss})
+    if ckpt is not None:
+        ckpt.close()
     k_eval = jax.vmap(lambda k: jax.random.fold_in(k, 2))(run_keys)
     final = sharded(jax.vmap(final_loss), 3, mesh)(states, run_tasks, k_eval)
     unflat = lambda x: x.reshape(S, n_tasks, *x.shape[1:])  # noqa: E731
@@ -360,7 +386,8 @@ def make_data(
     ``load_experts`` returns), rolls out and saves demos."""
     tasks = env.sample_tasks(data_key(cfg, 0), cfg.n_tasks)
     if experts is None:
-        states, final, _ = train_experts(cfg, env, tasks, data_key(cfg, 1)[None], progress, mesh)
+        keys = data_key(cfg, 1)[None]
+        states, final, _ = train_experts(cfg, env, tasks, keys, progress, mesh, expert_ckpt(out))
         policy_vars, expert_loss = _take(states, 0).policy, final[0]
         save_experts(out, cfg, policy_vars, expert_loss)
     else:

@@ -376,20 +376,26 @@ def _bar(total: int, desc: str):
 
 def _expert_progress(bar, log: Log, lines: int = 10):
     """Expert-training progress: the bar, TensorBoard scalars, and about ``lines`` lines in
-    run.log (iteration, env steps/s of the last chunk, mean batch loss)."""
-    every = max(1, bar.total // lines)
-    state = {"next": every}
+    run.log (iteration, env steps/s of the last chunk, mean batch loss). ``sps`` None: the
+    first ``n`` iterations were restored from a checkpoint. The count is kept here: a
+    disabled bar (``METAIRL_NO_BAR=1``, as on the device) does not count."""
+    total = bar.total
+    every = max(1, total // lines)
+    state = {"done": 0, "next": every}
 
     def progress(n, sps, m):
-        bar.set_postfix(steps_s=f"{sps:,.0f}", loss=f"{m['loss']:.2f}")
         bar.update(n)
-        log.scalars("experts/loss", m["loss"], bar.n)
-        if bar.n >= state["next"] or bar.n == bar.total:
-            state["next"] = bar.n + every
-            log(
-                f"experts: iteration {bar.n}/{bar.total}, {sps:,.0f} env steps/s, "
-                f"loss {m['loss']:.2f}"
-            )
+        state["done"] += n
+        done = state["done"]
+        if sps is None:
+            state["next"] = done + every
+            log(f"experts: resumed at iteration {done}/{total}, loss {m['loss']:.2f}")
+            return
+        bar.set_postfix(steps_s=f"{sps:,.0f}", loss=f"{m['loss']:.2f}")
+        log.scalars("experts/loss", m["loss"], done)
+        if done >= state["next"] or done == total:
+            state["next"] = done + every
+            log(f"experts: iteration {done}/{total}, {sps:,.0f} env steps/s, loss {m['loss']:.2f}")
 
     return progress
 
@@ -648,7 +654,7 @@ def run_expert_only(cfg, env, out: Path, log: Log, mesh=None) -> None:
     progress = _expert_progress(bar, log)
     t0 = time.perf_counter()
     states, final, curves = pipeline.train_experts(
-        cfg, env, tasks, pipeline.seed_keys(cfg, 10), progress, mesh
+        cfg, env, tasks, pipeline.seed_keys(cfg, 10), progress, mesh, pipeline.expert_ckpt(out)
     )
     bar.close()
     wall = time.perf_counter() - t0

@@ -248,6 +248,46 @@ def test_interrupt_lost_in_a_callback_still_stops_the_run(
     assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
 
 
+def test_interrupted_expert_training_resumes_to_the_same_experts(tmp_path, capsys, monkeypatch):
+    """``--algo expert`` checkpoints after every chunk: a run interrupted after its second
+    chunk, resumed, ends with the experts (losses, curves, demos) of an uninterrupted run."""
+    import numpy as np
+
+    from metairl_jax import checkpoint
+
+    args = ["--algo", "expert", "--env", "point_mass", "--seeds", "2", "--tasks", "2"]
+    args += ["--test-tasks", "1", "--demos", "1", "--set", "expert.iterations=30"]
+    args += ["--set", "expert.ppo.n_envs=4", "--no-report"]  # chunks of 3 iterations
+    whole, cut = tmp_path / "whole", tmp_path / "cut"
+    assert _run_cli([*args, "--out", str(whole)], capsys)[0] == 0
+    log = (whole / "run.log").read_text()  # progress lines with the bar off (METAIRL_NO_BAR)
+    assert "experts: iteration 3/30, " in log and "experts: iteration 30/30, " in log, log
+
+    real, calls = checkpoint.Checkpointer.save, []
+
+    def save(self, step, tree):
+        real(self, step, tree)
+        calls.append(step)
+        if "experts_training" in str(self.directory) and len(calls) == 2:
+            raise KeyboardInterrupt
+
+    from metairl_jax import checkpoint
+
+    monkeypatch.setattr(checkpoint.Checkpointer, "save", save)
+    code, err = _run_cli([*args, "--out", str(cut)], capsys)
+    assert code == 130 and calls == [3, 6] and not (cut / "results.json").exists(), err
+    monkeypatch.undo()
+    code, err = _run_cli(["--resume", str(cut)], capsys)
+    assert code == 0, err
+    after = (cut / "run.log").read_text().split("experts: resumed at iteration 6/30")[1]
+    assert "iteration 9/30," in after and "iteration 6/30," not in after, after
+    a, b = (json.loads((d / "results.json").read_text()) for d in (whole, cut))
+    assert a["experts"] == b["experts"] and a["loss_curve"] == b["loss_curve"]
+    with np.load(whole / "demos.npz") as da, np.load(cut / "demos.npz") as db:
+        for k in da.files:
+            np.testing.assert_array_equal(da[k], db[k])
+
+
 def test_sigterm_stops_like_an_interrupt(tmp_path, capsys, monkeypatch):
     """SIGTERM (a scheduler's pre-emption) takes the interrupt's way out, with exit 143."""
     import signal
