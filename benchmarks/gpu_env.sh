@@ -12,9 +12,9 @@
 #     --set meta.meta_iterations=2 --set meta.adapt_timesteps=192000
 #
 # ALSO_EXPERTS="ENV2 [flags...]" trains ENV2's experts (into runs/exp_ENV2) as a fifth process
-# beside the four algorithms, so one call gives this env's k-shot results and the next env's
-# experts (an expert run is one jitted program, with no checkpoint to resume from: it gets
-# the same deadline as the rest and is lost if cut).
+# beside the four algorithms. Run9 (H200) found that a fifth process gets too little of the card
+# (no 12-iteration chunk in 460 s), so give AntVel its own call. Expert training checkpoints
+# every chunk, and a folder cut before its experts.json is resumed by the next call.
 set -u
 env_name=$1 deadline=$2
 shift 2
@@ -22,6 +22,18 @@ short=${env_name%_vel}
 exp=runs/exp_$short out=runs/gpu_$short
 source benchmarks/gpu_setup.sh "mujoco.mjx, brax" .whl
 mkdir -p "$out"
+# experts_cmd ENV DIR [flags...]: the expert run for ENV into DIR, or its resume if DIR holds
+# a run cut mid-training (config.json but no experts.json)
+experts_cmd() {
+  local env=$1 dir=$2
+  shift 2
+  if [ -f "$dir/config.json" ]; then
+    cmd=(python -m experiments.run --resume "$dir")
+  else
+    cmd=(python -m experiments.run --algo expert --env "$env" --preset gpu --seeds 1
+      --test-tasks 3 --demos 1 --out "$dir" "$@")
+  fi
+}
 also_pid="" also_short=""
 if [ -n "${ALSO_EXPERTS:-}" ]; then
   read -r also_env also_flags <<< "$ALSO_EXPERTS"
@@ -32,27 +44,19 @@ if [ -n "${ALSO_EXPERTS:-}" ]; then
     # the four algorithms get 0.18 of the card each, this one 0.14
     export XLA_PYTHON_CLIENT_MEM_FRACTION=0.18
     # shellcheck disable=SC2086  # also_flags: separate run.py flags
+    experts_cmd "$also_env" "runs/exp_$also_short" $also_flags
     XLA_PYTHON_CLIENT_MEM_FRACTION=0.14 timeout -s INT -k 20 $((deadline - 90 - $(elapsed))) \
-      python -m experiments.run --algo expert --env "$also_env" --preset gpu --seeds 1 \
-      --test-tasks 3 --demos 1 --out "runs/exp_$also_short" $also_flags \
-      > "runs/gpu_$also_short/experts.log" 2>&1 &
+      "${cmd[@]}" >> "runs/gpu_$also_short/experts.log" 2>&1 &
     also_pid=$!
   fi
 fi
 main_frac=0.9
 [ -n "$also_pid" ] && main_frac=0.7
 if [ ! -f "$exp/experts.json" ]; then
-  # a folder cut mid-training (config.json, no experts.json) resumes from its last chunk
-  if [ -f "$exp/config.json" ]; then
-    echo "[$(elapsed)s] experts: resuming $exp"
-    expert_cmd=(python -m experiments.run --resume "$exp")
-  else
-    echo "[$(elapsed)s] experts -> $exp"
-    expert_cmd=(python -m experiments.run --algo expert --env "$env_name" --preset gpu --seeds 1
-      --test-tasks 3 --demos 1 --out "$exp" "$@")
-  fi
+  experts_cmd "$env_name" "$exp" "$@"
+  echo "[$(elapsed)s] experts -> $exp: ${cmd[*]:3:2}"
   XLA_PYTHON_CLIENT_MEM_FRACTION=$main_frac timeout -s INT -k 20 $((deadline - 90 - $(elapsed))) \
-    "${expert_cmd[@]}" >> "$out/experts.log" 2>&1
+    "${cmd[@]}" >> "$out/experts.log" 2>&1
   tail -n 3 "$out/experts.log"
 fi
 # gpu_algos.sh kills 30 s after its limit; 30 s more for the merge and the packing

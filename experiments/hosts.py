@@ -187,7 +187,7 @@ def _close(a, b, rel: float = 1e-5) -> bool:
         return (
             isinstance(a, int | float)
             and isinstance(b, int | float)
-            and (math.isclose(a, b, rel_tol=rel, abs_tol=rel))
+            and math.isclose(a, b, rel_tol=rel, abs_tol=rel)
         )
     return a == b
 

@@ -651,7 +651,13 @@ def run_expert_only(cfg, env, out: Path, log: Log, mesh=None) -> None:
 
     tasks = env.sample_tasks(pipeline.data_key(cfg, 0), cfg.n_tasks)
     bar = _bar(cfg.expert.iterations, f"experts ({cfg.seeds} seeds × {cfg.n_tasks} tasks)")
-    progress = _expert_progress(bar, log)
+    shown, restored = _expert_progress(bar, log), {"n": 0}
+
+    def progress(n, sps, m):
+        if sps is None:  # iterations restored from a checkpoint: not timed in this process
+            restored["n"] = n
+        shown(n, sps, m)
+
     t0 = time.perf_counter()
     states, final, curves = pipeline.train_experts(
         cfg, env, tasks, pipeline.seed_keys(cfg, 10), progress, mesh, pipeline.expert_ckpt(out)
@@ -695,7 +701,8 @@ def run_expert_only(cfg, env, out: Path, log: Log, mesh=None) -> None:
     ]
     from experiments.presets import to_dict
 
-    steps = cfg.seeds * cfg.n_tasks * cfg.expert.iterations * cfg.expert.steps_per_iteration(env)
+    iterations = cfg.expert.iterations - restored["n"]  # trained (and timed) in this process
+    steps = cfg.seeds * cfg.n_tasks * iterations * cfg.expert.steps_per_iteration(env)
     atomic_write_json(
         out / "results.json",
         {
@@ -715,6 +722,7 @@ def run_expert_only(cfg, env, out: Path, log: Log, mesh=None) -> None:
             "wall_s": wall,
             "env_steps": steps,
             "steps_per_s": steps / wall,
+            "resumed_at_iteration": restored["n"],
         },
     )
     log(

@@ -283,6 +283,8 @@ def test_interrupted_expert_training_resumes_to_the_same_experts(tmp_path, capsy
     assert "iteration 9/30," in after and "iteration 6/30," not in after, after
     a, b = (json.loads((d / "results.json").read_text()) for d in (whole, cut))
     assert a["experts"] == b["experts"] and a["loss_curve"] == b["loss_curve"]
+    ta, tb = (json.loads((d / "timing.json").read_text()) for d in (whole, cut))
+    assert tb["resumed_at_iteration"] == 6 and tb["env_steps"] * 30 == ta["env_steps"] * 24
     with np.load(whole / "demos.npz") as da, np.load(cut / "demos.npz") as db:
         for k in da.files:
             np.testing.assert_array_equal(da[k], db[k])
