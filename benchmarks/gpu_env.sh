@@ -54,7 +54,7 @@ main_frac=0.9
 [ -n "$also_pid" ] && main_frac=0.7
 if [ ! -f "$exp/experts.json" ]; then
   experts_cmd "$env_name" "$exp" "$@"
-  echo "[$(elapsed)s] experts -> $exp: ${cmd[*]:3:2}"
+  echo "[$(elapsed)s] experts -> $exp: ${cmd[*]}"
   XLA_PYTHON_CLIENT_MEM_FRACTION=$main_frac timeout -s INT -k 20 $((deadline - 90 - $(elapsed))) \
     "${cmd[@]}" >> "$out/experts.log" 2>&1
   tail -n 3 "$out/experts.log"

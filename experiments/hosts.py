@@ -17,11 +17,12 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import math
 import os
 import sys
 import time
 from pathlib import Path
+
+import numpy as np
 
 from experiments.presets import ConfigError
 
@@ -175,21 +176,13 @@ def merge(out: Path, report: bool = True) -> dict:
     return merged
 
 
-def _close(a, b, rel: float = 1e-5) -> bool:
-    """Equal pytrees of JSON values, floats to ``rel``: processes on one GPU that roll out
-    the same demos from the same experts may sum a loss in another order (seen on an H200:
+def _close(a: dict, b: dict, rel: float = 1e-5) -> bool:
+    """Equal expert blocks, losses to ``rel``: processes on one GPU that roll out the same
+    demos from the same experts may sum a loss in another order (seen on an H200:
     zero-action losses 253.38192 vs 253.38184)."""
-    if isinstance(a, dict) and isinstance(b, dict):
-        return a.keys() == b.keys() and all(_close(a[k], b[k], rel) for k in a)
-    if isinstance(a, list) and isinstance(b, list):
-        return len(a) == len(b) and all(_close(x, y, rel) for x, y in zip(a, b, strict=True))
-    if isinstance(a, float) or isinstance(b, float):
-        return (
-            isinstance(a, int | float)
-            and isinstance(b, int | float)
-            and math.isclose(a, b, rel_tol=rel, abs_tol=rel)
-        )
-    return a == b
+    return a.keys() == b.keys() and all(
+        np.shape(a[k]) == np.shape(b[k]) and np.allclose(a[k], b[k], rtol=rel, atol=rel) for k in a
+    )
 
 
 def merge_algos(out: Path, parts: list[Path], report: bool = True) -> dict:
