@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
-# The four meta-IRL algorithms on one GPU as four concurrent processes (their MJX compiles,
-# 40-60 s each, overlap; the GPU interleaves their work), all from one expert run's saved
-# experts, then merged into one run folder with the figure and tables.
+# The four meta-IRL algorithms (or the subset in ALGOS) on one GPU as concurrent processes
+# (their MJX compiles, 40-60 s each, overlap; the GPU interleaves their work), all from one
+# expert run's saved experts, then merged into one run folder with the figure and tables.
 #
 #   bash benchmarks/gpu_algos.sh ENV EXPERTS_DIR OUT [LIMIT_S] [extra run.py flags...]
 #
@@ -25,9 +25,11 @@ fi
 # An algorithm whose folder holds a run but no results.json (cut by LIMIT_S or the device
 # call's end) is resumed from its last meta-training checkpoint; a finished one is kept.
 # LIMIT_S sends SIGINT (the run keeps its checkpoints and says how to resume), then kills
-# 30 s later.
+# 30 s later. ALGOS (default all four) picks a subset, e.g. ALGOS="airl policy_meta_airl" when
+# a device call has time for two.
+algos=${ALGOS:-airl meta_airl policy_meta_airl meta_rnn}
 pids=()
-for algo in airl meta_airl policy_meta_airl meta_rnn; do
+for algo in $algos; do
   if [ -f "$out/$algo/results.json" ]; then
     echo "$algo: finished earlier, kept"
     continue
