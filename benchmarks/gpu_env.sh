@@ -80,4 +80,9 @@ for s in $short $also_short; do
   find runs/exp_"$s" runs/gpu_"$s" -type f ! -name demos.npz -size -15M \
     | tar czf "$OUT/runs_$s.tgz" -T -
 done
+# the compilation cache when under 10 MB (the carry limit is 64 MiB; .whl is 38): unpacked at
+# the repo root and carried as runs/jax_cache, it saves a fresh machine's resume the compiles
+if [ -d runs/jax_cache ] && [ "$(du -sm runs/jax_cache | cut -f1)" -lt 10 ]; then
+  tar czf "$OUT/jax_cache.tgz" runs/jax_cache
+fi
 ls -la "$OUT"
