@@ -1,6 +1,7 @@
 """Figure 3, Table 1 and a markdown report, rebuilt from a run folder's results alone.
 
 ``python -m experiments.report runs/NAME [runs/OTHER ...]`` (several folders: one panel per env).
+An expert-only run folder (``--algo expert``) gets ``experts.md`` and ``experts.png`` instead.
 """
 
 from __future__ import annotations
@@ -181,6 +182,80 @@ def curve_table(res: dict, fractions=(0.0, 0.1, 0.3, 1.0)) -> str:
     return "\n".join(lines)
 
 
+_EXPERT_KEYS = {"task", "optimal_loss", "zero_action_loss", "expert_loss", "normalized_score"}
+
+
+def _task_axis(res: dict) -> tuple[str, list[float]]:
+    """The task parameter the experts are plotted against: the one scalar task field
+    (``goal_velocity`` for the MJX envs), else the task index."""
+    rows = res["experts"]
+    scalar = [
+        k for k, v in rows[0].items() if k not in _EXPERT_KEYS and isinstance(v, (int, float))
+    ]
+    if len(scalar) == 1:
+        return scalar[0], [float(r[scalar[0]]) for r in rows]
+    return "task", [float(r["task"]) for r in rows]
+
+
+def experts_table(res: dict) -> str:
+    """An expert-only run (``--algo expert``), per task sorted by the task parameter: expert loss
+    (mean over seeds), zero-action loss, their ratio; * marks the held-out test tasks."""
+    name, xs = _task_axis(res)
+    n_train = res["config"]["n_train_tasks"]
+    lines = [
+        f"| {name} | expert loss | zero-action loss | expert / zero |",
+        "|---|---|---|---|",
+    ]
+    for x, r in sorted(zip(xs, res["experts"], strict=True), key=lambda p: p[0]):
+        e = _mean(r["expert_loss"])
+        z = r["zero_action_loss"]
+        star = "*" if r["task"] >= n_train else ""
+        lines.append(f"| {x:.2f}{star} | {e:.1f} | {z:.1f} | {e / z:.3f} |")
+    ratios = [_mean(r["expert_loss"]) / r["zero_action_loss"] for r in res["experts"]]
+    lines += ["", f"expert / zero, median {np.median(ratios):.3f}, max {max(ratios):.3f}.", ""]
+    return "\n".join(lines)
+
+
+def experts_figure(results: list[dict], path: Path) -> None:
+    """Expert-only runs, one column per env: top, expert and zero-action loss against the task
+    parameter (hollow markers: test tasks); bottom, the PPO training loss per iteration."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(2, len(results), figsize=(5 * len(results), 6.4), squeeze=False)
+    for col, res in enumerate(results):
+        name, xs = _task_axis(res)
+        xs = np.asarray(xs)
+        order = np.argsort(xs)
+        exp = np.array([_mean(r["expert_loss"]) for r in res["experts"]])
+        zero = np.array([r["zero_action_loss"] for r in res["experts"]])
+        test = np.array([r["task"] >= res["config"]["n_train_tasks"] for r in res["experts"]])
+        ax = axes[0][col]
+        ax.plot(xs[order], zero[order], color="0.5", ls="--", label="zero action")
+        (line,) = ax.plot(xs[order], exp[order], color="C0", label="PPO expert")
+        ax.plot(
+            xs[test], exp[test], ls="none", marker="o", mfc="none", color="C0", label="test tasks"
+        )
+        ax.plot(xs[~test], exp[~test], ls="none", marker="o", color=line.get_color())
+        ax.set_xlabel(name)
+        ax.set_ylabel("loss (− ground-truth return)")
+        seeds = len(res["experts"][0]["expert_loss"])
+        ax.set_title(f"{ENV_LABELS.get(res['env'], res['env'])}: experts ({seeds} seed(s))")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+        ax = axes[1][col]
+        curve = res["loss_curve"]
+        ax.plot(np.arange(1, len(curve) + 1), curve)
+        ax.set_xlabel("PPO iteration")
+        ax.set_ylabel("training loss (mean over tasks)")
+        ax.grid(alpha=0.3)
+    fig.tight_layout()
+    atomic_write(path, lambda f: fig.savefig(f, format="png", dpi=110))
+    plt.close(fig)
+
+
 def report_md(res: dict, timing: dict | None) -> str:
     env = ENV_LABELS.get(res["env"], res["env"])
     cfg = res["config"]
@@ -247,6 +322,10 @@ def report_md(res: dict, timing: dict | None) -> str:
 def build(run_dir: str | Path) -> None:
     run_dir = Path(run_dir)
     res = load(run_dir)
+    if res["algos"] == ["expert"]:  # an expert-only run: the experts' table and figure
+        experts_figure([res], run_dir / "experts.png")
+        atomic_write_text(run_dir / "experts.md", experts_table(res))
+        return
     tpath = run_dir / "timing.json"
     timing = json.loads(tpath.read_text()) if tpath.is_file() else None
     figure3([res], run_dir / "figure3.png")
@@ -264,7 +343,14 @@ def main(argv=None) -> int:
         for d in argv:
             build(d)
         if len(argv) > 1:
-            figure3([load(d) for d in argv], Path(argv[0]) / "figure3_all.png")
+            results = [load(d) for d in argv]
+            if all(r["algos"] == ["expert"] for r in results):
+                experts_figure(results, Path(argv[0]) / "experts_all.png")
+            else:
+                figure3(
+                    [r for r in results if r["algos"] != ["expert"]],
+                    Path(argv[0]) / "figure3_all.png",
+                )
     except (FileNotFoundError, KeyError, json.JSONDecodeError) as e:
         print(f"error: cannot build the report: {e}", file=sys.stderr)
         return 2

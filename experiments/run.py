@@ -806,6 +806,11 @@ def run(args) -> int:
     )
     if algos == ("expert",):
         run_expert_only(cfg, env, out, log, mesh)
+        if not args.no_report:
+            from experiments import report
+
+            report.build(out)
+            log(f"report: {out / 'experts.md'}, {out / 'experts.png'}")
         return 0
     t_data = time.perf_counter()
     if data is not None:

@@ -3,14 +3,33 @@
 from __future__ import annotations
 
 import os
+import shutil
+import tempfile
 import warnings
 
-import jax
-import jax.numpy as jnp
-import pytest
-
+# Before jax is imported (here and in the tests' subprocesses, which inherit the environment):
+# one persistent compilation cache for the session. The CLI tests run the same tiny pipelines
+# in several processes (resume, SIGKILL, reuse of experts, reproducibility); on the 2-core CPU
+# compiling dominates them, and this keeps CI well inside its 20 minutes.
+if "JAX_COMPILATION_CACHE_DIR" not in os.environ:
+    _CACHE = tempfile.mkdtemp(prefix="metairl-jax-cache-")
+    os.environ["JAX_COMPILATION_CACHE_DIR"] = _CACHE
+    os.environ.setdefault("JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS", "0.2")
+else:
+    _CACHE = None
 os.environ.setdefault("METAIRL_NO_BAR", "1")
+
+import jax  # noqa: E402
+import jax.numpy as jnp  # noqa: E402
+import pytest  # noqa: E402
+
 warnings.filterwarnings("ignore")
+
+
+def pytest_sessionfinish(session, exitstatus):
+    if _CACHE is not None:
+        shutil.rmtree(_CACHE, ignore_errors=True)
+
 
 from envs import make  # noqa: E402
 from metairl_jax.demos import optimal_demos  # noqa: E402,F401  (re-exported to tests)

@@ -519,6 +519,49 @@ def test_report_curve_table_reads_the_curves():
     assert "k = 4" not in text
 
 
+def test_expert_only_report_tables_and_plots_the_experts(tmp_path):
+    """An expert-only run folder's report: per task sorted by the one scalar task parameter,
+    the seed-mean expert loss against the zero action, test tasks starred; the figure is a
+    PNG and no meta-IRL figure is attempted. A non-scalar task falls back to the task index."""
+    from experiments import report
+
+    rows = [
+        {
+            "task": i,
+            "goal_velocity": v,
+            "expert_loss": e,
+            "zero_action_loss": z,
+            "optimal_loss": 0.0,
+            "normalized_score": [1.0] * len(e),
+        }
+        for i, (v, e, z) in enumerate(
+            ((1.0, [1.0, 3.0], 10.0), (0.5, [1.0, 1.0], 5.0), (2.0, [8.0, 8.0], 16.0))
+        )
+    ]
+    res = {
+        "env": "ant_vel",
+        "algos": ["expert"],
+        "config": {"n_train_tasks": 2},
+        "experts": rows,
+        "loss_curve": [5.0, 4.0, 3.0],
+    }
+    text = report.experts_table(res)
+    lines = [ln for ln in text.splitlines() if ln.startswith("| ") and ln[2].isdigit()]
+    assert lines == [
+        "| 0.50 | 1.0 | 5.0 | 0.200 |",
+        "| 1.00 | 2.0 | 10.0 | 0.200 |",
+        "| 2.00* | 8.0 | 16.0 | 0.500 |",
+    ], text
+    assert "median 0.200, max 0.500" in text
+    (tmp_path / "results.json").write_text(json.dumps(res))
+    report.build(tmp_path)
+    assert (tmp_path / "experts.png").read_bytes()[:4] == b"\x89PNG"
+    assert not (tmp_path / "figure3.png").exists()
+    for r in rows:
+        r["goal"] = [r.pop("goal_velocity"), 0.0]
+    assert report.experts_table(res).splitlines()[0].startswith("| task |")
+
+
 def test_table1_without_reoptimisation_says_so():
     """A run without reoptimisation (the gpu preset's) gets a sentence, not an empty table."""
     from experiments.report import table1
