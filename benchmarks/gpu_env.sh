@@ -21,6 +21,10 @@ shift 2
 short=${env_name%_vel}
 exp=runs/exp_$short out=runs/gpu_$short
 source benchmarks/gpu_setup.sh "mujoco.mjx, brax" .whl
+# jax's persistent compilation cache: a resumed run on a warm machine (runs/ stays between
+# calls) skips the 40-80 s MJX compiles of its first call, so its timing.json counts fewer
+# compiles (gpu_compare.sh's benchmarks do not use it)
+export JAX_COMPILATION_CACHE_DIR=${JAX_COMPILATION_CACHE_DIR:-$PWD/runs/jax_cache}
 mkdir -p "$out"
 # experts_cmd ENV DIR [flags...]: the expert run for ENV into DIR, or its resume if DIR holds
 # a run cut mid-training (config.json but no experts.json)

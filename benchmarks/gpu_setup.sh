@@ -17,9 +17,6 @@ if ! python -c "import $_imports" 2> /dev/null; then
   export PYTHONPATH=/tmp/site:$PWD
 fi
 export PYTHONUNBUFFERED=1 METAIRL_NO_BAR=1
-# jax's persistent compilation cache: a resumed run on a warm machine (runs/ stays between calls)
-# skips the 40-80 s MJX compiles of its first call
-export JAX_COMPILATION_CACHE_DIR=${JAX_COMPILATION_CACHE_DIR:-$PWD/runs/jax_cache}
 python -c "import jax, mujoco; print(jax.__version__, mujoco.__version__, jax.devices())" \
   >> "$OUT/card.txt" 2>&1
 echo "[$(elapsed)s] $(tr '\n' ' ' < "$OUT/card.txt")"
