@@ -388,6 +388,8 @@ def test_expert_only_run_feeds_algorithms(tmp_path, capsys, tiny_cli_args):
     assert code == 0, err
     res = json.loads((experts / "results.json").read_text())
     assert len(res["experts"]) == 5 and len(res["experts"][0]["expert_loss"]) == 1
+    assert (experts / "experts.md").read_text().count("\n| ") == 5  # one row per task
+    assert (experts / "experts.png").is_file() and not (experts / "figure3.png").exists()
     # What `--algo airl --experts DIR` does first (the rest is test_experts_reused_...).
     from envs import make
     from experiments.pipeline import load_experts
