@@ -206,12 +206,13 @@ def experts_table(res: dict) -> str:
         f"| {name} | expert loss | zero-action loss | expert / zero |",
         "|---|---|---|---|",
     ]
-    for x, r in sorted(zip(xs, res["experts"], strict=True), key=lambda p: p[0]):
-        e = _mean(r["expert_loss"])
-        z = r["zero_action_loss"]
+    ratios = [_mean(r["expert_loss"]) / max(r["zero_action_loss"], 1e-12) for r in res["experts"]]
+    for x, r, q in sorted(zip(xs, res["experts"], ratios, strict=True), key=lambda p: p[0]):
         star = "*" if r["task"] >= n_train else ""
-        lines.append(f"| {x:.2f}{star} | {e:.1f} | {z:.1f} | {e / z:.3f} |")
-    ratios = [_mean(r["expert_loss"]) / r["zero_action_loss"] for r in res["experts"]]
+        lines.append(
+            f"| {x:.2f}{star} | {_mean(r['expert_loss']):.1f} | {r['zero_action_loss']:.1f} "
+            f"| {q:.3f} |"
+        )
     lines += ["", f"expert / zero, median {np.median(ratios):.3f}, max {max(ratios):.3f}.", ""]
     return "\n".join(lines)
 
@@ -234,11 +235,11 @@ def experts_figure(results: list[dict], path: Path) -> None:
         test = np.array([r["task"] >= res["config"]["n_train_tasks"] for r in res["experts"]])
         ax = axes[0][col]
         ax.plot(xs[order], zero[order], color="0.5", ls="--", label="zero action")
-        (line,) = ax.plot(xs[order], exp[order], color="C0", label="PPO expert")
+        ax.plot(xs[order], exp[order], color="C0", label="PPO expert")
         ax.plot(
             xs[test], exp[test], ls="none", marker="o", mfc="none", color="C0", label="test tasks"
         )
-        ax.plot(xs[~test], exp[~test], ls="none", marker="o", color=line.get_color())
+        ax.plot(xs[~test], exp[~test], ls="none", marker="o", color="C0")
         ax.set_xlabel(name)
         ax.set_ylabel("loss (− ground-truth return)")
         seeds = len(res["experts"][0]["expert_loss"])
