@@ -185,35 +185,38 @@ def curve_table(res: dict, fractions=(0.0, 0.1, 0.3, 1.0)) -> str:
 _EXPERT_KEYS = {"task", "optimal_loss", "zero_action_loss", "expert_loss", "normalized_score"}
 
 
-def _task_axis(res: dict) -> tuple[str, list[float]]:
-    """The task parameter the experts are plotted against: the one scalar task field
-    (``goal_velocity`` for the MJX envs), else the task index."""
+def _expert_columns(res: dict) -> dict:
+    """An expert-only run's per-task columns, sorted by the task parameter the experts are
+    plotted against: the one scalar task field (``goal_velocity`` for the MJX envs), else the
+    task index. ``expert`` is the loss's mean over seeds; ``test`` marks the held-out tasks."""
     rows = res["experts"]
     scalar = [
         k for k, v in rows[0].items() if k not in _EXPERT_KEYS and isinstance(v, (int, float))
     ]
-    if len(scalar) == 1:
-        return scalar[0], [float(r[scalar[0]]) for r in rows]
-    return "task", [float(r["task"]) for r in rows]
+    name = scalar[0] if len(scalar) == 1 else "task"
+    x = np.array([float(r[name]) for r in rows])
+    order = np.argsort(x, kind="stable")
+    expert = np.array([_mean(r["expert_loss"]) for r in rows])
+    zero = np.array([r["zero_action_loss"] for r in rows], dtype=float)
+    test = np.array([r["task"] >= res["config"]["n_train_tasks"] for r in rows])
+    cols = {"x": x, "expert": expert, "zero": zero, "test": test}
+    cols = {k: v[order] for k, v in cols.items()}
+    cols["ratio"] = cols["expert"] / np.maximum(cols["zero"], 1e-12)
+    return {"name": name, **cols}
 
 
 def experts_table(res: dict) -> str:
     """An expert-only run (``--algo expert``), per task sorted by the task parameter: expert loss
     (mean over seeds), zero-action loss, their ratio; * marks the held-out test tasks."""
-    name, xs = _task_axis(res)
-    n_train = res["config"]["n_train_tasks"]
+    c = _expert_columns(res)
     lines = [
-        f"| {name} | expert loss | zero-action loss | expert / zero |",
+        f"| {c['name']} | expert loss | zero-action loss | expert / zero |",
         "|---|---|---|---|",
     ]
-    ratios = [_mean(r["expert_loss"]) / max(r["zero_action_loss"], 1e-12) for r in res["experts"]]
-    for x, r, q in sorted(zip(xs, res["experts"], ratios, strict=True), key=lambda p: p[0]):
-        star = "*" if r["task"] >= n_train else ""
-        lines.append(
-            f"| {x:.2f}{star} | {_mean(r['expert_loss']):.1f} | {r['zero_action_loss']:.1f} "
-            f"| {q:.3f} |"
-        )
-    lines += ["", f"expert / zero, median {np.median(ratios):.3f}, max {max(ratios):.3f}.", ""]
+    for x, e, z, q, t in zip(c["x"], c["expert"], c["zero"], c["ratio"], c["test"], strict=True):
+        lines.append(f"| {x:.2f}{'*' if t else ''} | {e:.1f} | {z:.1f} | {q:.3f} |")
+    r = c["ratio"]
+    lines += ["", f"expert / zero, median {np.median(r):.3f}, max {r.max():.3f}.", ""]
     return "\n".join(lines)
 
 
@@ -227,20 +230,16 @@ def experts_figure(results: list[dict], path: Path) -> None:
 
     fig, axes = plt.subplots(2, len(results), figsize=(5 * len(results), 6.4), squeeze=False)
     for col, res in enumerate(results):
-        name, xs = _task_axis(res)
-        xs = np.asarray(xs)
-        order = np.argsort(xs)
-        exp = np.array([_mean(r["expert_loss"]) for r in res["experts"]])
-        zero = np.array([r["zero_action_loss"] for r in res["experts"]])
-        test = np.array([r["task"] >= res["config"]["n_train_tasks"] for r in res["experts"]])
+        c = _expert_columns(res)
+        x, exp, test = c["x"], c["expert"], c["test"]
         ax = axes[0][col]
-        ax.plot(xs[order], zero[order], color="0.5", ls="--", label="zero action")
-        ax.plot(xs[order], exp[order], color="C0", label="PPO expert")
+        ax.plot(x, c["zero"], color="0.5", ls="--", label="zero action")
+        ax.plot(x, exp, color="C0", label="PPO expert")
         ax.plot(
-            xs[test], exp[test], ls="none", marker="o", mfc="none", color="C0", label="test tasks"
+            x[test], exp[test], ls="none", marker="o", mfc="none", color="C0", label="test tasks"
         )
-        ax.plot(xs[~test], exp[~test], ls="none", marker="o", color="C0")
-        ax.set_xlabel(name)
+        ax.plot(x[~test], exp[~test], ls="none", marker="o", color="C0")
+        ax.set_xlabel(c["name"])
         ax.set_ylabel("loss (− ground-truth return)")
         seeds = len(res["experts"][0]["expert_loss"])
         ax.set_title(f"{ENV_LABELS.get(res['env'], res['env'])}: experts ({seeds} seed(s))")
