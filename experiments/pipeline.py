@@ -143,6 +143,24 @@ def check_budget_divisible(cfg: ExperimentConfig, env) -> None:
             )
 
 
+def check_adaptation_budget(cfg: ExperimentConfig, env, algos: tuple[str, ...]) -> None:
+    """Each algorithm's test-time AIRL must fit at least one evaluation block (``eval_every``
+    iterations) into ``meta.adapt_timesteps``; found before meta-training, not after it."""
+    m = cfg.meta
+    for algo in algos:
+        if algo == "expert":
+            continue
+        spec = algorithms.get(algo)
+        if algorithms.adapt_iterations(spec, m, env) <= 0:
+            per_iter = algorithms.airl_config_for(spec, m).steps_per_iteration(env)
+            raise ConfigError(
+                f"meta.adapt_timesteps={m.adapt_timesteps} is below one evaluation block of "
+                f"{algo} on {cfg.env} (meta.eval_every={m.eval_every} AIRL iterations × "
+                f"{per_iter} steps = {m.eval_every * per_iter}): raise it or lower "
+                "meta.eval_every"
+            )
+
+
 # ----------------------------------------------------------------------------- data
 
 
@@ -511,15 +529,40 @@ def _unflat(cfg: ExperimentConfig, n_inner: int, tree):
     )
 
 
+# An adaptation with ``ckpt_dir`` saves its states at most this often (seconds; and after
+# its last block), so short blocks (PointMass on a CPU) don't spend their time in orbax.
+ADAPT_SAVE_EVERY_S = 30.0
+
+
+def adapt_ckpt(out: Path, algo: str) -> Path:
+    """Where a run folder keeps ``algo``'s checkpoint of the k-shot adaptation."""
+    return Path(out) / "checkpoints" / f"{algo}_adapt"
+
+
 def adapt_all(
-    algo: str, cfg: ExperimentConfig, env, data: Data, meta_states, mesh=None, progress=None
+    algo: str,
+    cfg: ExperimentConfig,
+    env,
+    data: Data,
+    meta_states,
+    mesh=None,
+    progress=None,
+    ckpt_dir=None,
 ):
     """k-shot adaptation of every seed × test task × k, the runs flattened into one vmapped
     axis sharded over ``mesh``; a host loop over evaluation blocks (one jitted call each)
     reports ``progress(block, n_blocks, steps/s, mean loss)``.
 
+    With ``ckpt_dir`` the states and curves so far are checkpointed between blocks (see
+    ``ADAPT_SAVE_EVERY_S``), and adaptation continues from the latest checkpoint there: the
+    resumed runs end as an uninterrupted adaptation would (each block's keys depend on the
+    block index only). A restored block count is reported as ``progress(block, n_blocks,
+    None, mean loss)``.
+
     Returns ``(airl_states, results)`` with leading axes ``[S, P, n_shots]``.
     """
+    from metairl_jax.checkpoint import Checkpointer, CheckpointError
+
     spec = algorithms.get(algo)
     adapter = algorithms.make_adapter(spec, cfg.meta, env)
     s_i, p_i, k_i = _runs_index(cfg, len(cfg.shots))
@@ -529,21 +572,48 @@ def adapt_all(
     run_shots = jnp.asarray(cfg.shots)[k_i]
     keys = adapt_keys(cfg, algo)
     init = sharded(jax.vmap(adapter.init), 3, mesh)
-    block = sharded(jax.vmap(adapter.block, in_axes=(0, 0, 0, 0, 0, None)), 5, mesh)
+    block_in = (0, 0, 0, 0, 0, None)
+    block = sharded(jax.vmap(adapter.block, in_axes=block_in), 5, mesh)
     evaluate = sharded(jax.vmap(adapter.evaluate, in_axes=(0, 0, 0, None)), 3, mesh)
     states = init(run_ms, run_tasks, keys)
     loss0 = evaluate(states, run_tasks, keys, jnp.asarray(0))
-    evals, trains = [], []
+    evals, trains, start = [], [], 0
     n_runs = len(s_i)
-    for j in range(adapter.n_points):
+    ckpt = None if ckpt_dir is None else Checkpointer(ckpt_dir, max_to_keep=1)
+    if ckpt is not None and (start := ckpt.latest_step() or 0):
+        args = (states, run_tasks, run_demos, run_shots, keys, jnp.asarray(0))
+        tr = jax.eval_shape(jax.vmap(adapter.block, in_axes=block_in), *args)[1]
+        like = {
+            "states": states,
+            "evals": np.zeros((n_runs, start, *loss0.shape[1:]), loss0.dtype),
+            "trains": np.zeros((n_runs, start, *tr.shape[1:]), tr.dtype),
+        }
+        try:
+            saved = ckpt.restore(start, like)
+        except CheckpointError as e:
+            raise ConfigError(f"{algo} adaptation: {e}") from None
+        states = saved["states"]
+        evals = [saved["evals"][:, i] for i in range(start)]
+        trains = [saved["trains"][:, i] for i in range(start)]
+        if progress is not None:
+            progress(start, adapter.n_points, None, float(np.mean(evals[-1][:, -1])))
+    saved_at = time.perf_counter()
+    for j in range(start, adapter.n_points):
         t0 = time.perf_counter()
         states, tr = block(states, run_tasks, run_demos, run_shots, keys, jnp.asarray(j))
         ev = evaluate(states, run_tasks, keys, jnp.asarray(j + 1))
         evals.append(ev)
         trains.append(tr)
+        last = j + 1 == adapter.n_points
+        if ckpt is not None and (last or time.perf_counter() - saved_at >= ADAPT_SAVE_EVERY_S):
+            tree = {"states": states, "evals": np.stack(evals, 1), "trains": np.stack(trains, 1)}
+            ckpt.save(j + 1, tree)
+            saved_at = time.perf_counter()
         if progress is not None:
             sps = n_runs * adapter.steps_per_block / (time.perf_counter() - t0)
             progress(j + 1, adapter.n_points, sps, float(np.mean(ev[:, -1])))
+    if ckpt is not None:
+        ckpt.close()
     res = algorithms.adapt_results(adapter, loss0, np.stack(evals, 1), np.stack(trains, 1))
     return _unflat(cfg, len(cfg.shots), states), _unflat(cfg, len(cfg.shots), res)
 

@@ -478,19 +478,30 @@ def run_algo(
     t0 = time.perf_counter()
     abar = _bar(0, f"{algo} adapt")
 
+    restored = [0]  # blocks restored from the adaptation checkpoint (not timed here)
+
     def adapt_progress(j, n, sps, loss):
         _Stop.check()
         abar.total = n
+        if sps is None:
+            restored[0] = j
+            abar.update(j)
+            log(f"{algo}: resumed adaptation after block {j}/{n} (mean loss {loss:.2f})")
+            return
         abar.set_postfix(steps_s=f"{sps:,.0f}", loss=f"{loss:.2f}")
         abar.update(1)
         log.scalars(f"{algo}/adapt/loss", loss, j)
         log.scalars(f"{algo}/adapt/env_steps_s", sps, j)
 
-    states, res = pipeline.adapt_all(algo, cfg, env, data, ms, mesh, adapt_progress)
+    states, res = pipeline.adapt_all(
+        algo, cfg, env, data, ms, mesh, adapt_progress, pipeline.adapt_ckpt(out, algo)
+    )
     abar.close()
     res = jax.tree.map(np.asarray, res)
     adapt_s = time.perf_counter() - t0
-    log(f"{algo}: adapted in {adapt_s:.1f}s ({n_runs * adapt_steps / adapt_s:,.0f} env steps/s)")
+    n_blocks = abar.total or 1
+    timed = n_runs * adapt_steps * (n_blocks - restored[0]) / n_blocks  # this process's steps
+    log(f"{algo}: adapted in {adapt_s:.1f}s ({timed / adapt_s:,.0f} env steps/s)")
     reopt = None
     reopt_s = 0.0
     if cfg.reoptimize and cfg.reoptimize_shots:
@@ -508,13 +519,17 @@ def run_algo(
         meta_steps=pipeline.meta_train_steps(spec, cfg, env),
         adapt_steps=adapt_steps,
     )
+    # the times and env steps of this process: a resumed run does not count what it restored
+    meta_steps = cfg.seeds * pipeline.meta_train_steps(spec, cfg, env)
     timing = {
         "meta_train_s": meta_s,
         "adapt_s": adapt_s,
         "reopt_s": reopt_s,
         "wall_s": meta_s + adapt_s + reopt_s,
-        "env_steps": cfg.seeds * (pipeline.meta_train_steps(spec, cfg, env)) + n_runs * adapt_steps,
+        "env_steps": round(meta_steps * (n_chunks - start) / max(n_chunks, 1) + timed),
     }
+    if start or restored[0]:
+        timing["resumed_after"] = {"meta_chunk": start, "adapt_block": restored[0]}
     curves = {
         "steps": res["curve_steps"][0, 0, 0].tolist(),
         "loss": {
@@ -775,6 +790,7 @@ def run(args) -> int:
     except ValueError as e:
         raise ConfigError(str(e)) from None
     pipeline.check_budget_divisible(cfg, env)
+    pipeline.check_adaptation_budget(cfg, env, algos)
     # A user's demo file is checked before anything is written or compiled.
     data = pipeline.read_data(cfg, env, demo_path) if demo_path is not None else None
     experts = None if experts_path is None else pipeline.load_experts(cfg, env, experts_path)

@@ -52,6 +52,10 @@ BAD = [
         "meta_airl_frozen_fraction=1.0 must be in [0, 1)",
     ),
     (["--set", "meta.meta_batch=50"], "exceeds the 10 training tasks"),
+    (
+        ["--algo", "airl", "--set", "meta.adapt_timesteps=100"],
+        "meta.adapt_timesteps=100 is below one evaluation block of airl on point_mass_friction",
+    ),
 ]
 
 
@@ -288,6 +292,47 @@ def test_interrupted_expert_training_resumes_to_the_same_experts(tmp_path, capsy
     with np.load(whole / "demos.npz") as da, np.load(cut / "demos.npz") as db:
         for k in da.files:
             np.testing.assert_array_equal(da[k], db[k])
+
+
+def test_interrupted_adaptation_resumes_to_the_same_results(
+    tmp_path, capsys, monkeypatch, tiny_cli_args, tiny_pma_run
+):
+    """k-shot adaptation checkpoints between its blocks: a run interrupted after the second
+    block's save keeps its finished meta-training and those two blocks, and its resume ends
+    with the results of an uninterrupted run (the shared tiny run), counting in timing.json
+    only the blocks it ran."""
+    from experiments import pipeline
+    from metairl_jax import checkpoint
+
+    monkeypatch.setattr(pipeline, "ADAPT_SAVE_EVERY_S", 0.0)  # a save after every block
+    real, calls = checkpoint.Checkpointer.save, []
+
+    def save(self, step, tree):
+        real(self, step, tree)
+        if self.directory.name == "policy_meta_airl_adapt":
+            calls.append(step)
+            if step == 2:
+                raise KeyboardInterrupt
+
+    monkeypatch.setattr(checkpoint.Checkpointer, "save", save)
+    cut = tmp_path / "cut"
+    code, err = _run_cli(["--algo", "policy_meta_airl", "--out", str(cut), *tiny_cli_args], capsys)
+    assert code == 130 and calls == [1, 2] and not (cut / "results.json").exists(), err
+    monkeypatch.setattr(checkpoint.Checkpointer, "save", real)
+    assert _run_cli(["--resume", str(cut)], capsys)[0] == 0
+    log = (cut / "run.log").read_text()
+    assert "policy_meta_airl: resumed meta-training after chunk 2/2" in log, log
+    n = int(log.split("policy_meta_airl: resumed adaptation after block 2/")[1].split(" ")[0])
+    assert n > 2, log
+    a, b = (json.loads((d / "results.json").read_text()) for d in (tiny_pma_run, cut))
+    assert a == b
+    ta, tb = (json.loads((d / "timing.json").read_text())["algos"] for d in (tiny_pma_run, cut))
+    ta, tb = ta["policy_meta_airl"], tb["policy_meta_airl"]
+    assert tb["resumed_after"] == {"meta_chunk": 2, "adapt_block": 2} and "resumed_after" not in ta
+    # ta = 2 seeds × meta steps + 8 runs × adapt steps; each row has meta + adapt steps
+    row = a["rows"][0]["env_steps"]
+    adapt = (ta["env_steps"] - 2 * row) / 6
+    assert adapt > 0 and tb["env_steps"] == round(8 * adapt * (n - 2) / n)
 
 
 def test_sigterm_stops_like_an_interrupt(tmp_path, capsys, monkeypatch):
