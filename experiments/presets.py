@@ -159,10 +159,15 @@ def _mjx_presets(name: str, env: str) -> ExperimentConfig:
         # processes on one GPU: batch Reptile over all 10 training tasks (5 seeds × 10 tasks ×
         # 128 envs = 6,400 envs in meta-training; the GPU's wall time per iteration is nearly
         # flat in the batch, so a wide meta-batch is cheaper than more meta-iterations) and
-        # 20 AIRL iterations (384,000 steps) per test run (5 seeds × 3 test tasks × 3 k × 128
-        # envs = 5,760 envs in adaptation).
+        # 20 AIRL iterations per test run (5 seeds × 3 test tasks × 3 k × 128 envs = 5,760
+        # envs in adaptation): 128 envs × 150 (HalfCheetahVel) or 200 (AntVel) steps × 20.
         meta = _mjx_meta(
-            128, 64, meta_iterations=4, meta_batch=10, adapt_timesteps=384_000, eval_every=10
+            128,
+            64,
+            meta_iterations=4,
+            meta_batch=10,
+            adapt_timesteps={"half_cheetah_vel": 384_000, "ant_vel": 512_000}[env],
+            eval_every=10,
         )
         # chunk 1: a checkpoint (and a progress line) after every meta-iteration, so a run cut
         # by the end of a device call resumes where it was (benchmarks/gpu_algos.sh)

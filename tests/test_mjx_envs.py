@@ -137,6 +137,24 @@ def test_expert_quality_without_an_optimum_is_the_zero_action_fraction():
     )
 
 
+@pytest.mark.parametrize("preset", ["gpu", "paper"])
+def test_mjx_presets_fill_their_adaptation_budget(env, preset):
+    """Test-time AIRL runs whole ``eval_every`` blocks: the gpu preset's 20 iterations and the
+    paper's 100 (≤ 1e6 steps) must come out for both envs, whose episodes differ (AntVel's
+    384,000 steps once gave only 10)."""
+    from experiments.pipeline import check_adaptation_budget
+    from experiments.presets import ALL_ALGOS
+    from experiments.presets import preset as get_preset
+    from metairl_jax import algorithms
+
+    cfg = get_preset(preset, env.name)
+    check_adaptation_budget(cfg, env, ALL_ALGOS)
+    for algo in ALL_ALGOS:
+        n = algorithms.adapt_iterations(algorithms.get(algo), cfg.meta, env)
+        assert n == {"gpu": 20, "paper": 100}[preset], (algo, n)
+    assert cfg.meta.adapt_timesteps <= 1_000_000
+
+
 def test_zero_action_loss_is_one_compiled_program():
     """The zero-action loss (each run's score bound) equals the return of zero actions stepped
     one by one, and is one compiled program: run op by op it cost 43 s per run for 13
