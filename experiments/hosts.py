@@ -109,6 +109,20 @@ def _write_csv_and_report(out: Path, rows: list, algos_t: dict, report: bool) ->
         rep.build(out)
 
 
+def merge_timing(parts: list[dict]) -> dict:
+    """One algorithm's timing over hosts that ran side by side: the longest of each time
+    (``*_s``), the sum of each count; a host's resume point (``resumed_after``, only in a
+    resumed host's timing) is kept per host, ``None`` for a host that was not resumed."""
+    merged = {
+        f: max(t[f] for t in parts) if f.endswith("_s") else sum(t[f] for t in parts)
+        for f in parts[0]
+        if f != "resumed_after"
+    }
+    if any("resumed_after" in t for t in parts):
+        merged["resumed_after"] = [t.get("resumed_after") for t in parts]
+    return merged
+
+
 def merge(out: Path, report: bool = True) -> dict:
     """Merges ``OUT/host-*/results.json`` into ``OUT/results.json`` (+ csv, timing, report)."""
     from experiments.presets import from_dict, to_dict
@@ -155,15 +169,7 @@ def merge(out: Path, report: bool = True) -> dict:
         "hosts": len(res),
     }
     atomic_write_json(out / "results.json", merged)
-    algos_t = {
-        a: {
-            f: max(t["algos"][a][f] for t in timings)
-            if f.endswith("_s")
-            else sum(t["algos"][a][f] for t in timings)
-            for f in timings[0]["algos"][a]
-        }
-        for a in timings[0]["algos"]
-    }
+    algos_t = {a: merge_timing([t["algos"][a] for t in timings]) for a in timings[0]["algos"]}
     atomic_write_json(
         out / "timing.json",
         {

@@ -113,6 +113,23 @@ def test_8_devices_give_the_same_results_as_1(tmp_path, tiny_cli_args):
         np.testing.assert_allclose(a["loss"], b["loss"], rtol=0.1)
 
 
+def test_host_timings_merge_with_a_resumed_host():
+    """Hosts' timings merge as the longest time and the summed env steps; a host that was
+    resumed (its timing says after which meta-chunk and adaptation block) does not break the
+    merge, and the merged timing says which host it was."""
+    from experiments.hosts import merge_timing
+
+    fresh = {"meta_train_s": 10.0, "adapt_s": 4.0, "wall_s": 14.0, "env_steps": 1000}
+    resumed = {"meta_train_s": 3.0, "adapt_s": 5.0, "wall_s": 8.0, "env_steps": 600}
+    resumed["resumed_after"] = {"meta_chunk": 2, "adapt_block": 0}
+    after = resumed["resumed_after"]
+    for parts, who in (([fresh, resumed], [None, after]), ([resumed, fresh], [after, None])):
+        m = merge_timing(parts)
+        assert (m["meta_train_s"], m["adapt_s"], m["wall_s"]) == (10.0, 5.0, 14.0)
+        assert m["env_steps"] == 1600 and m["resumed_after"] == who
+    assert "resumed_after" not in merge_timing([fresh, fresh])
+
+
 @pytest.mark.slow  # three CLI runs in subprocesses (~2 min on 2 cores); CI stays < 20 min
 def test_two_hosts_split_seeds_and_host_0_merges(tmp_path, tiny_cli_args):
     """Two processes under jax.distributed on this machine (one device each) split 3 seeds
