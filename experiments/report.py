@@ -272,12 +272,18 @@ def report_md(res: dict, timing: dict | None) -> str:
             "| algorithm | meta-train s | adapt s | reopt s | env steps | env steps/s |",
             "|---|---|---|---|---|---|",
         ]
+        resumed = False
         for algo, t in timing.get("algos", {}).items():
+            mark = " *" if t.get("resumed_after") else ""
+            resumed = resumed or bool(mark)
             parts.append(
-                f"| {LABELS.get(algo, algo)} | {t['meta_train_s']:.1f} | "
+                f"| {LABELS.get(algo, algo)}{mark} | {t['meta_train_s']:.1f} | "
                 f"{t['adapt_s']:.1f} | {t['reopt_s']:.1f} | {t['env_steps']:,} | "
                 f"{t['env_steps'] / max(t['wall_s'], 1e-9):,.0f} |"
             )
+        if resumed:
+            parts.append("")
+            parts.append("\\* resumed: the times and env steps are those of the last process only.")
         parts.append("")
     parts += [
         f"{cfg['n_train_tasks']} training tasks, {cfg['n_test_tasks']} held-out test tasks, "

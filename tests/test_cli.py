@@ -333,6 +333,11 @@ def test_interrupted_adaptation_resumes_to_the_same_results(
     row = a["rows"][0]["env_steps"]
     adapt = (ta["env_steps"] - 2 * row) / 6
     assert adapt > 0 and tb["env_steps"] == round(8 * adapt * (n - 2) / n)
+    from experiments import report
+
+    assert report.main([str(cut)]) == 0
+    md = (cut / "report.md").read_text()
+    assert "| PolicyMetaAIRL * |" in md and "\\* resumed: the times and env steps" in md, md
 
 
 def test_sigterm_stops_like_an_interrupt(tmp_path, capsys, monkeypatch):
