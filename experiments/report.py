@@ -272,16 +272,15 @@ def report_md(res: dict, timing: dict | None) -> str:
             "| algorithm | meta-train s | adapt s | reopt s | env steps | env steps/s |",
             "|---|---|---|---|---|---|",
         ]
-        resumed = False
-        for algo, t in timing.get("algos", {}).items():
+        algos_t = timing.get("algos", {})
+        for algo, t in algos_t.items():
             mark = " *" if t.get("resumed_after") else ""
-            resumed = resumed or bool(mark)
             parts.append(
                 f"| {LABELS.get(algo, algo)}{mark} | {t['meta_train_s']:.1f} | "
                 f"{t['adapt_s']:.1f} | {t['reopt_s']:.1f} | {t['env_steps']:,} | "
                 f"{t['env_steps'] / max(t['wall_s'], 1e-9):,.0f} |"
             )
-        if resumed:
+        if any(t.get("resumed_after") for t in algos_t.values()):
             parts.append("")
             parts.append("\\* resumed: the times and env steps are those of the last process only.")
         parts.append("")

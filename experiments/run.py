@@ -499,7 +499,7 @@ def run_algo(
     abar.close()
     res = jax.tree.map(np.asarray, res)
     adapt_s = time.perf_counter() - t0
-    n_blocks = abar.total or 1
+    n_blocks = n_adapt // m.eval_every
     timed = n_runs * adapt_steps * (n_blocks - restored[0]) / n_blocks  # this process's steps
     log(f"{algo}: adapted in {adapt_s:.1f}s ({timed / adapt_s:,.0f} env steps/s)")
     reopt = None
