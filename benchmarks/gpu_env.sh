@@ -80,9 +80,18 @@ if [ -n "$also_pid" ]; then
   tail -n 3 "runs/gpu_$also_short/experts.log"
 fi
 echo "[$(elapsed)s] packing"
+# $OUT takes at most 8 files of 16 MiB each: results and logs in runs_ENV.tgz; the checkpoints
+# (6-11 MB per AntVel algorithm, run12) only of runs cut before their results.json or
+# experts.json, one ckpt_ENV_RUN.tgz each, as a next call's resume needs them and a finished
+# run does not
 for s in $short $also_short; do
-  find runs/exp_"$s" runs/gpu_"$s" -type f ! -name demos.npz -size -15M \
+  find runs/exp_"$s" runs/gpu_"$s" -type f ! -name demos.npz ! -path '*/checkpoints/*' -size -15M \
     | tar czf "$OUT/runs_$s.tgz" -T -
+  for d in runs/exp_"$s" runs/gpu_"$s"/*; do
+    if [ -d "$d/checkpoints" ] && [ ! -f "$d/results.json" ] && [ ! -f "$d/experts.json" ]; then
+      tar czf "$OUT/ckpt_${s}_$(basename "$d").tgz" "$d/checkpoints"
+    fi
+  done
 done
 # the compilation cache when under 10 MB (the carry limit is 64 MiB; .whl is 38): unpacked at
 # the repo root and carried as runs/jax_cache, it saves a fresh machine's resume the compiles

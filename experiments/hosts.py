@@ -182,10 +182,11 @@ def merge(out: Path, report: bool = True) -> dict:
     return merged
 
 
-def _close(a: dict, b: dict, rel: float = 1e-5) -> bool:
+def _close(a: dict, b: dict, rel: float = 1e-4) -> bool:
     """Equal expert blocks, losses to ``rel``: processes on one GPU that roll out the same
-    demos from the same experts may sum a loss in another order (seen on an H200:
-    zero-action losses 253.38192 vs 253.38184)."""
+    demos from the same experts may sum a float32 loss in another order (seen on an H200:
+    HalfCheetahVel zero-action losses 253.38192 vs 253.38184; AntVel's, summed over a longer
+    observation, 501.99292 vs 501.99304, 1.9e-5 apart)."""
     return a.keys() == b.keys() and all(
         np.shape(a[k]) == np.shape(b[k]) and np.allclose(a[k], b[k], rtol=rel, atol=rel) for k in a
     )

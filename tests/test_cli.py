@@ -514,7 +514,7 @@ def test_experts_reused_give_identical_results(tmp_path, capsys, tiny_cli_args):
     # Reference losses summed in another order (two processes on one GPU) still merge; a
     # real difference in the experts refuses.
     old_res = json.loads((first / "results.json").read_text())
-    for scale, code in ((1 + 3e-7, 0), (1.01, 2)):
+    for scale, code in ((1 + 3e-5, 0), (1.01, 2)):  # 1.9e-5 seen on AntVel
         zero = old_res["experts"]["zero_action_loss"]
         old_res["experts"]["zero_action_loss"] = [z * scale for z in zero]
         (old / "results.json").write_text(json.dumps(old_res))
