@@ -15,6 +15,7 @@ RUNS = {
     "AntVel": "h200_run12_ant_vel_algos",
 }
 NAMES = ("AIRL (single task)", "Meta-AIRL", "PolicyMetaAIRL", "Meta-RNN")
+ALGOS = ("airl", "meta_airl", "policy_meta_airl", "meta_rnn")
 NUM = re.compile(r"[−-]?\d+\.\d+")
 
 
@@ -50,7 +51,7 @@ def test_readme_gpu_tables_are_the_stored_results(env):
         assert ours[n] == loss[n] + score[n], (env, n)
     # the report's loss means are those of results.json's rows
     res = json.loads((folder / "results.json").read_text())
-    for algo, name in zip(("airl", "meta_airl", "policy_meta_airl", "meta_rnn"), NAMES, strict=True):
+    for algo, name in zip(ALGOS, NAMES, strict=True):
         for j, k in enumerate((1, 10, 100)):
             losses = [r["loss"] for r in res["rows"] if r["algo"] == algo and r["k"] == k]
             assert len(losses) == 15  # 5 seeds × 3 test tasks
