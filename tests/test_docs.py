@@ -10,12 +10,27 @@ import numpy as np
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-RUNS = {
-    "HalfCheetahVel": "h200_run9_half_cheetah_vel_algos",
-    "AntVel": "h200_run12_ant_vel_algos",
+NAMES = {
+    "airl": "AIRL (single task)",
+    "meta_airl": "Meta-AIRL",
+    "policy_meta_airl": "PolicyMetaAIRL",
+    "meta_rnn": "Meta-RNN",
 }
-NAMES = ("AIRL (single task)", "Meta-AIRL", "PolicyMetaAIRL", "Meta-RNN")
-ALGOS = ("airl", "meta_airl", "policy_meta_airl", "meta_rnn")
+ALL = tuple(NAMES)
+# (README heading, results folder, the algorithms its tables hold)
+RUNS = [
+    (
+        "## Results (HalfCheetahVel, gpu preset cut short, one H200)",
+        "h200_run9_half_cheetah_vel_algos",
+        ALL,
+    ),
+    ("## Results (AntVel, gpu preset cut short, one H200)", "h200_run12_ant_vel_algos", ALL),
+    (
+        "### AntVel: PolicyMetaAIRL at the preset's 512,000 test-task steps (run13)",
+        "h200_run13_ant_vel_policy_meta_airl_512k",
+        ("policy_meta_airl",),
+    ),
+]
 NUM = re.compile(r"[−-]?\d+\.\d+")
 
 
@@ -24,12 +39,12 @@ def _numbers(cell_row: str) -> list[float]:
 
 
 def _rows(text: str, heading: str) -> dict[str, list[list[float]]]:
-    """Algorithm rows of the tables after ``heading`` up to the next '## ' heading: for each
-    name, the numbers of each table in order (loss table first, then the score table)."""
+    """Algorithm rows of the tables after ``heading`` up to the next '## ' or '### ' heading:
+    for each name, the numbers of each table in order (loss table first, then the score)."""
     body = text[text.index(heading) :]
-    end = body.find("\n## ", 1)
-    body = body if end < 0 else body[:end]
-    rows: dict[str, list[list[float]]] = {n: [] for n in NAMES}
+    ends = [e for e in (body.find("\n## ", 1), body.find("\n### ", 1)) if e > 0]
+    body = body[: min(ends)] if ends else body
+    rows: dict[str, list[list[float]]] = {n: [] for n in NAMES.values()}
     for line in body.splitlines():
         cells = [c.strip() for c in line.strip().strip("|").split("|")]
         name = cells[0].replace("*", "").strip()
@@ -38,22 +53,23 @@ def _rows(text: str, heading: str) -> dict[str, list[list[float]]]:
     return rows
 
 
-@pytest.mark.parametrize("env", sorted(RUNS))
-def test_readme_gpu_tables_are_the_stored_results(env):
-    folder = ROOT / "benchmarks" / "results" / "gpu" / RUNS[env]
-    readme = (ROOT / "README.md").read_text()
-    heading = f"## Results ({env}, gpu preset cut short, one H200)"
-    ours = _rows(readme, heading)
+@pytest.mark.parametrize(("heading", "run", "algos"), RUNS, ids=[r[1] for r in RUNS])
+def test_readme_gpu_tables_are_the_stored_results(heading, run, algos):
+    folder = ROOT / "benchmarks" / "results" / "gpu" / run
+    ours = _rows((ROOT / "README.md").read_text(), heading)
     report = (folder / "report.md").read_text()
     loss, score = _rows(report, "## Loss"), _rows(report, "## Normalised")
-    for n in NAMES:
-        assert len(ours[n]) == 2 and len(ours[n][0]) == 9, (env, n, ours[n])
-        assert ours[n] == loss[n] + score[n], (env, n)
-    # the report's loss means are those of results.json's rows
     res = json.loads((folder / "results.json").read_text())
-    for algo, name in zip(ALGOS, NAMES, strict=True):
+    assert sorted(res["algos"]) == sorted(algos)
+    for name in NAMES.values():
+        if name not in (NAMES[a] for a in algos):
+            assert ours[name] == loss[name] == [], name
+            continue
+        assert len(ours[name]) == 2 and len(ours[name][0]) == 9, (run, name, ours[name])
+        assert ours[name] == loss[name] + score[name], (run, name)
+    # the report's loss means are those of results.json's rows
+    for algo in algos:
         for j, k in enumerate((1, 10, 100)):
             losses = [r["loss"] for r in res["rows"] if r["algo"] == algo and r["k"] == k]
             assert len(losses) == 15  # 5 seeds × 3 test tasks
-            mean = ours[name][0][3 * j]
-            assert abs(np.mean(losses) - mean) < 0.006, (env, algo, k)
+            assert abs(np.mean(losses) - ours[NAMES[algo]][0][3 * j]) < 0.006, (run, algo, k)
