@@ -143,22 +143,33 @@ def check_budget_divisible(cfg: ExperimentConfig, env) -> None:
             )
 
 
-def check_adaptation_budget(cfg: ExperimentConfig, env, algos: tuple[str, ...]) -> None:
+def check_adaptation_budget(cfg: ExperimentConfig, env, algos: tuple[str, ...]) -> list[str]:
     """Each algorithm's test-time AIRL must fit at least one evaluation block (``eval_every``
-    iterations) into ``meta.adapt_timesteps``; found before meta-training, not after it."""
+    iterations) into ``meta.adapt_timesteps``; found before meta-training, not after it.
+    Returns a note for each algorithm whose budget is rounded down to whole blocks (the run
+    logs them), since the steps beyond the last whole block are not used."""
     m = cfg.meta
+    notes = []
     for algo in algos:
         if algo == "expert":
             continue
         spec = algorithms.get(algo)
-        if algorithms.adapt_iterations(spec, m, env) <= 0:
-            per_iter = algorithms.airl_config_for(spec, m).steps_per_iteration(env)
+        per_iter = algorithms.airl_config_for(spec, m).steps_per_iteration(env)
+        iters = algorithms.adapt_iterations(spec, m, env)
+        if iters <= 0:
             raise ConfigError(
                 f"meta.adapt_timesteps={m.adapt_timesteps} is below one evaluation block of "
                 f"{algo} on {cfg.env} (meta.eval_every={m.eval_every} AIRL iterations × "
                 f"{per_iter} steps = {m.eval_every * per_iter}): raise it or lower "
                 "meta.eval_every"
             )
+        if iters * per_iter != m.adapt_timesteps:
+            notes.append(
+                f"{algo}: meta.adapt_timesteps={m.adapt_timesteps:,} rounds down to "
+                f"{iters * per_iter:,} steps ({iters} AIRL iterations of {per_iter:,} steps in "
+                f"whole blocks of meta.eval_every={m.eval_every})"
+            )
+    return notes
 
 
 # ----------------------------------------------------------------------------- data

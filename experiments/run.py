@@ -790,7 +790,7 @@ def run(args) -> int:
     except ValueError as e:
         raise ConfigError(str(e)) from None
     pipeline.check_budget_divisible(cfg, env)
-    pipeline.check_adaptation_budget(cfg, env, algos)
+    budget_notes = pipeline.check_adaptation_budget(cfg, env, algos)
     # A user's demo file is checked before anything is written or compiled.
     data = pipeline.read_data(cfg, env, demo_path) if demo_path is not None else None
     experts = None if experts_path is None else pipeline.load_experts(cfg, env, experts_path)
@@ -820,6 +820,8 @@ def run(args) -> int:
         f"run folder {out}: algos {', '.join(algos)} on {cfg.env} ({cfg.preset} preset), "
         f"{cfg.seeds} seeds, {mesh.size} {mesh.devices.flat[0].platform} device(s)"
     )
+    for note in budget_notes:
+        log(note)
     if algos == ("expert",):
         run_expert_only(cfg, env, out, log, mesh)
         if not args.no_report:

@@ -1,5 +1,7 @@
 """MJX locomotion envs on the CPU: small batches, short scans."""
 
+import dataclasses
+
 import jax
 import jax.numpy as jnp
 import mujoco
@@ -148,11 +150,26 @@ def test_mjx_presets_fill_their_adaptation_budget(env, preset):
     from metairl_jax import algorithms
 
     cfg = get_preset(preset, env.name)
-    check_adaptation_budget(cfg, env, ALL_ALGOS)
+    notes = check_adaptation_budget(cfg, env, ALL_ALGOS)
     for algo in ALL_ALGOS:
         n = algorithms.adapt_iterations(algorithms.get(algo), cfg.meta, env)
         assert n == {"gpu": 20, "paper": 100}[preset], (algo, n)
     assert cfg.meta.adapt_timesteps <= 1_000_000
+    # the gpu preset's budget is whole blocks; the paper's 1e6 is a cap (100 of ~104 iterations)
+    assert (notes == []) == (preset == "gpu"), notes
+    # a budget that is not is run rounded down, and the run's log says so
+    odd = dataclasses.replace(cfg, meta=dataclasses.replace(cfg.meta, adapt_timesteps=384_000))
+    per_iter = algorithms.airl_config_for(algorithms.get("airl"), cfg.meta).steps_per_iteration(env)
+    whole = 384_000 // per_iter // cfg.meta.eval_every * cfg.meta.eval_every * per_iter
+    notes = check_adaptation_budget(odd, env, ("airl",))
+    if whole == 384_000:
+        assert notes == []
+    else:
+        assert notes == [
+            f"airl: meta.adapt_timesteps=384,000 rounds down to {whole:,} steps "
+            f"({whole // per_iter} AIRL iterations of {per_iter:,} steps in whole blocks of "
+            f"meta.eval_every={cfg.meta.eval_every})"
+        ]
 
 
 def test_zero_action_loss_is_one_compiled_program():
