@@ -24,6 +24,7 @@ from metairl_jax.networks import RewardNet
 from metairl_jax.policy import PolicyVars, make_policy
 from metairl_jax.ppo import PPOConfig, PPOState, init_ppo_state, ppo_update
 from metairl_jax.rollout import episode_returns, rollout
+from metairl_jax.trpo import TRPOConfig, init_trpo_state, trpo_update
 from metairl_jax.types import Demos, RunningStats, Transition
 
 
@@ -31,9 +32,13 @@ from metairl_jax.types import Demos, RunningStats, Transition
 class AIRLConfig:
     """One AIRL iteration: a batch of ``ppo.n_envs`` trials of ``episodes_per_trial`` episodes,
     ``disc_updates`` discriminator steps on ``disc_batch`` policy + ``disc_batch`` expert
-    transitions, then one PPO update on the learned reward."""
+    transitions, then one generator update on the learned reward: ``optimizer="trpo"`` (the
+    paper's, ``metairl_jax.trpo``; its value fit and GAE take their settings from ``ppo``) or
+    ``"ppo"``."""
 
     ppo: PPOConfig = PPOConfig(n_envs=20, lr=3e-3, update_epochs=4, num_minibatches=8)
+    optimizer: str = "ppo"
+    trpo: TRPOConfig = TRPOConfig()
     disc_updates: int = 10
     disc_batch: int = 256
     disc_lr: float = 3e-3
@@ -87,9 +92,29 @@ def disc_optimizer(cfg: AIRLConfig) -> optax.GradientTransformation:
     return optax.adam(lr)
 
 
+GENERATOR_OPTIMIZERS = ("trpo", "ppo")
+
+
+def _check_optimizer(cfg: AIRLConfig) -> None:
+    if cfg.optimizer not in GENERATOR_OPTIMIZERS:
+        raise ValueError(
+            f"unknown generator optimizer {cfg.optimizer!r}; valid: {', '.join(GENERATOR_OPTIMIZERS)}"
+        )
+
+
 def init_airl_state(cfg: AIRLConfig, pvars: PolicyVars, rvars: RewardVars) -> AIRLState:
     """Fresh optimiser states around given policy and reward variables."""
-    return AIRLState(init_ppo_state(cfg.ppo, pvars), rvars, disc_optimizer(cfg).init(rvars.params))
+    _check_optimizer(cfg)
+    init = init_trpo_state if cfg.optimizer == "trpo" else init_ppo_state
+    return AIRLState(init(cfg.ppo, pvars), rvars, disc_optimizer(cfg).init(rvars.params))
+
+
+def generator_update(cfg: AIRLConfig, policy, state: PPOState, traj, rewards, key):
+    """One TRPO or PPO step of the generator on ``rewards [T, N]``."""
+    _check_optimizer(cfg)
+    if cfg.optimizer == "trpo":
+        return trpo_update(cfg.ppo, cfg.trpo, policy, state, traj, rewards, key)
+    return ppo_update(cfg.ppo, policy, state, traj, rewards, key)
 
 
 def shaped_reward(cfg: AIRLConfig, params, obs_stats, obs, action, next_obs, terminated):
@@ -225,7 +250,7 @@ def airl_iteration(
         (state.reward, state.reward_opt),
     )
     rewards = policy_reward(cfg, rvars, traj)
-    ppo_state, ppo_metrics = ppo_update(cfg.ppo, policy, state.policy, traj, rewards, k_ppo)
+    ppo_state, ppo_metrics = generator_update(cfg, policy, state.policy, traj, rewards, k_ppo)
     ep_loss = -episode_returns(traj, env.episode_length).mean(axis=1)
     metrics = {
         "loss": ep_loss[-1],
@@ -270,11 +295,13 @@ __all__ = [
     "AIRLState",
     "PPOConfig",
     "RewardVars",
+    "TRPOConfig",
     "airl_iteration",
     "airl_iterations",
     "base_reward",
     "discriminator_logits",
     "discriminator_loss",
+    "generator_update",
     "init_airl_state",
     "init_reward",
     "make_airl_policy",

@@ -5,8 +5,10 @@ A policy is a frozen dataclass (static under jit) with
   * ``initial_carry(n)`` — the recurrent state at the start of a trial (a dummy for MLPs),
   * ``step(vars, carry, obs, prev_action, prev_done, key, deterministic)`` for ``[N, ...]``
     batches → ``(carry, action, log_prob, value)``,
-  * ``evaluate(params, obs_stats, obs, action, prev_action, prev_done)`` for ``[T, N, ...]``
-    sequences that each start a trial → ``(log_prob, entropy, value)`` ``[T, N]``,
+  * ``distribution(params, obs_stats, obs, prev_action, prev_done)`` for ``[T, N, ...]``
+    sequences that each start a trial → ``(mean [T, N, A], log_std [A], value [T, N])``,
+  * ``evaluate(params, obs_stats, obs, action, prev_action, prev_done)`` for the same
+    sequences → ``(log_prob, entropy, value)`` ``[T, N]``,
   * ``recurrent``: whether returns run across episode boundaries (a trial) or stop at them.
 """
 
@@ -34,6 +36,12 @@ class PolicyVars:
 
     params: Any
     obs_stats: RunningStats
+
+
+def _log_prob_entropy_value(dist, action):
+    mean, log_std, value = dist
+    entropy = jnp.broadcast_to(gaussian_entropy(log_std), value.shape)
+    return gaussian_log_prob(mean, log_std, action), entropy, value
 
 
 def _sample(key, mean, log_std, deterministic: bool):
@@ -73,10 +81,13 @@ class MLPPolicy:
         action, log_prob = _sample(key, mean, log_std, deterministic)
         return carry, action, log_prob, value
 
+    def distribution(self, params, obs_stats, obs, prev_action, prev_done):
+        return self.net.apply(params, obs_stats.normalize(obs))
+
     def evaluate(self, params, obs_stats, obs, action, prev_action, prev_done):
-        mean, log_std, value = self.net.apply(params, obs_stats.normalize(obs))
-        entropy = jnp.broadcast_to(gaussian_entropy(log_std), value.shape)
-        return gaussian_log_prob(mean, log_std, action), entropy, value
+        return _log_prob_entropy_value(
+            self.distribution(params, obs_stats, obs, prev_action, prev_done), action
+        )
 
 
 @dataclasses.dataclass(frozen=True)
@@ -119,19 +130,24 @@ class GRUPolicy:
         action, log_prob = _sample(key, mean, log_std, deterministic)
         return h, action, log_prob, value
 
-    def evaluate(self, params, obs_stats, obs, action, prev_action, prev_done):
+    def distribution(self, params, obs_stats, obs, prev_action, prev_done):
         """Back-propagation through time over whole ``[T, N]`` trials from a zero hidden state."""
 
         def one_step(h, xs):
-            o, a, pa, pd = xs
+            o, pa, pd = xs
             h, mean, log_std, value = self.net.apply(params, h, obs_stats.normalize(o), pa, pd)
-            return h, (gaussian_log_prob(mean, log_std, a), gaussian_entropy(log_std), value)
+            return h, (mean, value)
 
         h0 = self.initial_carry(obs.shape[1])
-        _, (log_prob, entropy, value) = jax.lax.scan(
-            one_step, h0, (obs, action, prev_action, prev_done), unroll=self.unroll
+        _, (mean, value) = jax.lax.scan(
+            one_step, h0, (obs, prev_action, prev_done), unroll=self.unroll
         )
-        return log_prob, entropy, value
+        return mean, params["params"]["log_std"], value
+
+    def evaluate(self, params, obs_stats, obs, action, prev_action, prev_done):
+        return _log_prob_entropy_value(
+            self.distribution(params, obs_stats, obs, prev_action, prev_done), action
+        )
 
 
 def make_policy(kind: str, obs_size: int, action_size: int, init_log_std: float = 0.0):

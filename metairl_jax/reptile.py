@@ -1,8 +1,20 @@
-"""Reptile (Nichol et al. 2018) on pytrees: θ_G ← θ_G + ε·(mean_b θ_b − θ_G)."""
+"""Reptile (Nichol et al. 2018) on pytrees: θ_G ← θ_G + ε·(mean_b θ_b − θ_G).
+
+Observation normalisers (``RunningStats``) travel with the parameters they feed. Their mean
+and variance are interpolated like weights; their *count* is not a parameter: it says how much
+evidence the statistics hold. Interpolated, it grows with every meta-iteration, until the
+transferred normaliser carries the weight of the whole meta-training and the test task can
+hardly move it. ``transfer_stats`` caps it instead: a transferred normaliser is the
+meta-learned mean/var as a prior worth ``count`` samples, which the task's own data then
+outweighs (docs/fidelity.md, item 2).
+"""
 
 from __future__ import annotations
 
 import jax
+import jax.numpy as jnp
+
+from metairl_jax.types import RunningStats
 
 
 def interpolate(global_tree, local_tree, step: float):
@@ -18,3 +30,15 @@ def meta_batch_mean(batched_tree):
 def reptile_update(global_tree, batched_local_tree, step: float):
     """One Reptile outer step from a vmapped meta-batch of inner results (B = 1: the paper)."""
     return interpolate(global_tree, meta_batch_mean(batched_local_tree), step)
+
+
+def transfer_stats(tree, count: float):
+    """``tree`` with the count of every ``RunningStats`` in it capped at ``count`` (mean and
+    variance kept): the normalisers a transferred policy or reward starts a task with."""
+
+    def cap(x):
+        if isinstance(x, RunningStats):
+            return x.replace(count=jnp.minimum(x.count, jnp.asarray(count, x.count.dtype)))
+        return x
+
+    return jax.tree.map(cap, tree, is_leaf=lambda x: isinstance(x, RunningStats))

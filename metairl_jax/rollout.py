@@ -82,6 +82,18 @@ def segment_ends(policy, traj: Transition) -> jax.Array:
 
 
 def episode_returns(traj: Transition, episode_length: int) -> jax.Array:
-    """Ground-truth return of each episode: ``[n_episodes, N]``."""
+    """Ground-truth return of each of the first ``T // episode_length`` episodes of every
+    column: ``[n_episodes, N]``.
+
+    Steps are assigned to episodes by counting the ``terminated | truncated`` flags before
+    them, so an episode that terminates early (the MJX divergence guard) ends there and the
+    next one starts at its reset, instead of every later episode being shifted by a fixed
+    length. Episodes past the first ``n_episodes`` (only an early termination makes them) are
+    the rollout's cut-off tail and are not counted.
+    """
     r = traj.reward
-    return r.reshape(-1, episode_length, *r.shape[1:]).sum(1)
+    n_episodes = r.shape[0] // episode_length
+    done = jnp.logical_or(traj.terminated, traj.truncated).astype(jnp.int32)
+    episode = jnp.cumsum(done, axis=0) - done  # index of the episode each step belongs to
+    one_hot = episode[None] == jnp.arange(n_episodes).reshape(-1, *([1] * episode.ndim))
+    return jnp.sum(jnp.where(one_hot, r[None], 0.0), axis=1)

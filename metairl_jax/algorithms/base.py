@@ -35,7 +35,7 @@ from metairl_jax.airl import (
 )
 from metairl_jax.evaluate import policy_loss
 from metairl_jax.policy import PolicyVars
-from metairl_jax.reptile import interpolate, meta_batch_mean
+from metairl_jax.reptile import interpolate, meta_batch_mean, transfer_stats
 from metairl_jax.types import Demos
 
 POLICY_TRANSFERS = ("none", "global", "task_specific", "random")
@@ -82,6 +82,10 @@ class MetaConfig:
     episodes_per_trial: int = 2
     rnn_trials: int = 16
     rnn_minibatches: int = 1  # BPTT cost on the CPU is per minibatch: one scan per epoch
+    # A transferred observation normaliser keeps its meta-learned mean/var as a prior worth
+    # this many AIRL batches of samples (its count is capped, not interpolated), so the task's
+    # own data outweighs it after a few iterations (metairl_jax/reptile.py:transfer_stats).
+    transfer_stats_batches: float = 1.0
 
 
 @struct.dataclass
@@ -124,6 +128,13 @@ def airl_config_for(spec: AlgorithmSpec, cfg: MetaConfig) -> AIRLConfig:
     return a
 
 
+def transfer_stats_count(spec: AlgorithmSpec, cfg: MetaConfig, env) -> float:
+    """The count a transferred normaliser is capped at (``MetaConfig.transfer_stats_batches``
+    batches of this algorithm's AIRL iterations)."""
+    per_iter = airl_config_for(resolve_spec(spec, cfg), cfg).steps_per_iteration(env)
+    return float(cfg.transfer_stats_batches * per_iter)
+
+
 def init_meta_state(spec: AlgorithmSpec, cfg: MetaConfig, env, key, n_tasks: int) -> MetaState:
     spec = resolve_spec(spec, cfg)
     acfg = airl_config_for(spec, cfg)
@@ -147,6 +158,7 @@ def make_meta_chunk(spec: AlgorithmSpec, cfg: MetaConfig, env, n_iterations: int
     policy = make_airl_policy(acfg, env)
     B, M = cfg.meta_batch, cfg.inner_iterations
     beta = 1.0 if spec.continuous_policy else cfg.policy_step
+    prior = transfer_stats_count(spec, cfg, env)
 
     def meta_iteration(ms: MetaState, key, tasks, demos: Demos):
         n_tasks = demos.obs.shape[0]
@@ -177,6 +189,10 @@ def make_meta_chunk(spec: AlgorithmSpec, cfg: MetaConfig, env, n_iterations: int
             pol = ms.policy
         if not spec.transfer_reward:
             reward = ms.reward
+        # Globals (reward, and the global policy) are what the next task starts from.
+        reward = transfer_stats(reward, prior)
+        if spec.policy_transfer == "global":
+            pol = transfer_stats(pol, prior)
         # Metrics of the last inner iteration, averaged over the meta-batch.
         metrics = jax.tree.map(lambda m: m[:, -1].mean(), metrics)
         return MetaState(reward, pol, ms.iteration + 1), metrics
@@ -226,6 +242,7 @@ def make_adapter(spec: AlgorithmSpec, cfg: MetaConfig, env) -> Adapter:
             f"({cfg.eval_every} iterations × {per_iter} steps)"
         )
     frozen = int(round(spec.frozen_reward_fraction * n_iter))
+    prior = transfer_stats_count(spec, cfg, env)
     if cfg.adapt_disc_anneal:
         acfg = dataclasses.replace(acfg, disc_anneal_iterations=n_iter - frozen)
 
@@ -237,9 +254,9 @@ def make_adapter(spec: AlgorithmSpec, cfg: MetaConfig, env) -> Adapter:
 
     def init(ms: MetaState, task, key):
         k_p, k_r = jax.random.split(key)
-        reward = ms.reward if spec.transfer_reward else init_reward(acfg, env, k_r)
+        reward = transfer_stats(ms.reward, prior) if spec.transfer_reward else init_reward(acfg, env, k_r)
         if spec.transfer_policy and spec.policy_transfer == "global":
-            pvars = ms.policy
+            pvars = transfer_stats(ms.policy, prior)
         else:
             pvars = policy.init(k_p)
         return init_airl_state(acfg, pvars, reward)
