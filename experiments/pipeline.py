@@ -2,12 +2,14 @@
 
 RNG scheme (documented so results can be reproduced by hand):
   * data key ``PRNGKey(data_seed)``: ``fold_in(·, 0)`` samples the tasks (the first
-    ``n_train_tasks`` train, the rest test), ``fold_in(·, 1)`` trains the experts,
-    ``fold_in(·, 2)`` rolls out the demonstrations;
+    ``n_train_tasks`` train, the rest test), ``fold_in(·, 3)`` the validation tasks (appended
+    after them), ``fold_in(·, 1)`` trains the experts, ``fold_in(·, 2)`` rolls out the
+    demonstrations;
   * seed key ``PRNGKey(s)`` for learning seed s = 0..seeds−1: ``fold_in(·, 10)`` expert
     training under ``--algo expert``, ``fold_in(·, 11)`` meta-training init, ``fold_in(·, 12)``
     meta-training iterations (split into one key per chunk), ``fold_in(·, 13)`` adaptation,
-    ``fold_in(·, 14)`` reoptimisation. Each algorithm folds in its index in ``ALL_ALGOS`` too.
+    ``fold_in(·, 14)`` reoptimisation, ``fold_in(·, 15)`` its ground-truth PPO reference.
+    Each algorithm folds in its index in ``ALL_ALGOS`` too.
 """
 
 from __future__ import annotations
@@ -37,6 +39,17 @@ ALGO_CHOICES = ("expert", *ALL_ALGOS, "all")
 
 def data_key(cfg: ExperimentConfig, stream: int) -> jax.Array:
     return jax.random.fold_in(jax.random.PRNGKey(cfg.data_seed), stream)
+
+
+def sample_all_tasks(cfg: ExperimentConfig, env):
+    """Training, test and validation tasks, concatenated in that order (leading axis
+    ``cfg.n_tasks``). Validation tasks come from their own stream, so adding them leaves the
+    training and test tasks as they were."""
+    tasks = env.sample_tasks(data_key(cfg, 0), cfg.n_train_tasks + cfg.n_test_tasks)
+    if cfg.n_val_tasks:
+        val = env.sample_tasks(data_key(cfg, 3), cfg.n_val_tasks)
+        tasks = jax.tree.map(lambda a, b: jnp.concatenate([a, b]), tasks, val)
+    return tasks
 
 
 def seed_keys(cfg: ExperimentConfig, stream: int, algo_index: int = 0) -> jax.Array:
@@ -98,6 +111,18 @@ def validate(cfg: ExperimentConfig, algos: tuple[str, ...]) -> None:
             f"meta.rnn_trials={m.rnn_trials} is not divisible by meta.rnn_minibatches="
             f"{m.rnn_minibatches} (Meta-RNN minibatches whole trials)"
         )
+    if m.airl.optimizer not in ("trpo", "ppo"):
+        raise ConfigError(f"meta.airl.optimizer={m.airl.optimizer!r}: choose trpo or ppo")
+    if m.airl.optimizer == "trpo" and not m.airl.trpo.max_kl > 0:
+        raise ConfigError(f"meta.airl.trpo.max_kl={m.airl.trpo.max_kl} must be positive")
+    if cfg.n_val_tasks < 0:
+        raise ConfigError(f"validation tasks must be >= 0, got {cfg.n_val_tasks}")
+    if cfg.eval_split not in ("test", "validation"):
+        raise ConfigError(f"eval_split={cfg.eval_split!r}: choose test or validation")
+    if cfg.eval_split == "validation" and "expert" not in algos and cfg.n_val_tasks <= 0:
+        raise ConfigError("--split validation needs validation tasks (--val-tasks N)")
+    if cfg.demo_policy not in ("stochastic", "deterministic"):
+        raise ConfigError(f"demo_policy={cfg.demo_policy!r}: choose stochastic or deterministic")
     _positive("meta.airl.disc_updates", m.airl.disc_updates)
     _positive("meta.airl.disc_batch", m.airl.disc_batch)
     if m.meta_batch > cfg.n_train_tasks and algos != ("expert",):
@@ -180,18 +205,20 @@ class Data:
     """Training/test tasks, their demonstrations and reference losses (host arrays)."""
 
     train_tasks: Any
-    test_tasks: Any
+    test_tasks: Any  # the tasks adapted on: test tasks, or validation tasks (eval_split)
     train_demos: Demos
     test_demos: Demos
     meta: dict
+    eval_start: int  # index of test_tasks[0] in the task list of ``meta``
 
     def test_reference(self) -> tuple[np.ndarray, np.ndarray]:
-        """(zero-action loss, reference loss) per test task: the analytic optimum where the
-        env has one, else the expert's loss."""
-        n = self.meta["n_train"]
+        """(zero-action loss, reference loss) per adaptation task: the analytic optimum where
+        the env has one, else the expert's loss."""
+        n = self.eval_start
+        m = jax.tree.leaves(self.test_tasks)[0].shape[0]
         return (
-            np.asarray(self.meta["zero_action_loss"][n:]),
-            np.asarray(self.meta["reference_loss"][n:]),
+            np.asarray(self.meta["zero_action_loss"][n : n + m]),
+            np.asarray(self.meta["reference_loss"][n : n + m]),
         )
 
 
@@ -278,12 +305,32 @@ def train_experts(cfg: ExperimentConfig, env, tasks, keys, progress=None, mesh=N
 def expert_demos(
     cfg: ExperimentConfig, env, policy_vars, tasks, n_demos: int, key, mesh=None
 ) -> Demos:
-    """Deterministic (mean-action) demos of one expert per task (``policy_vars`` leaves
-    ``[n, ...]``): leaves ``[n, K, T, ...]``."""
+    """Demos of one expert per task (``policy_vars`` leaves ``[n, ...]``): leaves
+    ``[n, K, T, ...]``. Sampled from the stochastic expert unless ``cfg.demo_policy`` is
+    ``"deterministic"`` (the mean action: on a deterministic env every demo of a task is then
+    nearly the same, and k demos carry little more than one)."""
     policy = expert_policy(cfg.expert, env)
     n_tasks = jax.tree.leaves(tasks)[0].shape[0]
-    fn = sharded(jax.vmap(lambda pv, t, k: collect_demos(policy, pv, env, t, k, n_demos)), 3, mesh)
+    det = cfg.demo_policy == "deterministic"
+    fn = sharded(
+        jax.vmap(lambda pv, t, k: collect_demos(policy, pv, env, t, k, n_demos, det)), 3, mesh
+    )
     return fn(policy_vars, tasks, jax.random.split(key, n_tasks))
+
+
+def demo_meta(cfg: ExperimentConfig, env, tasks, expert_loss, zero, ref) -> dict:
+    """The metadata saved beside a run's demos (``metairl_jax.demos.save_demos``)."""
+    return {
+        "env": env.name,
+        "seed": cfg.data_seed,
+        "n_train": cfg.n_train_tasks,
+        "demo_policy": cfg.demo_policy,
+        "tasks": task_dict(tasks),
+        "expert_loss": np.asarray(expert_loss).tolist(),
+        "optimal_loss": np.asarray(ref).tolist() if hasattr(env, "optimal_loss") else None,
+        "reference_loss": np.asarray(ref).tolist(),
+        "zero_action_loss": np.asarray(zero).tolist(),
+    }
 
 
 def reference_losses(env, tasks, expert_loss: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -413,7 +460,7 @@ def make_data(
 ) -> Data:
     """Samples tasks, trains one expert per task (data seed) or takes ``experts`` (what
     ``load_experts`` returns), rolls out and saves demos."""
-    tasks = env.sample_tasks(data_key(cfg, 0), cfg.n_tasks)
+    tasks = sample_all_tasks(cfg, env)
     if experts is None:
         keys = data_key(cfg, 1)[None]
         states, final, _ = train_experts(cfg, env, tasks, keys, progress, mesh, expert_ckpt(out))
@@ -423,16 +470,7 @@ def make_data(
         policy_vars, expert_loss = experts
     demos = expert_demos(cfg, env, policy_vars, tasks, cfg.demos_per_task, data_key(cfg, 2), mesh)
     zero, ref = reference_losses(env, tasks, expert_loss)
-    meta = {
-        "env": env.name,
-        "seed": cfg.data_seed,
-        "n_train": cfg.n_train_tasks,
-        "tasks": task_dict(tasks),
-        "expert_loss": expert_loss.tolist(),
-        "optimal_loss": ref.tolist() if hasattr(env, "optimal_loss") else None,
-        "reference_loss": ref.tolist(),
-        "zero_action_loss": zero.tolist(),
-    }
+    meta = demo_meta(cfg, env, tasks, expert_loss, zero, ref)
     save_demos(out / "demos", demos, meta)
     quality = expert_quality(env, expert_loss, zero, ref)
     log(f"experts: {quality}, demos saved to {out / 'demos.npz'}")
@@ -440,13 +478,14 @@ def make_data(
 
 
 def split_data(cfg: ExperimentConfig, tasks, demos: Demos, meta: dict) -> Data:
-    n = cfg.n_train_tasks
+    n, e = cfg.n_train_tasks, slice(cfg.eval_start, cfg.eval_start + cfg.n_eval_tasks)
     return Data(
         train_tasks=_take(tasks, slice(0, n)),
-        test_tasks=_take(tasks, slice(n, n + cfg.n_test_tasks)),
+        test_tasks=_take(tasks, e),
         train_demos=_take(demos, (slice(0, n), slice(0, cfg.train_demos))),
-        test_demos=_take(demos, (slice(n, n + cfg.n_test_tasks), slice(0, cfg.test_demos))),
+        test_demos=_take(demos, (e, slice(0, cfg.test_demos))),
         meta=meta,
+        eval_start=cfg.eval_start,
     )
 
 
@@ -458,8 +497,8 @@ def read_data(cfg: ExperimentConfig, env, path: str) -> Data:
     if n_train != cfg.n_train_tasks or meta["n_tasks"] < cfg.n_tasks:
         raise ConfigError(
             f"demo file {path} has {meta['n_tasks']} tasks ({n_train} for training); the config "
-            f"needs {cfg.n_train_tasks} training + {cfg.n_test_tasks} test tasks "
-            "(set --tasks/--test-tasks to match)"
+            f"needs {cfg.n_train_tasks} training + {cfg.n_test_tasks} test + {cfg.n_val_tasks} "
+            "validation tasks (set --tasks/--test-tasks/--val-tasks to match)"
         )
     if meta["n_demos"] < cfg.demos_per_task:
         raise ConfigError(
@@ -518,14 +557,14 @@ class MetaTrainer:
 
 def _runs_index(cfg: ExperimentConfig, n_inner: int):
     """Seed, test-task and inner (k) index of every flattened run, seed-major."""
-    S, P = cfg.seeds, cfg.n_test_tasks
+    S, P = cfg.seeds, cfg.n_eval_tasks
     grid = np.indices((S, P, n_inner)).reshape(3, -1)
     return grid[0], grid[1], grid[2]
 
 
 def _run_keys(cfg: ExperimentConfig, stream: int, algo: str, n_inner: int) -> jax.Array:
     keys = seed_keys(cfg, stream, ALL_ALGOS.index(algo))
-    P = cfg.n_test_tasks
+    P = cfg.n_eval_tasks
     return jax.vmap(lambda k: jax.random.split(k, P * n_inner))(keys).reshape(-1, 2)
 
 
@@ -536,7 +575,7 @@ def adapt_keys(cfg: ExperimentConfig, algo: str) -> jax.Array:
 
 def _unflat(cfg: ExperimentConfig, n_inner: int, tree):
     return jax.tree.map(
-        lambda x: x.reshape(cfg.seeds, cfg.n_test_tasks, n_inner, *x.shape[1:]), tree
+        lambda x: x.reshape(cfg.seeds, cfg.n_eval_tasks, n_inner, *x.shape[1:]), tree
     )
 
 
@@ -627,6 +666,26 @@ def adapt_all(
         ckpt.close()
     res = algorithms.adapt_results(adapter, loss0, np.stack(evals, 1), np.stack(trains, 1))
     return _unflat(cfg, len(cfg.shots), states), _unflat(cfg, len(cfg.shots), res)
+
+
+def reoptimize_ground_truth(cfg: ExperimentConfig, env, data: Data, mesh=None) -> np.ndarray:
+    """Table 1's ground-truth row: a fresh PPO with the reoptimisation budget (``cfg.reopt``)
+    on the true reward, per seed × adaptation task, so the learned rewards are compared with
+    the true one under the same planner and budget (not with the experts' longer training).
+
+    Returns the ground-truth losses, ``[S, P]``.
+    """
+    init, chunk, final_loss = make_expert(cfg.reopt, env)
+    s_i, p_i, _ = _runs_index(cfg, 1)
+
+    def one(key, task):
+        k1, k2, k3 = jax.random.split(key, 3)
+        state, _ = chunk(init(k1), task, k2, cfg.reopt.iterations)
+        return final_loss(state, task, k3)
+
+    keys = _run_keys(cfg, 15, ALL_ALGOS[0], 1)
+    out = sharded(jax.vmap(one), 2, mesh)(keys, _take(data.test_tasks, p_i))
+    return np.asarray(out).reshape(cfg.seeds, cfg.n_eval_tasks)
 
 
 def reoptimize_all(algo: str, cfg: ExperimentConfig, env, data: Data, airl_states, mesh=None):

@@ -33,12 +33,21 @@ class ExperimentConfig:
     preset: str = "quick"
     n_train_tasks: int = 10
     n_test_tasks: int = 3
+    # Validation tasks, from their own data stream: every hyperparameter is chosen by runs on
+    # them (``eval_split="validation"``), and reported numbers come from test tasks that no
+    # choice has seen (docs/protocol.md).
+    n_val_tasks: int = 0
+    eval_split: str = "test"  # or "validation": adapt on the validation tasks instead
     train_demos: int = 10
     shots: tuple[int, ...] = (1, 2, 4, 8)
     seeds: int = 5
     first_seed: int = 0  # learning seeds are first_seed .. first_seed + seeds − 1
     data_seed: int = 0
     friction_range: tuple[float, float] | None = None  # PointMassFriction only
+    # Demos are sampled from the stochastic expert (the paper's lineage: inverse_rl and
+    # population-irl sample their experts), so k demos are k samples of its behaviour;
+    # "deterministic" rolls out the mean action instead. Recorded in the demo metadata.
+    demo_policy: str = "stochastic"
     expert: ExpertConfig = ExpertConfig()
     meta: MetaConfig = MetaConfig()
     reoptimize: bool = True
@@ -56,7 +65,18 @@ class ExperimentConfig:
 
     @property
     def n_tasks(self) -> int:
-        return self.n_train_tasks + self.n_test_tasks
+        return self.n_train_tasks + self.n_test_tasks + self.n_val_tasks
+
+    @property
+    def n_eval_tasks(self) -> int:
+        """The tasks the k-shot adaptation runs on: the test or the validation tasks."""
+        return self.n_val_tasks if self.eval_split == "validation" else self.n_test_tasks
+
+    @property
+    def eval_start(self) -> int:
+        """Index of the first adaptation task in the run's task list (train, test, val)."""
+        n = self.n_train_tasks
+        return n + self.n_test_tasks if self.eval_split == "validation" else n
 
 
 _QUICK_META = MetaConfig(
@@ -70,19 +90,28 @@ _QUICK_META = MetaConfig(
     eval_every=10,
 )
 
+# PointMass experts of the paper presets: 128 envs (12,800 steps a batch), lr 1e-3 and 32
+# minibatches: every one of 3 seeds × 8 tasks scores ≥ 0.98 of the analytic optimum on both
+# envs (the quick preset's ExpertConfig() reached 0.93–0.95 on Friction's low κ); chosen by
+# benchmarks/expert_sweep.py, records in benchmarks/results/gpu/h200_expert_sweep.jsonl.
+_POINT_MASS_EXPERT = ExpertConfig(
+    ppo=PPOConfig(n_envs=128, lr=1e-3, update_epochs=4, num_minibatches=32)
+)
+
 # The paper's budgets (shared/PAPER.md): batch 10,000 timesteps, 10 inner AIRL iterations,
 # test-task interaction capped at 1e6 timesteps, 10 demos per training task (100 for MuJoCo).
+# The IRL generator is TRPO (the paper's Appendix 8.1) on the reward f, its entropy left out as
+# in rllab's TRPO: the AIRL paper's f − log π diverged on PointMass (docs/fidelity.md, item 1).
 _PAPER_META = MetaConfig(
-    airl=AIRLConfig(ppo=PPOConfig(n_envs=100, lr=3e-3, update_epochs=4, num_minibatches=20)),
+    airl=AIRLConfig(
+        ppo=PPOConfig(n_envs=100, lr=3e-3, update_epochs=4, num_minibatches=20),
+        optimizer="trpo",
+    ),
     meta_iterations=100,
     inner_iterations=10,
     meta_batch=1,
-    # Reptile step 0.1 for φ and θ (the paper gives none): with meta-batch 1 a step of 0.5
-    # leaves an initialisation that averages the last two or three training tasks, and 1e6
-    # test-task steps of AIRL from it did worse than AIRL from scratch. 0.1 lifted the mean
-    # k=1 score on PointMass from 0.25–0.55 to 0.74–0.90; on Friction PolicyMetaAIRL 0.86 →
-    # 0.95, Meta-RNN 0.88 → 0.82, Meta-AIRL better in 4 of 5 seeds, one collapsed
-    # (benchmarks/results/ablation-reptile-step/; README's full paper-preset runs used 0.5).
+    # Reptile step 0.1 for φ and θ (the paper gives none), chosen on validation tasks
+    # (docs/protocol.md; the earlier choice on test tasks is in docs/fidelity.md, item 5).
     reward_step=0.1,
     policy_step=0.1,
     adapt_timesteps=1_000_000,
@@ -151,7 +180,7 @@ def _mjx_presets(name: str, env: str) -> ExperimentConfig:
         n_test_tasks=3,
         shots=(1, 10, 100),
         expert=_MJX_EXPERT_ENV[env],
-        reoptimize_shots=(1,),
+        reoptimize_shots=(1, 100),  # the paper's Table 1 is Ant 100-shot
         reopt=dataclasses.replace(_MJX_EXPERT, iterations=100),
     )
     if name == "gpu":
@@ -175,14 +204,12 @@ def _mjx_presets(name: str, env: str) -> ExperimentConfig:
     # ≈ 10,000 timesteps per batch (64 × 150 = 9,600; 50 × 200 = 10,000), divisible into 8
     # minibatches; Meta-RNN's trials are 2 episodes.
     n_envs, trials = {"half_cheetah_vel": (64, 32), "ant_vel": (50, 24)}[env]
-    common.update(n_train_tasks=20, n_test_tasks=5)
-    return ExperimentConfig(
-        **common,
-        train_demos=100,
-        meta=_mjx_meta(
-            n_envs, trials, meta_iterations=100, meta_batch=1, reward_step=0.1, policy_step=0.1
-        ),  # meta-batch 1: the PointMass paper preset's Reptile step
-    )
+    common.update(n_train_tasks=20, n_test_tasks=5, n_val_tasks=5)
+    meta = _mjx_meta(
+        n_envs, trials, meta_iterations=100, meta_batch=1, reward_step=0.1, policy_step=0.1
+    )  # meta-batch 1: the PointMass paper preset's Reptile step
+    meta = dataclasses.replace(meta, airl=dataclasses.replace(meta.airl, optimizer="trpo"))
+    return ExperimentConfig(**common, train_demos=100, meta=meta)
 
 
 PRESETS: dict[str, dict[str, ExperimentConfig]] = {
@@ -198,7 +225,9 @@ PRESETS: dict[str, dict[str, ExperimentConfig]] = {
             preset="paper",
             n_train_tasks=20,
             n_test_tasks=5,
+            n_val_tasks=5,
             shots=(1, 2, 4, 8, 16),
+            expert=_POINT_MASS_EXPERT,
             meta=_PAPER_META,
             reoptimize_shots=(1, 16),
         )

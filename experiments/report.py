@@ -54,7 +54,7 @@ def _algo_rows(res: dict, shots, metric: str, fmt: str) -> list[str]:
 def loss_table(res: dict) -> str:
     """Markdown: test-task loss per algorithm and k — mean ± std over seeds, best of seeds."""
     shots = res["config"]["shots"]
-    ref = _mean(res["experts"]["reference_loss"][res["experts"]["n_train"] :])
+    ref = _mean(_eval_slice(res, res["experts"]["reference_loss"]))
     head = "| algorithm | " + " | ".join(f"k={k}" for k in shots) + " |"
     lines = [head, "|---|" + "---|" * len(shots)]
     lines += _algo_rows(res, shots, "loss", "{mean:.2f} ± {std:.2f} (best {best:.2f})")
@@ -74,6 +74,14 @@ def score_table(res: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _eval_slice(res: dict, per_task: list) -> list:
+    """The adaptation tasks' entries of a per-task list (test, or validation tasks)."""
+    e = res["experts"]
+    start = e.get("eval_start", e["n_train"])
+    n = e.get("n_eval", len(per_task) - start)
+    return per_task[start : start + n]
+
+
 def table1(res: dict) -> str:
     """The paper's Table 1: ground-truth loss of a fresh PPO trained on each learned reward."""
     if not res["config"]["reoptimize"]:
@@ -82,15 +90,23 @@ def table1(res: dict) -> str:
             "`--set reoptimize=true` adds it).\n"
         )
     shots = list(res["config"]["reoptimize_shots"])
-    ref = _mean(res["experts"]["reference_loss"][res["experts"]["n_train"] :])
     env = ENV_LABELS.get(res["env"], res["env"])
+    gt = res.get("reopt_ground_truth")
+    if gt is not None:
+        cell = f"{gt['mean']:.2f} ± {gt['std']:.2f} ({gt['best']:.2f})"
+        gt_row = f"| ground truth (fresh PPO, {gt['iterations']} iterations) | "
+        gt_row += " | ".join(cell for _ in shots) + " |"
+    else:  # results written before the ground-truth reoptimisation existed
+        ref = _mean(_eval_slice(res, res["experts"]["reference_loss"]))
+        gt_row = "| ground truth (PPO expert reference) | "
+        gt_row += " | ".join(f"{ref:.2f}" for _ in shots) + " |"
     lines = [
         f"Reoptimised loss on {env} (fresh PPO on the learned reward; mean ± std over "
         "seeds, best in brackets)",
         "",
         "| algorithm | " + " | ".join(f"k={k}" for k in shots) + " |",
         "|---|" + "---|" * len(shots),
-        "| ground truth (PPO expert reference) | " + " | ".join(f"{ref:.2f}" for _ in shots) + " |",
+        gt_row,
     ]
     lines += _algo_rows(res, shots, "reopt_loss", "{mean:.2f} ± {std:.2f} ({best:.2f})")
     return "\n".join(lines) + "\n"
@@ -115,7 +131,7 @@ def figure3(results: list[dict], path: Path) -> None:
             (line,) = ax.plot(shots, m, marker="o", label=LABELS.get(algo, algo))
             ax.fill_between(shots, m - sd, m + sd, alpha=0.2, color=line.get_color())
             ax.plot(shots, best, ls="none", marker="*", ms=9, color=line.get_color())
-        ref = _mean(res["experts"]["reference_loss"][res["experts"]["n_train"] :])
+        ref = _mean(_eval_slice(res, res["experts"]["reference_loss"]))
         ax.axhline(ref, ls="--", color="k", lw=1, label="optimal / PPO expert")
         ax.set_xscale("log", base=2)
         ax.set_xticks(shots, [str(k) for k in shots])
@@ -284,10 +300,18 @@ def report_md(res: dict, timing: dict | None) -> str:
             parts.append("")
             parts.append("\\* resumed: the times and env steps are those of the last process only.")
         parts.append("")
+    split = cfg.get("eval_split", "test")
+    n_eval = cfg.get("n_val_tasks", 0) if split == "validation" else cfg["n_test_tasks"]
+    where = (
+        "**validation tasks** (for choosing hyperparameters; not reportable)"
+        if split == "validation"
+        else "held-out test tasks (no hyperparameter was chosen on them: docs/protocol.md)"
+    )
     parts += [
-        f"{cfg['n_train_tasks']} training tasks, {cfg['n_test_tasks']} held-out test tasks, "
+        f"{cfg['n_train_tasks']} training tasks, results on {n_eval} {where}, "
         f"{cfg['seeds']} seeds, test-task interaction {cfg['meta']['adapt_timesteps']:,} "
-        "steps.",
+        f"steps; IRL generator {cfg['meta']['airl'].get('optimizer', 'ppo').upper()}; demos "
+        f"from the {res['experts'].get('demo_policy', 'deterministic')} expert.",
         "",
         "![Figure 3](figure3.png)",
         "",
@@ -319,6 +343,25 @@ def report_md(res: dict, timing: dict | None) -> str:
             parts.append(
                 f"| {k} | {e['first_episode_loss']['mean']:.2f} | "
                 f"{e['last_episode_loss']['mean']:.2f} |"
+            )
+        parts += [
+            "",
+            "## Meta-RNN: RL²-style (θ fixed) vs fine-tuned",
+            "",
+            "RL²-style: the meta-trained GRU adapts through its hidden state alone (the "
+            "zero-shot evaluation, last episode of the trial, no gradient step on the test "
+            "task). Fine-tuned: after the AIRL adaptation on the k demos. The headline is the "
+            "fine-tuned loss, as for the other algorithms: the paper's protocol fine-tunes every "
+            "method within the same test-task budget.",
+            "",
+            "| k | RL²-style loss | fine-tuned loss |",
+            "|---|---|---|",
+        ]
+        for k in cfg["shots"]:
+            e = s[str(k)]
+            parts.append(
+                f"| {k} | {e['zero_shot_loss']['mean']:.2f} ± {e['zero_shot_loss']['std']:.2f} | "
+                f"{e['loss']['mean']:.2f} ± {e['loss']['std']:.2f} |"
             )
         parts.append("")
     return "\n".join(parts)

@@ -130,6 +130,19 @@ def build_parser() -> argparse.ArgumentParser:
         help="held-out test tasks (default: the preset's; 0 with --algo expert)",
     )
     p.add_argument(
+        "--val-tasks",
+        type=int,
+        default=None,
+        help="validation tasks, drawn from their own data stream (default: the preset's)",
+    )
+    p.add_argument(
+        "--split",
+        choices=("test", "validation"),
+        default=None,
+        help="adapt on the test tasks (default) or on the validation tasks: choose every "
+        "hyperparameter with --split validation, report --split test (docs/protocol.md)",
+    )
+    p.add_argument(
         "--shots",
         default=None,
         help="comma-separated k values: expert demos available on a test task, e.g. 1,2,4,8",
@@ -256,6 +269,10 @@ def config_from_args(args):
         rep["n_test_tasks"] = args.test_tasks
     elif args.algo == "expert":
         rep["n_test_tasks"] = 0
+    if args.val_tasks is not None:
+        rep["n_val_tasks"] = args.val_tasks
+    if args.split is not None:
+        rep["eval_split"] = args.split
     if args.shots is not None:
         rep["shots"] = _int_list(args.shots, "--shots")
         rep["reoptimize_shots"] = tuple(k for k in cfg.reoptimize_shots if k in rep["shots"]) or (
@@ -473,7 +490,7 @@ def run_algo(
 
     n_adapt = algorithms.adapt_iterations(spec, m, env)
     adapt_steps = n_adapt * algorithms.airl_config_for(spec, m).steps_per_iteration(env)
-    n_runs = cfg.seeds * cfg.n_test_tasks * len(cfg.shots)
+    n_runs = cfg.seeds * cfg.n_eval_tasks * len(cfg.shots)
     log(f"{algo}: adapting {n_runs} runs (seeds × test tasks × k) × {adapt_steps:,} steps")
     t0 = time.perf_counter()
     abar = _bar(0, f"{algo} adapt")
@@ -547,7 +564,7 @@ def build_rows(algo, cfg, env, data, res, reopt, meta_steps: int, adapt_steps: i
     zero, ref = data.test_reference()
     rows = []
     for s in range(cfg.seeds):
-        for p in range(cfg.n_test_tasks):
+        for p in range(cfg.n_eval_tasks):
             for i, k in enumerate(cfg.shots):
                 loss = float(res["loss"][s, p, i])
                 ep = res["episode_losses"][s, p, i]
@@ -613,6 +630,36 @@ def summarize(rows: list, cfg) -> dict:
     return out
 
 
+def ground_truth_reopt(cfg, env, data, out: Path, log, mesh=None) -> None:
+    """Table 1's ground-truth row (``pipeline.reoptimize_ground_truth``), computed once per
+    run folder into ``reopt_ground_truth.json`` (kept on resume)."""
+    import numpy as np
+
+    from experiments import pipeline
+    from metairl_jax.fileio import atomic_write_json
+
+    path = out / "reopt_ground_truth.json"
+    if path.exists():
+        return
+    t0 = time.perf_counter()
+    loss = pipeline.reoptimize_ground_truth(cfg, env, data, mesh)
+    per_seed = loss.mean(1)
+    atomic_write_json(
+        path,
+        {
+            "loss": loss.tolist(),
+            "mean": float(per_seed.mean()),
+            "std": float(per_seed.std()),
+            "best": float(per_seed.min()),
+            "iterations": cfg.reopt.iterations,
+        },
+    )
+    log(
+        f"ground truth: fresh PPO on the true reward ({cfg.reopt.iterations} iterations) loss "
+        f"{per_seed.mean():.2f} ± {per_seed.std():.2f} in {time.perf_counter() - t0:.1f}s"
+    )
+
+
 def write_results(out: Path, cfg, algos, data, rows, extras, timing_extra=None) -> None:
     from experiments.presets import to_dict
     from metairl_jax.fileio import atomic_write_json
@@ -629,11 +676,18 @@ def write_results(out: Path, cfg, algos, data, rows, extras, timing_extra=None) 
             "reference_loss": data.meta["reference_loss"],
             "zero_action_loss": data.meta["zero_action_loss"],
             "n_train": data.meta["n_train"],
+            "eval_start": data.eval_start,
+            "n_eval": cfg.n_eval_tasks,
+            "eval_split": cfg.eval_split,
+            "demo_policy": data.meta.get("demo_policy", "deterministic"),
         },
         "rows": rows,
         "curves": {a: e["curves"] for a, e in extras.items()},
         "summary": summarize(rows, cfg),
     }
+    gt = out / "reopt_ground_truth.json"
+    if gt.exists():
+        results["reopt_ground_truth"] = json.loads(gt.read_text())
     atomic_write_json(out / "results.json", results)
     timing = {a: e["timing"] for a, e in extras.items()}
     atomic_write_json(
@@ -664,7 +718,7 @@ def run_expert_only(cfg, env, out: Path, log: Log, mesh=None) -> None:
     from metairl_jax.evaluate import normalized_score
     from metairl_jax.fileio import atomic_write_json
 
-    tasks = env.sample_tasks(pipeline.data_key(cfg, 0), cfg.n_tasks)
+    tasks = pipeline.sample_all_tasks(cfg, env)
     bar = _bar(cfg.expert.iterations, f"experts ({cfg.seeds} seeds × {cfg.n_tasks} tasks)")
     shown, restored = _expert_progress(bar, log), {"n": 0}
 
@@ -691,17 +745,7 @@ def run_expert_only(cfg, env, out: Path, log: Log, mesh=None) -> None:
         pipeline.data_key(cfg, 2),
         mesh,
     )
-    meta = {
-        "env": env.name,
-        "seed": cfg.data_seed,
-        "n_train": cfg.n_train_tasks,
-        "tasks": task_dict(tasks),
-        "expert_loss": final[0].tolist(),
-        "optimal_loss": ref.tolist() if hasattr(env, "optimal_loss") else None,
-        "reference_loss": ref.tolist(),
-        "zero_action_loss": zero.tolist(),
-    }
-    save_demos(out / "demos", demos, meta)
+    save_demos(out / "demos", demos, pipeline.demo_meta(cfg, env, tasks, final[0], zero, ref))
     score = normalized_score(final, zero[None], ref[None])
     per_task = [
         {
@@ -844,6 +888,8 @@ def run(args) -> int:
         data = pipeline.make_data(cfg, env, out, _expert_progress(bar, log), log, mesh)
         bar.close()
     data_s = time.perf_counter() - t_data
+    if cfg.reoptimize and cfg.reoptimize_shots:
+        ground_truth_reopt(cfg, env, data, out, log, mesh)
     rows, extras = [], {}
     if resume and (out / "results.json").exists():
         prev = json.loads((out / "results.json").read_text())

@@ -67,8 +67,8 @@ def _load(args):
         raise ConfigError(f"unknown algo {args.algo!r}; choose from {', '.join(ALL_ALGOS)}")
     if not 0 <= args.seed < cfg.seeds:
         raise ConfigError(f"--seed {args.seed} out of range: the run has {cfg.seeds} seeds")
-    if not 0 <= args.task < cfg.n_test_tasks:
-        raise ConfigError(f"--task {args.task} out of range: {cfg.n_test_tasks} test tasks")
+    if not 0 <= args.task < cfg.n_eval_tasks:
+        raise ConfigError(f"--task {args.task} out of range: {cfg.n_eval_tasks} adaptation tasks")
     if args.k not in cfg.shots:
         raise ConfigError(f"--k {args.k} is not one of the run's shots {cfg.shots}")
     pipeline.validate(cfg, (args.algo,))
@@ -143,7 +143,7 @@ def trace(args) -> list[dict]:
     adapter = algorithms.make_adapter(spec, cfg.meta, env)
     ki = cfg.shots.index(args.k)
     key = pipeline.adapt_keys(cfg, args.algo).reshape(
-        cfg.seeds, cfg.n_test_tasks, len(cfg.shots), 2
+        cfg.seeds, cfg.n_eval_tasks, len(cfg.shots), 2
     )[args.seed, args.task, ki]
     task = jax.tree.map(lambda x: x[args.task], data.test_tasks)
     all_demos = jax.tree.map(lambda x: x[args.task], data.test_demos)  # as adapt_all passes

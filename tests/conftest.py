@@ -90,6 +90,8 @@ TINY_CLI_ARGS = (
     "--set",
     "expert.ppo.n_envs=4",
     "--set",
+    "expert.ppo.num_minibatches=2",
+    "--set",
     "reopt.ppo.n_envs=4",
     "--set",
     "meta.rnn_trials=2",

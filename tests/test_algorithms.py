@@ -169,3 +169,26 @@ def test_adapt_disc_anneal_spans_the_learning_iterations(setup):
     # Meta-training's chunk builds its AIRL config without the test-time override.
     chunk_cfg = algorithms.airl_config_for(spec, dataclasses.replace(cfg, adapt_disc_anneal=True))
     assert chunk_cfg.disc_anneal_iterations == 0
+
+
+@pytest.mark.parametrize("algo", ["meta_airl", "policy_meta_airl", "meta_rnn"])
+def test_transferred_normalisers_carry_a_capped_count(setup, algo):
+    """Reptile interpolates mean/var but not the evidence count: after meta-training every
+    transferred normaliser's count is one AIRL batch (MetaConfig.transfer_stats_batches = 1),
+    not the ~meta_iterations × inner_iterations batches interpolation accumulated."""
+    env, tr_t, tr_d, te_t, te_d = setup
+    spec = algorithms.get(algo)
+    ms, _ = jax.jit(lambda k: algorithms.meta_train(spec, SMALL, env, tr_t, tr_d, k))(
+        jax.random.PRNGKey(2)
+    )
+    cap = algorithms.transfer_stats_count(spec, SMALL, env)
+    assert cap == SMALL.transfer_stats_batches * algorithms.airl_config_for(
+        algorithms.base.resolve_spec(spec, SMALL), SMALL
+    ).steps_per_iteration(env)
+    assert float(ms.reward.obs_stats.count) == pytest.approx(cap)
+    if algo != "meta_airl":  # Meta-AIRL's task-specific policies are not transferred
+        assert float(ms.policy.obs_stats.count) == pytest.approx(cap)
+    # the test-time start is capped too
+    adapter = algorithms.make_adapter(spec, SMALL, env)
+    st = adapter.init(ms, te_t, jax.random.PRNGKey(5))
+    assert float(st.reward.obs_stats.count) == pytest.approx(cap)

@@ -14,6 +14,7 @@ from metairl_jax.algorithms.base import (
     make_adapter,
     make_meta_chunk,
     meta_train,
+    transfer_stats_count,
 )
 
 ALGORITHMS: dict[str, AlgorithmSpec] = {
@@ -42,4 +43,5 @@ __all__ = [
     "make_adapt",
     "make_meta_chunk",
     "meta_train",
+    "transfer_stats_count",
 ]
