@@ -187,9 +187,13 @@ def _close(a: dict, b: dict, rel: float = 1e-4) -> bool:
     demos from the same experts may sum a float32 loss in another order (seen on an H200:
     HalfCheetahVel zero-action losses 253.38192 vs 253.38184; AntVel's, summed over a longer
     observation, 501.99292 vs 501.99304, 1.9e-5 apart)."""
-    return a.keys() == b.keys() and all(
-        np.shape(a[k]) == np.shape(b[k]) and np.allclose(a[k], b[k], rtol=rel, atol=rel) for k in a
-    )
+
+    def same(x, y) -> bool:
+        if isinstance(x, str | None) or isinstance(y, str | None):  # split, demo policy
+            return x == y
+        return np.shape(x) == np.shape(y) and np.allclose(x, y, rtol=rel, atol=rel)
+
+    return a.keys() == b.keys() and all(same(a[k], b[k]) for k in a)
 
 
 def merge_algos(out: Path, parts: list[Path], report: bool = True) -> dict:

@@ -633,7 +633,6 @@ def summarize(rows: list, cfg) -> dict:
 def ground_truth_reopt(cfg, env, data, out: Path, log, mesh=None) -> None:
     """Table 1's ground-truth row (``pipeline.reoptimize_ground_truth``), computed once per
     run folder into ``reopt_ground_truth.json`` (kept on resume)."""
-    import numpy as np
 
     from experiments import pipeline
     from metairl_jax.fileio import atomic_write_json

@@ -97,9 +97,8 @@ GENERATOR_OPTIMIZERS = ("trpo", "ppo")
 
 def _check_optimizer(cfg: AIRLConfig) -> None:
     if cfg.optimizer not in GENERATOR_OPTIMIZERS:
-        raise ValueError(
-            f"unknown generator optimizer {cfg.optimizer!r}; valid: {', '.join(GENERATOR_OPTIMIZERS)}"
-        )
+        valid = ", ".join(GENERATOR_OPTIMIZERS)
+        raise ValueError(f"unknown generator optimizer {cfg.optimizer!r}; valid: {valid}")
 
 
 def init_airl_state(cfg: AIRLConfig, pvars: PolicyVars, rvars: RewardVars) -> AIRLState:

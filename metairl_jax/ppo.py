@@ -132,6 +132,20 @@ def _minibatches(policy, key, data: dict, n: int) -> dict:
     return jax.tree.map(lambda x: jnp.take(x, perm, axis=0).reshape(n, 1, -1, *x.shape[1:]), flat)
 
 
+def advantages(cfg: PPOConfig, policy, traj: Transition, rewards: jax.Array):
+    """``gae`` on a rollout batch with ``cfg``'s reward scale, discount and λ, cut where the
+    policy's returns end (episodes, or the GRU's trial)."""
+    return gae(
+        rewards * cfg.reward_scale,
+        traj.value,
+        traj.next_value,
+        traj.terminated,
+        segment_ends(policy, traj),
+        cfg.gamma,
+        cfg.gae_lambda,
+    )
+
+
 def ppo_update(
     cfg: PPOConfig, policy, state: PPOState, traj: Transition, rewards: jax.Array, key: jax.Array
 ) -> tuple[PPOState, dict]:
@@ -141,15 +155,7 @@ def ppo_update(
       traj: the batch, ``[T, N]``, collected by ``state.policy``.
       rewards: the reward to optimise, ``[T, N]`` (ground truth or learned).
     """
-    adv, target = gae(
-        rewards * cfg.reward_scale,
-        traj.value,
-        traj.next_value,
-        traj.terminated,
-        segment_ends(policy, traj),
-        cfg.gamma,
-        cfg.gae_lambda,
-    )
+    adv, target = advantages(cfg, policy, traj, rewards)
     data = {
         "obs": traj.obs,
         "action": traj.action,

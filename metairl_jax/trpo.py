@@ -36,8 +36,7 @@ import optax
 from jax.flatten_util import ravel_pytree
 
 from metairl_jax.policy import PolicyVars
-from metairl_jax.ppo import PPOConfig, PPOState, _minibatches, gae
-from metairl_jax.rollout import segment_ends
+from metairl_jax.ppo import PPOConfig, PPOState, _minibatches, advantages
 from metairl_jax.types import Transition
 
 
@@ -138,9 +137,7 @@ def trust_region_step(loss_fn, kl_fn, x0: jax.Array, tcfg: TRPOConfig):
 def gaussian_kl(mean0, log_std0, mean1, log_std1) -> jax.Array:
     """KL(N(mean0, σ0²) ‖ N(mean1, σ1²)) of diagonal Gaussians, summed over the last axis."""
     var0, var1 = jnp.exp(2 * log_std0), jnp.exp(2 * log_std1)
-    return jnp.sum(
-        log_std1 - log_std0 + (var0 + (mean0 - mean1) ** 2) / (2 * var1) - 0.5, axis=-1
-    )
+    return jnp.sum(log_std1 - log_std0 + (var0 + (mean0 - mean1) ** 2) / (2 * var1) - 0.5, axis=-1)
 
 
 def trpo_update(
@@ -162,15 +159,7 @@ def trpo_update(
       ``(state, metrics)``; metrics ``kl``, ``accepted``, ``backtracks``, ``surrogate_gain``,
       ``v_loss``, ``entropy``.
     """
-    adv, target = gae(
-        rewards * cfg.reward_scale,
-        traj.value,
-        traj.next_value,
-        traj.terminated,
-        segment_ends(policy, traj),
-        cfg.gamma,
-        cfg.gae_lambda,
-    )
+    adv, target = advantages(cfg, policy, traj, rewards)
     adv = (adv - adv.mean()) / (adv.std() + 1e-8)
     obs_stats = state.policy.obs_stats
     pol_part, value_part = split_value_params(state.policy.params)

@@ -71,7 +71,10 @@ def test_rejected_step_leaves_the_policy_unchanged(point_mass, pm_tasks):
     update = jax.jit(lambda s, t, k: trpo_update(PPO, tcfg, pol, s, t, t.reward, k))
     new, m = update(state, tr, jax.random.PRNGKey(2))
     assert float(m["accepted"]) == 0.0
-    before, after = split_value_params(state.policy.params)[0], split_value_params(new.policy.params)[0]
+    before, after = (
+        split_value_params(state.policy.params)[0],
+        split_value_params(new.policy.params)[0],
+    )
     jax.tree.map(np.testing.assert_array_equal, before, after)
     v0, v1 = split_value_params(state.policy.params)[1], split_value_params(new.policy.params)[1]
     assert not all(jax.tree.leaves(jax.tree.map(lambda a, b: bool((a == b).all()), v0, v1)))
@@ -86,8 +89,12 @@ def _train_on_ground_truth(env, task, policy, n_iter, seeds=3, tcfg=TRPOConfig()
             tr = rollout(policy, s.policy, env, task, k1, ppo.n_envs)
             s2, m = trpo_update(ppo, tcfg, policy, s, tr, tr.reward, k2)
             # the KL of the kept step, recomputed from scratch on the batch
-            d0 = policy.distribution(s.policy.params, s.policy.obs_stats, tr.obs, tr.prev_action, tr.prev_done)
-            d1 = policy.distribution(s2.policy.params, s.policy.obs_stats, tr.obs, tr.prev_action, tr.prev_done)
+            d0 = policy.distribution(
+                s.policy.params, s.policy.obs_stats, tr.obs, tr.prev_action, tr.prev_done
+            )
+            d1 = policy.distribution(
+                s2.policy.params, s.policy.obs_stats, tr.obs, tr.prev_action, tr.prev_done
+            )
             kl_check = gaussian_kl(d0[0], d0[1], d1[0], d1[1]).mean()
             return s2, {**m, "kl_check": kl_check}
 
@@ -140,4 +147,31 @@ def test_unknown_generator_optimizer_is_refused(point_mass):
     cfg = AIRLConfig(optimizer="sgd")
     pol = MLPPolicy(2, 2)
     with pytest.raises(ValueError, match="trpo, ppo"):
-        init_airl_state(cfg, pol.init(jax.random.PRNGKey(0)), init_reward(cfg, point_mass, jax.random.PRNGKey(0)))
+        init_airl_state(
+            cfg,
+            pol.init(jax.random.PRNGKey(0)),
+            init_reward(cfg, point_mass, jax.random.PRNGKey(0)),
+        )
+
+
+def test_trpo_value_fit_is_not_clipped_in_raw_reward_units(point_mass, pm_tasks):
+    """PPO2's value clipping (±clip_eps around the old value per sample) holds a value head
+    far from PointMass returns of tens; TRPO's value fit is unclipped and moves it further."""
+    from metairl_jax.ppo import init_ppo_state, ppo_update
+
+    pol = MLPPolicy(2, 2, init_log_std=-0.5)
+    pv = pol.init(jax.random.PRNGKey(0))
+    tr = rollout(pol, pv, point_mass, take(pm_tasks, 0), jax.random.PRNGKey(1), 20)
+    k = jax.random.PRNGKey(2)
+    trpo_state, _ = jax.jit(
+        lambda t: trpo_update(PPO, TRPOConfig(), pol, init_trpo_state(PPO, pv), t, t.reward, k)
+    )(tr)
+    ppo_state, _ = jax.jit(lambda t: ppo_update(PPO, pol, init_ppo_state(PPO, pv), t, t.reward, k))(
+        tr
+    )
+
+    def moved(state):
+        return float(jnp.abs(pol.value(state.policy, tr.obs) - tr.value).mean())
+
+    # seen: 0.46 (PPO, clipped) vs 2.47 (TRPO) mean |ΔV| after one update from V ≈ 0
+    assert moved(trpo_state) > 4 * moved(ppo_state)

@@ -254,7 +254,11 @@ def make_adapter(spec: AlgorithmSpec, cfg: MetaConfig, env) -> Adapter:
 
     def init(ms: MetaState, task, key):
         k_p, k_r = jax.random.split(key)
-        reward = transfer_stats(ms.reward, prior) if spec.transfer_reward else init_reward(acfg, env, k_r)
+        reward = (
+            transfer_stats(ms.reward, prior)
+            if spec.transfer_reward
+            else init_reward(acfg, env, k_r)
+        )
         if spec.transfer_policy and spec.policy_transfer == "global":
             pvars = transfer_stats(ms.policy, prior)
         else:

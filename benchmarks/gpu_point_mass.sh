@@ -1,0 +1,68 @@
+#!/usr/bin/env bash
+# The PointMass paper grids on one GPU, inside one device call: for each env, the experts
+# (trained into runs/pm_exp_ENV unless a carried folder holds them), then every algorithm of
+# ALGOS as its own process on those experts, all at once, merged per env; what finished is
+# packed into $OUT (without demos and checkpoints; the experts as pm_exp_ENV.tgz, to carry
+# into the next call so every variant adapts from the same demos).
+#
+#   bash benchmarks/gpu_point_mass.sh DEADLINE_S TAG [extra run.py flags...]
+#
+# e.g. the paper preset with its TRPO generator, then the PPO-generator comparison:
+#   ALGOS="airl meta_airl policy_meta_airl meta_rnn" bash benchmarks/gpu_point_mass.sh 540 trpo
+#   ALGOS="airl policy_meta_airl" bash benchmarks/gpu_point_mass.sh 540 ppo \
+#     --set meta.airl.optimizer=ppo
+# ENVS (default both PointMass envs) picks the envs.
+set -u
+deadline=$1 tag=$2
+shift 2
+t0=$(date +%s)
+: "${OUT:=/tmp/out}"
+mkdir -p "$OUT" runs
+export PYTHONPATH=$PWD PYTHONUNBUFFERED=1 METAIRL_NO_BAR=1
+export JAX_COMPILATION_CACHE_DIR=${JAX_COMPILATION_CACHE_DIR:-$PWD/runs/jax_cache}
+nvidia-smi --query-gpu=name,memory.total --format=csv,noheader > "$OUT/card.txt" 2>&1
+envs=${ENVS:-point_mass point_mass_friction}
+algos=${ALGOS:-airl meta_airl policy_meta_airl meta_rnn}
+left() { echo $((deadline - ($(date +%s) - t0))); }
+for env in $envs; do
+  exp=runs/pm_exp_$env
+  if [ ! -f "$exp/experts.json" ]; then
+    XLA_PYTHON_CLIENT_MEM_FRACTION=0.3 timeout "$(left)" python -m experiments.run \
+      --algo expert --env "$env" --preset paper --seeds 1 --test-tasks 5 --demos 1 \
+      --out "$exp" --no-report > "$OUT/experts_$env.log" 2>&1 &
+  fi
+done
+wait
+echo "[$(($(date +%s) - t0))s] experts ready: $(ls -d runs/pm_exp_*/experts.json 2> /dev/null | tr '\n' ' ')"
+n=$(($(echo $envs | wc -w) * $(echo $algos | wc -w)))
+export XLA_PYTHON_CLIENT_MEM_FRACTION=${XLA_PYTHON_CLIENT_MEM_FRACTION:-$(python -c "print(round(0.9 / $n, 3))")}
+for env in $envs; do
+  for algo in $algos; do
+    out=runs/pm_${tag}_$env/$algo
+    mkdir -p "$(dirname "$out")"
+    if [ -f "$out/results.json" ]; then continue; fi
+    if [ -f "$out/config.json" ]; then
+      cmd=(python -m experiments.run --resume "$out" --no-report)
+    else
+      cmd=(python -m experiments.run --algo "$algo" --env "$env" --preset paper
+        --experts "runs/pm_exp_$env" --out "$out" --no-report "$@")
+    fi
+    timeout -s INT -k 20 "$(($(left) - 40))" "${cmd[@]}" > "runs/pm_${tag}_$env/$algo.log" 2>&1 &
+  done
+done
+wait
+echo "[$(($(date +%s) - t0))s] algorithms done"
+for env in $envs; do
+  dir=runs/pm_${tag}_$env
+  parts=()
+  for algo in $algos; do [ -f "$dir/$algo/results.json" ] && parts+=("$dir/$algo"); done
+  echo "$env: finished ${parts[*]:-none}"
+  if [ ${#parts[@]} -gt 0 ]; then
+    python -m experiments.hosts "$dir" --algos "${parts[@]}" > "$dir/merge.log" 2>&1
+  fi
+  tar czf "$OUT/pm_${tag}_$env.tgz" --exclude=checkpoints --exclude='demos.npz' \
+    --exclude=experts "$dir"
+  [ -f "runs/pm_exp_$env/experts.json" ] && tar czf "$OUT/pm_exp_$env.tgz" \
+    --exclude=checkpoints --exclude='demos.npz' "runs/pm_exp_$env"
+done
+ls -la "$OUT"

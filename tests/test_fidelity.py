@@ -1,0 +1,91 @@
+"""The fidelity fixes of docs/fidelity.md that live in the pipeline: demos sampled from the
+stochastic expert (and recorded), validation tasks of their own, Table 1's ground-truth row,
+the paper presets' settings."""
+
+import dataclasses
+import json
+
+import jax
+import numpy as np
+import pytest
+
+from experiments import pipeline, report
+from experiments.presets import ConfigError, preset
+from metairl_jax.expert import expert_policy
+
+
+def _cfg(**kw):
+    base = dataclasses.replace(preset("quick", "point_mass"), n_train_tasks=3, n_test_tasks=2)
+    return dataclasses.replace(base, **kw)
+
+
+def test_validation_tasks_leave_train_and_test_tasks_unchanged(point_mass):
+    plain = pipeline.sample_all_tasks(_cfg(), point_mass)
+    with_val = pipeline.sample_all_tasks(_cfg(n_val_tasks=4), point_mass)
+    assert with_val.goal_velocity.shape == (9, 2)
+    np.testing.assert_array_equal(with_val.goal_velocity[:5], plain.goal_velocity)
+    # the validation tasks are new tasks, not copies of the test tasks
+    assert (
+        not np.isclose(with_val.goal_velocity[5:, None], plain.goal_velocity[None, 3:])
+        .all(-1)
+        .any()
+    )
+
+
+def test_split_validation_adapts_on_the_validation_tasks(point_mass):
+    cfg = _cfg(n_val_tasks=4, eval_split="validation")
+    tasks = pipeline.sample_all_tasks(cfg, point_mass)
+    demos = jax.tree.map(lambda x: x[:, None].repeat(2, 1), tasks)  # any [n, K, ...] pytree
+    meta = {"zero_action_loss": list(range(9)), "reference_loss": list(range(9))}
+    data = pipeline.split_data(
+        dataclasses.replace(cfg, train_demos=2, shots=(1, 2)), tasks, demos, meta
+    )
+    np.testing.assert_array_equal(data.test_tasks.goal_velocity, tasks.goal_velocity[5:])
+    zero, _ = data.test_reference()
+    assert list(zero) == [5, 6, 7, 8]
+    test = pipeline.split_data(
+        dataclasses.replace(cfg, eval_split="test", shots=(1,)), tasks, demos, meta
+    )
+    np.testing.assert_array_equal(test.test_tasks.goal_velocity, tasks.goal_velocity[3:5])
+
+
+def test_split_validation_without_validation_tasks_is_refused():
+    with pytest.raises(ConfigError, match="validation tasks"):
+        pipeline.validate(_cfg(eval_split="validation"), ("airl",))
+
+
+def test_demos_are_sampled_from_the_stochastic_expert_by_default(point_mass):
+    cfg = _cfg()
+    assert cfg.demo_policy == "stochastic"
+    tasks = pipeline.sample_all_tasks(cfg, point_mass)
+    pol = expert_policy(cfg.expert, point_mass)
+    pv = jax.vmap(pol.init)(jax.random.split(jax.random.PRNGKey(0), 5))
+    key = jax.random.PRNGKey(1)
+    sto = pipeline.expert_demos(cfg, point_mass, pv, tasks, 3, key)
+    det = pipeline.expert_demos(
+        dataclasses.replace(cfg, demo_policy="deterministic"), point_mass, pv, tasks, 3, key
+    )
+    # the mean action of a fresh policy is ~0 everywhere; samples have the policy's std
+    assert float(np.abs(det.action).max()) < 0.1
+    assert float(np.std(sto.action)) > 0.3
+    meta = pipeline.demo_meta(cfg, point_mass, tasks, np.zeros(5), np.zeros(5), np.zeros(5))
+    assert meta["demo_policy"] == "stochastic"
+
+
+def test_ground_truth_row_of_table1_is_a_fresh_ppo(tiny_pma_run):
+    res = json.loads((tiny_pma_run / "results.json").read_text())
+    gt = res["reopt_ground_truth"]
+    cfg = res["config"]
+    assert np.asarray(gt["loss"]).shape == (cfg["seeds"], cfg["n_test_tasks"])
+    assert gt["iterations"] == cfg["reopt"]["iterations"]
+    assert "fresh PPO" in report.table1(res) and "expert reference" not in report.table1(res)
+
+
+def test_paper_presets_follow_the_paper():
+    for env in ("point_mass", "point_mass_friction", "half_cheetah_vel", "ant_vel"):
+        cfg = preset("paper", env)
+        assert cfg.meta.airl.optimizer == "trpo", env  # Appendix 8.1: TRPO for the IRL agents
+        assert cfg.expert.ppo.clip_eps == 0.1 or env in ("half_cheetah_vel", "ant_vel")
+        assert cfg.n_val_tasks > 0 and cfg.demo_policy == "stochastic"
+    for env in ("half_cheetah_vel", "ant_vel"):
+        assert preset("paper", env).reoptimize_shots == (1, 100)  # Table 1 is Ant 100-shot
