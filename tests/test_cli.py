@@ -433,7 +433,8 @@ def test_expert_only_run_feeds_algorithms(tmp_path, capsys, tiny_cli_args):
     experts = tmp_path / "experts"
     expert_args = ["--algo", "expert", "--env", "point_mass", "--seeds", "1", "--demos", "1"]
     expert_args += ["--tasks", "3", "--set", "expert.iterations=10"]
-    expert_args += ["--set", "expert.ppo.n_envs=4", "--out"]  # as tiny_cli_args
+    expert_args += ["--set", "expert.ppo.n_envs=4", "--set", "expert.ppo.num_minibatches=2"]
+    expert_args += ["--out"]  # as tiny_cli_args
     code, err = _run_cli([*expert_args, str(experts), "--test-tasks", "2"], capsys)
     assert code == 0, err
     res = json.loads((experts / "results.json").read_text())

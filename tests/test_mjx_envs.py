@@ -189,3 +189,39 @@ def test_zero_action_loss_is_one_compiled_program():
     np.testing.assert_allclose(float(z[1]), -ret, rtol=1e-5)
     assert env.zero_action_loss(VelTask(jnp.asarray([0.1, 0.2]))).shape == (2,)
     assert env._zero_action_losses._cache_size() == 1  # compiled once, not re-traced
+
+
+def _contact_term(env, s, task):
+    """The AntVel reward's contact part, −contact_cost·Σclip(cfrc_ext)², read off the reward
+    (velocity = goal and zero action make every other term 0)."""
+    return -float(env.reward(task.goal_velocity, jnp.zeros(env.action_size), s.physics, task))
+
+
+def test_ant_contact_cost_against_forces_computed_by_mujoco():
+    """The contact cost uses the external (contact) forces on the bodies: checked against
+    C MuJoCo's own cfrc_ext of the same state (mj_forward + mj_rnePostConstraint), not against
+    the observation; zero with the ant in the air, non-zero with its feet on the floor."""
+    env = make("ant_vel")
+    task = VelTask(jnp.asarray(0.5))
+    step = jax.jit(env.step)
+    s = jax.jit(env.reset)(jax.random.PRNGKey(0), task)
+    m = env.mj_model
+
+    def mujoco_cost(state):
+        d = mujoco.MjData(m)
+        d.qpos[:], d.qvel[:] = np.asarray(state.physics.qpos), np.asarray(state.physics.qvel)
+        mujoco.mj_forward(m, d)
+        mujoco.mj_rnePostConstraint(m, d)
+        return env.contact_cost * float(np.sum(np.clip(d.cfrc_ext, -1, 1) ** 2)), d.ncon
+
+    # in the air: torso lifted 2 m, nothing touches the floor
+    air = s.replace(physics=s.physics.replace(qpos=s.physics.qpos.at[2].add(2.0)))
+    air = step(air, jnp.zeros(env.action_size), task)
+    cost, ncon = mujoco_cost(air)
+    assert ncon == 0 and cost == 0.0 and _contact_term(env, air, task) == 0.0
+    # standing: let it settle on its feet for 30 env steps
+    for _ in range(30):
+        s = step(s, jnp.zeros(env.action_size), task)
+    cost, ncon = mujoco_cost(s)
+    assert ncon >= 1 and cost > 0
+    np.testing.assert_allclose(_contact_term(env, s, task), cost, rtol=0.05)
