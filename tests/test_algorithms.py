@@ -171,7 +171,8 @@ def test_adapt_disc_anneal_spans_the_learning_iterations(setup):
     assert chunk_cfg.disc_anneal_iterations == 0
 
 
-@pytest.mark.parametrize("algo", ["meta_airl", "policy_meta_airl", "meta_rnn"])
+# Meta-RNN transfers θ_G through the same global-policy branch as PolicyMetaAIRL (β = 1).
+@pytest.mark.parametrize("algo", ["meta_airl", "policy_meta_airl"])
 def test_transferred_normalisers_carry_a_capped_count(setup, algo):
     """Reptile interpolates mean/var but not the evidence count: after meta-training every
     transferred normaliser's count is one AIRL batch (MetaConfig.transfer_stats_batches = 1),

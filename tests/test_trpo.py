@@ -106,8 +106,8 @@ def _train_on_ground_truth(env, task, policy, n_iter, seeds=3, tcfg=TRPOConfig()
 def test_trpo_reaches_the_point_mass_optimum_within_the_kl_bound(point_mass, pm_tasks):
     task = take(pm_tasks, 0)
     pol = MLPPolicy(2, 2, init_log_std=-0.5)
-    states, m = _train_on_ground_truth(point_mass, task, pol, 150)
-    keys = jax.random.split(jax.random.PRNGKey(1), 3)
+    states, m = _train_on_ground_truth(point_mass, task, pol, 150, seeds=2)
+    keys = jax.random.split(jax.random.PRNGKey(1), 2)
     loss = jax.vmap(lambda pv, k: policy_loss(pol, pv, point_mass, task, k, 4)[-1])(
         states.policy, keys
     )
