@@ -89,6 +89,9 @@ def test_mjx_matches_mujoco_for_20_steps(env, jitted):
     assert max(open_loop[:10]) <= 2e-3, open_loop
 
 
+# Slow on 2 CPU cores (~40 s per env, MJX compiles of the vmapped and the single step); the
+# vmap-over-tasks property runs in CI on the PointMass envs (tests/test_envs.py).
+@pytest.mark.slow
 def test_vmapped_tasks_equal_looped(env, jitted):
     reset, step = jitted
     tasks = VelTask(jnp.array([0.0, 1.0, 2.5]))
@@ -172,6 +175,7 @@ def test_mjx_presets_fill_their_adaptation_budget(env, preset):
         ]
 
 
+@pytest.mark.slow  # ~37 s on 2 CPU cores: a compile-time guard, run with -m slow
 def test_zero_action_loss_is_one_compiled_program():
     """The zero-action loss (each run's score bound) equals the return of zero actions stepped
     one by one, and is one compiled program: run op by op it cost 43 s per run for 13
