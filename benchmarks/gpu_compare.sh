@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
-# Issue 6's GPU table in one device call, made to end inside DEADLINE_S: the JAX side on the
+# The GPU comparison table of benchmarks/README.md in one device call, made to end inside DEADLINE_S: the JAX side on the
 # card against the torch reference (imitation + SB3, SubprocVecEnv) on the same machine's CPU
-# cores, for HalfCheetahVel (experts trained first: run6's 120-iteration setting) and then
+# cores, for HalfCheetahVel (experts trained first, 120 PPO iterations) and then
 # PointMass. Logs and compare.jsonl records land in $OUT.
 #
 #   bash benchmarks/gpu_compare.sh DEADLINE_S [hc] [pm]   # needs .whl and .whl_bench carried
@@ -9,7 +9,7 @@
 # HalfCheetahVel takes ≈ 480 s on an H100 (experts 230, JAX side with its two MJX compiles
 # ≈ 190, torch 10 rounds ≈ 50); PointMass ≈ 190 s (two torch seeds of 70 s). REPEATS=1 (timed
 # runs per JAX measurement after the compile; default 3) saves ≈ 35 s; EXPERT_ITERS (default
-# 120, run6's) sets the experts' PPO iterations.
+# 120) sets the experts' PPO iterations.
 set -u
 deadline=$1
 shift

@@ -6,14 +6,14 @@
 #
 #   bash benchmarks/gpu_env.sh ENV DEADLINE_S [extra run.py flags...]
 #
-# e.g. (session 11) with `.whl` carried, and `runs/exp_half_cheetah` + `runs/gpu_half_cheetah`
+# e.g. with `.whl` carried, and `runs/exp_half_cheetah` + `runs/gpu_half_cheetah`
 # carried back into the next call to resume:
 #   bash benchmarks/gpu_env.sh half_cheetah_vel 560 --set expert.iterations=120 \
 #     --set meta.meta_iterations=2 --set meta.adapt_timesteps=192000
 #
 # ALSO_EXPERTS="ENV2 [flags...]" trains ENV2's experts (into runs/exp_ENV2) as a fifth process
-# beside the four algorithms. Run9 (H200) found that a fifth process gets too little of the card
-# (no 12-iteration chunk in 460 s), so give AntVel its own call. Expert training checkpoints
+# beside the four algorithms. A fifth process gets too little of the card (no 12-iteration chunk
+# in 460 s: benchmarks/results/gpu/README.md), so give AntVel its own call. Expert training checkpoints
 # every chunk, and a folder cut before its experts.json is resumed by the next call.
 set -u
 env_name=$1 deadline=$2
@@ -81,7 +81,7 @@ if [ -n "$also_pid" ]; then
 fi
 echo "[$(elapsed)s] packing"
 # $OUT takes at most 8 files of 16 MiB each: results and logs in runs_ENV.tgz; the checkpoints
-# (6-11 MB per AntVel algorithm, run12) only of runs cut before their results.json or
+# (6-11 MB per AntVel algorithm: benchmarks/results/gpu/README.md) only of runs cut before their results.json or
 # experts.json, one ckpt_ENV_RUN.tgz each, as a next call's resume needs them and a finished
 # run does not
 for s in $short $also_short; do

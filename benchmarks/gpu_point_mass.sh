@@ -2,7 +2,7 @@
 # The PointMass paper grids on one GPU, inside one device call: for each env, the experts
 # (trained into runs/pm_exp_ENV unless a carried folder holds them), then every algorithm of
 # ALGOS as its own process on those experts, all at once, merged per env; what finished is
-# packed into $OUT (without demos and checkpoints; the experts as pm_exp_ENV.tgz, to carry
+# packed into $OUT/pm_TAG.tgz (without demos and checkpoints; the experts as pm_exp_ENV.tgz, to carry
 # into the next call so every variant adapts from the same demos).
 #
 #   bash benchmarks/gpu_point_mass.sh DEADLINE_S TAG [extra run.py flags...]
@@ -65,4 +65,6 @@ for env in $envs; do
   [ -f "runs/pm_exp_$env/experts.json" ] && tar czf "$OUT/pm_exp_$env.tgz" \
     --exclude=checkpoints --exclude='demos.npz' "runs/pm_exp_$env"
 done
+# a device call returns only a few files: everything in one archive
+(cd "$OUT" && tar czf ../pm_out.tgz . && rm -rf ./* && mv ../pm_out.tgz "pm_${tag}.tgz")
 ls -la "$OUT"

@@ -27,7 +27,7 @@ import numpy as np
 from envs import make as make_env
 from experiments.presets import ALL_ALGOS, ConfigError, ExperimentConfig
 from metairl_jax import algorithms
-from metairl_jax.airl import base_reward
+from metairl_jax.airl import GENERATOR_OPTIMIZERS, base_reward
 from metairl_jax.demos import collect_demos, load_demos, save_demos, task_dict, tasks_from_meta
 from metairl_jax.evaluate import normalized_score
 from metairl_jax.expert import expert_policy, make_expert
@@ -111,7 +111,7 @@ def validate(cfg: ExperimentConfig, algos: tuple[str, ...]) -> None:
             f"meta.rnn_trials={m.rnn_trials} is not divisible by meta.rnn_minibatches="
             f"{m.rnn_minibatches} (Meta-RNN minibatches whole trials)"
         )
-    if m.airl.optimizer not in ("trpo", "ppo"):
+    if m.airl.optimizer not in GENERATOR_OPTIMIZERS:
         raise ConfigError(f"meta.airl.optimizer={m.airl.optimizer!r}: choose trpo or ppo")
     if m.airl.optimizer == "trpo" and not m.airl.trpo.max_kl > 0:
         raise ConfigError(f"meta.airl.trpo.max_kl={m.airl.trpo.max_kl} must be positive")

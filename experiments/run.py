@@ -43,7 +43,8 @@ class _Stop:
     """SIGINT/SIGTERM that cannot be lost. Python raises ``KeyboardInterrupt`` wherever the
     main thread happens to be, and where that is a garbage-collector or ``__del__`` callback
     (jax registers one) the exception is printed and dropped, so the run went on until
-    ``timeout -k`` killed it (device run8, session 12). The handler also records the signal,
+    ``timeout -k`` killed it (benchmarks/results/gpu/README.md). The handler also records the
+    signal,
     and ``check()`` raises again at the run's safe points: between meta-training chunks,
     adaptation blocks and algorithms."""
 

@@ -220,7 +220,7 @@ def test_interrupt_lost_in_a_callback_still_stops_the_run(
     tmp_path, capsys, tiny_cli_args, monkeypatch
 ):
     """A SIGINT whose ``KeyboardInterrupt`` is dropped where it lands, as in a garbage-collector
-    callback (device run8), still stops the run at the next chunk: one line, exit 130,
+    callback (seen on the GPU machine), still stops the run at the next chunk: one line, exit 130,
     checkpoint 1 kept, no results written, the previous handler back."""
     import signal
 
