@@ -44,9 +44,8 @@ class _Stop:
     main thread happens to be, and where that is a garbage-collector or ``__del__`` callback
     (jax registers one) the exception is printed and dropped, so the run went on until
     ``timeout -k`` killed it (benchmarks/results/gpu/README.md). The handler also records the
-    signal,
-    and ``check()`` raises again at the run's safe points: between meta-training chunks,
-    adaptation blocks and algorithms."""
+    signal, and ``check()`` raises again at the run's safe points: between meta-training
+    chunks, adaptation blocks and algorithms."""
 
     signum: int | None = None
 
