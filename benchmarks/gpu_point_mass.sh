@@ -11,7 +11,10 @@
 #   ALGOS="airl meta_airl policy_meta_airl meta_rnn" bash benchmarks/gpu_point_mass.sh 540 trpo
 #   ALGOS="airl policy_meta_airl" bash benchmarks/gpu_point_mass.sh 540 ppo \
 #     --set meta.airl.optimizer=ppo
-# ENVS (default both PointMass envs) picks the envs.
+# ENVS (default both PointMass envs) picks the envs. A run that cannot finish in one call
+# (Meta-RNN): KEEP_STATE=1 packs checkpoints, demos, experts and the compile cache into
+# $OUT/state_TAG.tgz; carry it back as runs/state_TAG.tgz and the next call resumes from it:
+#   KEEP_STATE=1 ALGOS=meta_rnn bash benchmarks/gpu_point_mass.sh 560 rnn
 set -u
 deadline=$1 tag=$2
 shift 2
@@ -24,6 +27,10 @@ nvidia-smi --query-gpu=name,memory.total --format=csv,noheader > "$OUT/card.txt"
 envs=${ENVS:-point_mass point_mass_friction}
 algos=${ALGOS:-airl meta_airl policy_meta_airl meta_rnn}
 left() { echo $((deadline - ($(date +%s) - t0))); }
+keep=${KEEP_STATE:-0}
+if [ -f "runs/state_$tag.tgz" ]; then
+  tar xzf "runs/state_$tag.tgz" && echo "resuming from runs/state_$tag.tgz"
+fi
 for env in $envs; do
   exp=runs/pm_exp_$env
   if [ ! -f "$exp/experts.json" ]; then
@@ -65,6 +72,13 @@ for env in $envs; do
   [ -f "runs/pm_exp_$env/experts.json" ] && tar czf "$OUT/pm_exp_$env.tgz" \
     --exclude=checkpoints --exclude='demos.npz' "runs/pm_exp_$env"
 done
+if [ "$keep" = 1 ]; then
+  state=()
+  for env in $envs; do state+=("runs/pm_${tag}_$env" "runs/pm_exp_$env"); done
+  tar czf "$OUT/state_$tag.tgz" "${state[@]}" runs/jax_cache 2> /dev/null
+  ls -la "$OUT/state_$tag.tgz"
+fi
 # a device call returns only a few files: everything in one archive
-(cd "$OUT" && tar czf ../pm_out.tgz . && rm -rf ./* && mv ../pm_out.tgz "pm_${tag}.tgz")
+(cd "$OUT" && tar czf ../pm_out.tgz --exclude='state_*' . && find . -mindepth 1 \
+  ! -name 'state_*' -delete && mv ../pm_out.tgz "pm_${tag}.tgz")
 ls -la "$OUT"

@@ -54,6 +54,9 @@ class AIRLConfig:
     policy_kind: str = "mlp"
     episodes_per_trial: int = 1
     init_log_std: float = -0.5
+    # lax.scan unrolling of a GRU policy's back-propagation through time: the same numbers,
+    # fewer sequential loop steps (benchmarks/trpo_speed.py measures it per backend).
+    bptt_unroll: int = 1
 
     def steps_per_iteration(self, env) -> int:
         return self.ppo.n_envs * self.episodes_per_trial * env.episode_length
@@ -77,7 +80,9 @@ def reward_net(cfg: AIRLConfig) -> RewardNet:
 
 
 def make_airl_policy(cfg: AIRLConfig, env):
-    return make_policy(cfg.policy_kind, env.observation_size, env.action_size, cfg.init_log_std)
+    return make_policy(
+        cfg.policy_kind, env.observation_size, env.action_size, cfg.init_log_std, cfg.bptt_unroll
+    )
 
 
 def init_reward(cfg: AIRLConfig, env, key: jax.Array) -> RewardVars:

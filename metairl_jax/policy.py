@@ -150,9 +150,11 @@ class GRUPolicy:
         )
 
 
-def make_policy(kind: str, obs_size: int, action_size: int, init_log_std: float = 0.0):
+def make_policy(
+    kind: str, obs_size: int, action_size: int, init_log_std: float = 0.0, unroll: int = 1
+):
     if kind == "mlp":
         return MLPPolicy(obs_size, action_size, init_log_std=init_log_std)
     if kind == "gru":
-        return GRUPolicy(obs_size, action_size, init_log_std=init_log_std)
+        return GRUPolicy(obs_size, action_size, init_log_std=init_log_std, unroll=unroll)
     raise ValueError(f"unknown policy kind {kind!r}; valid: mlp, gru")

@@ -51,8 +51,14 @@ class TRPOConfig:
     backtrack_ratio: float = 0.8
     max_backtracks: int = 15
     ent_coef: float = 0.0
+    # Fisher-vector products: "gauss_newton" = Jᵀ M J v of the policy's output Jacobian J and
+    # the Gaussian's Fisher M (one linearised forward + one transposed pass per product);
+    # "hessian" = jvp(grad(mean KL)) (rllab's, re-running the network twice per product).
+    # Equal at θ_old, where KL's gradient in the outputs vanishes (tests/test_trpo.py).
+    fvp: str = "gauss_newton"
 
 
+FVP_KINDS = ("gauss_newton", "hessian")
 _CG_RESIDUAL_TOL = 1e-10
 
 
@@ -97,22 +103,50 @@ def conjugate_gradient(fvp, b: jax.Array, iters: int) -> jax.Array:
     return x
 
 
-def trust_region_step(loss_fn, kl_fn, x0: jax.Array, tcfg: TRPOConfig):
+def hessian_fvp(kl_fn, x0: jax.Array):
+    """v ↦ ∇²KL(x0)·v by forward-over-reverse differentiation of ``kl_fn``."""
+    grad_kl = jax.grad(kl_fn)
+    return lambda v: jax.jvp(grad_kl, (x0,), (v,))[1]
+
+
+def gauss_newton_fvp(dist_fn, x0: jax.Array):
+    """v ↦ Jᵀ M J v for ``dist_fn: x → (mean [..., A], log_std broadcastable to mean)``, M the
+    Fisher of the mean KL of diagonal Gaussians: 1/(n σ²) on the mean, 2/n on the log std per
+    sample (n samples). The forward pass is linearised once, outside the CG loop."""
+
+    def outputs(x):
+        mean, log_std = dist_fn(x)
+        return mean, jnp.broadcast_to(log_std, mean.shape)
+
+    (mean0, log_std0), jvp_fn = jax.linearize(outputs, x0)
+    vjp_fn = jax.linear_transpose(jvp_fn, x0)
+    n = mean0.size // mean0.shape[-1]
+    m_mean = jnp.exp(-2.0 * log_std0) / n
+
+    def fvp(v):
+        d_mean, d_log_std = jvp_fn(v)
+        return vjp_fn((m_mean * d_mean, (2.0 / n) * d_log_std))[0]
+
+    return fvp
+
+
+def trust_region_step(loss_fn, kl_fn, x0: jax.Array, tcfg: TRPOConfig, fvp_fn=None):
     """One TRPO step on flat parameters: natural-gradient direction, then backtracking.
 
     Args:
       loss_fn: flat params → surrogate loss (to be lowered).
       kl_fn: flat params → mean KL(π_old ‖ π_params); 0 with zero gradient at ``x0``.
+      fvp_fn: v ↦ the KL's Hessian at ``x0`` times v (default: ``hessian_fvp(kl_fn, x0)``).
     Returns:
       ``(new params, info)``; ``info``: ``accepted`` (bool), ``kl`` and ``loss`` of the
       kept parameters, ``backtracks`` (the index of the accepted ratio; max_backtracks if
       none), ``loss_before``.
     """
     loss0, g = jax.value_and_grad(loss_fn)(x0)
-    grad_kl = jax.grad(kl_fn)
+    hvp = fvp_fn or hessian_fvp(kl_fn, x0)
 
     def fvp(v):
-        return jax.jvp(grad_kl, (x0,), (v,))[1] + tcfg.cg_damping * v
+        return hvp(v) + tcfg.cg_damping * v
 
     direction = conjugate_gradient(fvp, g, tcfg.cg_iters)
     shs = direction @ fvp(direction)
@@ -185,7 +219,13 @@ def trpo_update(
         mean, log_std = dist(x)
         return gaussian_kl(mean_old, log_std_old, mean, log_std).mean()
 
-    x_new, info = trust_region_step(surrogate, mean_kl, x0, tcfg)
+    if tcfg.fvp == "gauss_newton":
+        fvp_fn = gauss_newton_fvp(dist, x0)
+    elif tcfg.fvp == "hessian":
+        fvp_fn = hessian_fvp(mean_kl, x0)
+    else:
+        raise ValueError(f"unknown TRPOConfig.fvp {tcfg.fvp!r}; valid: {', '.join(FVP_KINDS)}")
+    x_new, info = trust_region_step(surrogate, mean_kl, x0, tcfg, fvp_fn)
     new_pol_part = unravel(x_new)
 
     # Value fit on the new trunk (the GRU's value head reads the shared hidden state).

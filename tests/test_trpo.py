@@ -17,7 +17,9 @@ from metairl_jax.rollout import rollout
 from metairl_jax.trpo import (
     TRPOConfig,
     conjugate_gradient,
+    gauss_newton_fvp,
     gaussian_kl,
+    hessian_fvp,
     init_trpo_state,
     split_value_params,
     trpo_update,
@@ -175,3 +177,73 @@ def test_trpo_value_fit_is_not_clipped_in_raw_reward_units(point_mass, pm_tasks)
 
     # seen: 0.46 (PPO, clipped) vs 2.47 (TRPO) mean |ΔV| after one update from V ≈ 0
     assert moved(trpo_state) > 4 * moved(ppo_state)
+
+
+@pytest.mark.parametrize("kind", ["mlp", "gru"])
+def test_gauss_newton_fvp_equals_the_kl_hessian_at_the_old_policy(point_mass, pm_tasks, kind):
+    """Jᵀ M J v (one linearised pass) = jvp(grad mean KL)·v at θ_old, through the GRU's BPTT
+    too: the CG's products are the same numbers, only cheaper."""
+    from jax.flatten_util import ravel_pytree
+
+    pol = (
+        GRUPolicy(2, 2, init_log_std=-0.3) if kind == "gru" else MLPPolicy(2, 2, init_log_std=-0.3)
+    )
+    pv = pol.init(jax.random.PRNGKey(0))
+    tr = rollout(
+        pol, pv, point_mass, take(pm_tasks, 1), jax.random.PRNGKey(1), 6, 2 if kind == "gru" else 1
+    )
+    pol_part, value_part = split_value_params(pv.params)
+    x0, unravel = ravel_pytree(pol_part)
+
+    def dist(x):
+        from metairl_jax.trpo import merge_value_params
+
+        params = merge_value_params(unravel(x), value_part)
+        mean, log_std, _ = pol.distribution(
+            params, pv.obs_stats, tr.obs, tr.prev_action, tr.prev_done
+        )
+        return mean, log_std
+
+    m0, s0 = jax.lax.stop_gradient(dist(x0))
+    kl = lambda x: gaussian_kl(m0, s0, *dist(x)).mean()  # noqa: E731
+    v = jax.random.normal(jax.random.PRNGKey(2), x0.shape)
+    gn = jax.jit(lambda v: gauss_newton_fvp(dist, x0)(v))(v)
+    he = jax.jit(lambda v: hessian_fvp(kl, x0)(v))(v)
+    assert float(jnp.abs(he).max()) > 1e-3  # not a trivially zero product
+    np.testing.assert_allclose(gn, he, rtol=1e-4, atol=1e-6 * float(jnp.abs(he).max()))
+
+
+def test_trpo_update_is_the_same_with_either_fvp_and_any_bptt_unroll(point_mass, pm_tasks):
+    """The speed options change no number beyond float rounding: Gauss-Newton vs Hessian
+    products, and the GRU scan unrolled 1 vs 5 steps, give the same TRPO step."""
+    from jax.flatten_util import ravel_pytree
+
+    ppo = dataclasses.replace(PPO, n_envs=4, num_minibatches=2)
+    task = take(pm_tasks, 2)
+    steps = []
+    for fvp, unroll in [("hessian", 1), ("gauss_newton", 1), ("gauss_newton", 5)]:
+        pol = GRUPolicy(2, 2, init_log_std=-0.5, unroll=unroll)
+        state = init_trpo_state(ppo, pol.init(jax.random.PRNGKey(0)))
+        tr = rollout(pol, state.policy, point_mass, task, jax.random.PRNGKey(1), 4, 2)
+        tcfg = TRPOConfig(fvp=fvp)
+        new, m = jax.jit(
+            lambda s, t, tcfg=tcfg, pol=pol: trpo_update(
+                ppo, tcfg, pol, s, t, t.reward, jax.random.PRNGKey(2)
+            )
+        )(state, tr)
+        assert float(m["accepted"]) == 1.0
+        flat = lambda p: ravel_pytree(split_value_params(p)[0])[0]  # noqa: E731
+        steps.append(flat(new.policy.params) - flat(state.policy.params))
+    size = float(jnp.linalg.norm(steps[0]))
+    assert size > 1e-3  # the update did something to compare
+    # CG's 10 iterations amplify float32 rounding: seen 1.2e-3 relative (GN vs Hessian), 0 (unroll)
+    for other in steps[1:]:
+        assert float(jnp.linalg.norm(other - steps[0])) < 1e-2 * size
+
+
+def test_unknown_fvp_is_refused(point_mass, pm_tasks):
+    pol = MLPPolicy(2, 2)
+    state = init_trpo_state(PPO, pol.init(jax.random.PRNGKey(0)))
+    tr = rollout(pol, state.policy, point_mass, take(pm_tasks, 0), jax.random.PRNGKey(1), 2)
+    with pytest.raises(ValueError, match="gauss_newton, hessian"):
+        trpo_update(PPO, TRPOConfig(fvp="exact"), pol, state, tr, tr.reward, jax.random.PRNGKey(2))
