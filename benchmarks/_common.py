@@ -9,11 +9,13 @@ import statistics
 import time
 
 
-def timed(fn, *args, repeats: int = 3):
-    """``(median wall seconds, last output)`` of ``repeats`` calls after one compile call."""
+def timed(fn, *args, repeats: int = 3, warmup: bool = True):
+    """``(median wall seconds, last output)`` of ``repeats`` calls after one compile call
+    (``warmup=False``: the caller made it)."""
     import jax
 
-    jax.block_until_ready(fn(*args))
+    if warmup:
+        jax.block_until_ready(fn(*args))
     times, out = [], None
     for _ in range(repeats):
         t0 = time.perf_counter()
