@@ -92,6 +92,7 @@ def validate(cfg: ExperimentConfig, algos: tuple[str, ...]) -> None:
             )
     for label, e in (("expert", cfg.expert), ("reopt", cfg.reopt)):
         _positive(f"{label}.iterations", e.iterations)
+        _positive(f"{label}.restarts", e.restarts)
         _check_ppo(label, e.ppo, recurrent=False, episode_steps=True)
     m = cfg.meta
     for name in (
@@ -369,7 +370,33 @@ def _experts_identity(cfg: ExperimentConfig) -> dict:
     }
 
 
-def save_experts(out: Path, cfg: ExperimentConfig, policy_vars, expert_loss) -> None:
+def train_best_experts(
+    cfg: ExperimentConfig, env, tasks, keys, progress=None, mesh=None, ckpt_dir=None
+):
+    """``train_experts`` with ``cfg.expert.restarts`` PPO runs per seed × task (keys split per
+    seed, all in one vmapped program), keeping per seed and task the run with the lowest final
+    ground-truth loss. One restart trains with ``keys`` as given.
+
+    Returns ``(states [S, n], final [S, n], curve [S, n, iterations], restart_losses [S, R, n])``.
+    """
+    R, S = cfg.expert.restarts, keys.shape[0]
+    run_keys = (
+        keys
+        if R == 1
+        else jax.vmap(lambda k: jax.random.split(k, R))(keys).reshape(S * R, *keys.shape[1:])
+    )
+    states, final, curves = train_experts(cfg, env, tasks, run_keys, progress, mesh, ckpt_dir)
+    per_seed = lambda x: x.reshape(S, R, *x.shape[1:])  # noqa: E731
+    final = per_seed(np.asarray(final))
+    best = np.argmin(final, axis=1)  # [S, n]
+    s_idx, t_idx = np.arange(S)[:, None], np.arange(final.shape[2])[None, :]
+    pick = lambda x: per_seed(x)[s_idx, best, t_idx]  # noqa: E731
+    return jax.tree.map(pick, states), final[s_idx, best, t_idx], pick(np.asarray(curves)), final
+
+
+def save_experts(
+    out: Path, cfg: ExperimentConfig, policy_vars, expert_loss, restart_losses=None
+) -> None:
     """One expert per task (``policy_vars`` leaves ``[n_tasks, ...]``): an orbax checkpoint in
     ``out/experts`` plus ``out/experts.json`` (the config they came from and their losses), so
     ``--experts out`` rolls out demos again without training."""
@@ -385,6 +412,11 @@ def save_experts(out: Path, cfg: ExperimentConfig, policy_vars, expert_loss) -> 
             "format_version": EXPERTS_VERSION,
             **_experts_identity(cfg),
             "expert_loss": np.asarray(expert_loss).tolist(),
+            **(
+                {"restart_losses": np.asarray(restart_losses).tolist()}
+                if restart_losses is not None and len(restart_losses) > 1
+                else {}
+            ),
         },
     )
 
@@ -463,9 +495,11 @@ def make_data(
     tasks = sample_all_tasks(cfg, env)
     if experts is None:
         keys = data_key(cfg, 1)[None]
-        states, final, _ = train_experts(cfg, env, tasks, keys, progress, mesh, expert_ckpt(out))
+        states, final, _, tries = train_best_experts(
+            cfg, env, tasks, keys, progress, mesh, expert_ckpt(out)
+        )
         policy_vars, expert_loss = _take(states, 0).policy, final[0]
-        save_experts(out, cfg, policy_vars, expert_loss)
+        save_experts(out, cfg, policy_vars, expert_loss, tries[0])
     else:
         policy_vars, expert_loss = experts
     demos = expert_demos(cfg, env, policy_vars, tasks, cfg.demos_per_task, data_key(cfg, 2), mesh)

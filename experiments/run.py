@@ -727,14 +727,14 @@ def run_expert_only(cfg, env, out: Path, log: Log, mesh=None) -> None:
         shown(n, sps, m)
 
     t0 = time.perf_counter()
-    states, final, curves = pipeline.train_experts(
+    states, final, curves, tries = pipeline.train_best_experts(
         cfg, env, tasks, pipeline.seed_keys(cfg, 10), progress, mesh, pipeline.expert_ckpt(out)
     )
     bar.close()
     wall = time.perf_counter() - t0
     zero, ref = pipeline.reference_losses(env, tasks, final.min(0))
     experts = pipeline._take(states, 0).policy  # seed 0's experts give the demos
-    pipeline.save_experts(out, cfg, experts, final[0])
+    pipeline.save_experts(out, cfg, experts, final[0], tries[0])
     demos = pipeline.expert_demos(
         cfg,
         env,
@@ -754,13 +754,24 @@ def run_expert_only(cfg, env, out: Path, log: Log, mesh=None) -> None:
             "zero_action_loss": float(zero[i]),
             "expert_loss": [float(x) for x in final[:, i]],
             "normalized_score": [float(x) for x in score[:, i]],
+            **(
+                {"restart_losses": [[float(x) for x in r] for r in tries[:, :, i]]}
+                if cfg.expert.restarts > 1
+                else {}
+            ),
         }
         for i in range(cfg.n_tasks)
     ]
     from experiments.presets import to_dict
 
     iterations = cfg.expert.iterations - restored["n"]  # trained (and timed) in this process
-    steps = cfg.seeds * cfg.n_tasks * iterations * cfg.expert.steps_per_iteration(env)
+    steps = (
+        cfg.seeds
+        * cfg.expert.restarts
+        * cfg.n_tasks
+        * iterations
+        * cfg.expert.steps_per_iteration(env)
+    )
     atomic_write_json(
         out / "results.json",
         {

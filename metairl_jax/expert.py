@@ -28,6 +28,10 @@ class ExpertConfig:
     iterations: int = 300
     eval_episodes: int = 8
     init_log_std: float = -0.5
+    # PPO runs per task, each from its own seed; the one with the lowest ground-truth loss is
+    # the demonstrator (a demonstrator may be chosen on the true reward). One PPO run at the
+    # paper's budget lands below 0.98 of the optimum on a few low-κ Friction tasks.
+    restarts: int = 1
 
     @property
     def annealed_ppo(self) -> PPOConfig:

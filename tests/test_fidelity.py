@@ -89,3 +89,42 @@ def test_paper_presets_follow_the_paper():
         assert cfg.n_val_tasks > 0 and cfg.demo_policy == "stochastic"
     for env in ("half_cheetah_vel", "ant_vel"):
         assert preset("paper", env).reoptimize_shots == (1, 100)  # Table 1 is Ant 100-shot
+
+
+def test_expert_restarts_keep_the_best_run_per_task(tmp_path):
+    """``expert.restarts = 3``: three PPO runs per task; the stored expert of every task is the
+    run with the lowest ground-truth loss, its demos rolled out from that run."""
+    from experiments.run import main
+    from metairl_jax.demos import load_demos
+
+    out = tmp_path / "exp"
+    args = ["--algo", "expert", "--env", "point_mass_friction", "--seeds", "1", "--tasks", "3"]
+    args += ["--test-tasks", "1", "--demos", "1", "--set", "expert.iterations=4"]
+    args += ["--set", "expert.ppo.n_envs=4", "--set", "expert.restarts=3", "--no-report"]
+    assert main([*args, "--out", str(out)]) == 0
+    info = json.loads((out / "experts.json").read_text())
+    tries = np.asarray(info["restart_losses"])
+    assert tries.shape == (3, 4)
+    assert not np.allclose(tries[0], tries[1])  # the restarts are different runs
+    np.testing.assert_allclose(info["expert_loss"], tries.min(0), rtol=1e-6)
+    res = json.loads((out / "results.json").read_text())
+    assert [e["expert_loss"][0] for e in res["experts"]] == pytest.approx(tries.min(0))
+    _, meta = load_demos(out / "demos")
+    np.testing.assert_allclose(meta["expert_loss"], tries.min(0), rtol=1e-6)
+
+
+def test_one_restart_trains_the_experts_as_before(point_mass):
+    """``restarts = 1`` keeps the keys as given: the same experts as ``train_experts``."""
+    cfg = _cfg()
+    cfg = dataclasses.replace(
+        cfg,
+        expert=dataclasses.replace(
+            cfg.expert, iterations=2, ppo=dataclasses.replace(cfg.expert.ppo, n_envs=2)
+        ),
+    )
+    tasks = pipeline.sample_all_tasks(cfg, point_mass)
+    keys = pipeline.data_key(cfg, 1)[None]
+    _, final, _ = pipeline.train_experts(cfg, point_mass, tasks, keys)
+    _, best, _, tries = pipeline.train_best_experts(cfg, point_mass, tasks, keys)
+    np.testing.assert_array_equal(final, best)
+    assert tries.shape == (1, 1, 5)
