@@ -66,6 +66,13 @@ class MJXVelEnv:
     ls_iterations: int = 4
     init_noise: float = 0.1
     obs_skip_qpos: int = 1  # cheetah drops x; ant drops x, y
+    # inverse_rl's CustomAnt, where it differs (docs/fidelity.md, "AntVel against ..."): RK4
+    # instead of Euler, every geom touching the floor instead of the feet alone, and a reward
+    # of −flip_cost while the torso is below flip_height. Off by default (the stored experts).
+    integrator: str = "euler"  # or "rk4"
+    all_geoms_collide: bool = False
+    flip_cost: float = 0.0
+    flip_height: float = 0.2
 
     def __post_init__(self):
         # Build the device model now, outside any trace: built lazily inside jit, its arrays
@@ -78,6 +85,16 @@ class MJXVelEnv:
         m.opt.solver = mujoco.mjtSolver.mjSOL_NEWTON
         m.opt.iterations = self.solver_iterations
         m.opt.ls_iterations = self.ls_iterations
+        integrators = {
+            "euler": mujoco.mjtIntegrator.mjINT_EULER,
+            "rk4": mujoco.mjtIntegrator.mjINT_RK4,
+        }
+        if self.integrator not in integrators:
+            raise ValueError(f"integrator {self.integrator!r}; valid: {', '.join(integrators)}")
+        m.opt.integrator = integrators[self.integrator]
+        if self.all_geoms_collide:
+            body_geoms = m.geom_bodyid > 0  # everything but the world's floor
+            m.geom_contype[body_geoms] = 1
         return m
 
     @functools.cached_property
@@ -141,6 +158,8 @@ class MJXVelEnv:
         r = -jnp.abs(velocity - task.goal_velocity) - self.ctrl_cost * jnp.sum(action**2)
         if self.contact_cost > 0:
             r = r - self.contact_cost * jnp.sum(self._contact_forces(d) ** 2)
+        if self.flip_cost > 0:
+            r = r - self.flip_cost * (d.qpos[2] < self.flip_height)
         return r
 
     def step(self, state: EnvState, action: jax.Array, task: VelTask) -> EnvState:

@@ -116,6 +116,16 @@ def validate(cfg: ExperimentConfig, algos: tuple[str, ...]) -> None:
         raise ConfigError(f"meta.airl.optimizer={m.airl.optimizer!r}: choose trpo or ppo")
     if m.airl.optimizer == "trpo" and not m.airl.trpo.max_kl > 0:
         raise ConfigError(f"meta.airl.trpo.max_kl={m.airl.trpo.max_kl} must be positive")
+    from metairl_jax.trpo import FVP_KINDS
+
+    if m.airl.trpo.fvp not in FVP_KINDS:
+        raise ConfigError(
+            f"meta.airl.trpo.fvp={m.airl.trpo.fvp!r}: choose {' or '.join(FVP_KINDS)}"
+        )
+    if m.airl.bptt_unroll < 0:
+        raise ConfigError(
+            f"meta.airl.bptt_unroll={m.airl.bptt_unroll} must be >= 0 (0: by backend)"
+        )
     if cfg.n_val_tasks < 0:
         raise ConfigError(f"validation tasks must be >= 0, got {cfg.n_val_tasks}")
     if cfg.eval_split not in ("test", "validation"):

@@ -94,8 +94,11 @@ _QUICK_META = MetaConfig(
 # minibatches: every one of 3 seeds × 8 tasks scores ≥ 0.98 of the analytic optimum on both
 # envs (the quick preset's ExpertConfig() reached 0.93–0.95 on Friction's low κ); chosen by
 # benchmarks/expert_sweep.py, records in benchmarks/results/gpu/h200_expert_sweep.jsonl.
+# One PPO run per task still left 1–4 of the grid's 30 tasks below 0.98 (low κ on Friction,
+# 0.947 on PointMass); the best of 3 restarts reached ≥ 0.988 on all 30 of both envs
+# (benchmarks/expert_restarts.py on benchmarks/results/gpu/h200_expert_restarts/).
 _POINT_MASS_EXPERT = ExpertConfig(
-    ppo=PPOConfig(n_envs=128, lr=1e-3, update_epochs=4, num_minibatches=32)
+    ppo=PPOConfig(n_envs=128, lr=1e-3, update_epochs=4, num_minibatches=32), restarts=3
 )
 
 # The paper's budgets (shared/PAPER.md): batch 10,000 timesteps, 10 inner AIRL iterations,
@@ -110,8 +113,8 @@ _PAPER_META = MetaConfig(
     meta_iterations=100,
     inner_iterations=10,
     meta_batch=1,
-    # Reptile step 0.1 for φ and θ (the paper gives none), chosen on validation tasks
-    # (docs/protocol.md; the earlier choice on test tasks is in docs/fidelity.md, item 5).
+    # Reptile step 0.1 for φ and θ (the paper gives none), chosen on validation tasks against
+    # 0.5 (docs/protocol.md); Meta-AIRL on PointMassFriction chose 0.5 (run with --set).
     reward_step=0.1,
     policy_step=0.1,
     adapt_timesteps=1_000_000,

@@ -55,8 +55,10 @@ class AIRLConfig:
     episodes_per_trial: int = 1
     init_log_std: float = -0.5
     # lax.scan unrolling of a GRU policy's back-propagation through time: the same numbers,
-    # fewer sequential loop steps (benchmarks/trpo_speed.py measures it per backend).
-    bptt_unroll: int = 1
+    # fewer sequential loop steps. 0 picks by backend: 8 on a GPU (Meta-RNN 2.0× faster on an
+    # H100), 1 on the CPU (unrolling 10 made it 1.9× slower): benchmarks/trpo_speed.py,
+    # benchmarks/README.md ("TRPO implementation").
+    bptt_unroll: int = 0
 
     def steps_per_iteration(self, env) -> int:
         return self.ppo.n_envs * self.episodes_per_trial * env.episode_length
@@ -80,8 +82,9 @@ def reward_net(cfg: AIRLConfig) -> RewardNet:
 
 
 def make_airl_policy(cfg: AIRLConfig, env):
+    unroll = cfg.bptt_unroll or (8 if jax.default_backend() == "gpu" else 1)
     return make_policy(
-        cfg.policy_kind, env.observation_size, env.action_size, cfg.init_log_std, cfg.bptt_unroll
+        cfg.policy_kind, env.observation_size, env.action_size, cfg.init_log_std, unroll
     )
 
 

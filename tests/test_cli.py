@@ -47,6 +47,9 @@ BAD = [
         "not divisible by meta.rnn_minibatches",
     ),
     (["--set", "meta.reward_step=0"], "meta.reward_step=0.0 must be in (0, 1]"),
+    (["--set", "meta.airl.trpo.fvp=exact"], "meta.airl.trpo.fvp='exact': choose gauss_newton"),
+    (["--set", "meta.airl.bptt_unroll=-1"], "meta.airl.bptt_unroll=-1 must be >= 0"),
+    (["--set", "expert.restarts=0"], "expert.restarts must be a positive integer"),
     (
         ["--set", "meta.meta_airl_frozen_fraction=1"],
         "meta_airl_frozen_fraction=1.0 must be in [0, 1)",

@@ -73,3 +73,64 @@ def test_readme_gpu_tables_are_the_stored_results(heading, run, algos):
             losses = [r["loss"] for r in res["rows"] if r["algo"] == algo and r["k"] == k]
             assert len(losses) == 15  # 5 seeds × 3 test tasks
             assert abs(np.mean(losses) - ours[NAMES[algo]][0][3 * j]) < 0.006, (run, algo, k)
+
+
+def _score_row(report: str, name: str) -> str:
+    """The cells after the name of ``name``'s row in the report's normalised-score table."""
+    body = report[report.index("## Normalised score") :]
+    for line in body.splitlines():
+        if line.startswith(f"| {name} |"):
+            return line[len(f"| {name} |") :].strip()
+    raise AssertionError(f"no {name} row in the report")
+
+
+# docs/fidelity.md's post-fix grid rows: (env heading, row label, results folder, report name)
+_PM, _FR = "Normalised score, PointMass:", "Normalised score, PointMassFriction:"
+FIDELITY_ROWS = [
+    *[(_PM, n, "h100_paper_trpo_point_mass", n) for n in list(NAMES.values())[:3]],
+    (_PM, "Meta-RNN", "h100_h200_paper_trpo_meta_rnn_point_mass", "Meta-RNN"),
+    (_FR, "AIRL (single task)", "h100_paper_trpo_point_mass_friction", "AIRL (single task)"),
+    (_FR, "Meta-AIRL, step 0.1", "h100_paper_trpo_point_mass_friction", "Meta-AIRL"),
+    (
+        _FR,
+        "Meta-AIRL, step 0.5 (its validation choice)",
+        "h200_paper_trpo_step05_meta_airl_point_mass_friction",
+        "Meta-AIRL",
+    ),
+    (_FR, "PolicyMetaAIRL", "h100_paper_trpo_point_mass_friction", "PolicyMetaAIRL"),
+    (_FR, "Meta-RNN", "h100_h200_paper_trpo_meta_rnn_point_mass_friction", "Meta-RNN"),
+]
+
+
+@pytest.mark.parametrize(("table", "label", "run", "name"), FIDELITY_ROWS)
+def test_fidelity_grid_rows_are_the_stored_reports(table, label, run, name):
+    doc = (ROOT / "docs" / "fidelity.md").read_text()
+    body = doc[doc.index(table) :]
+    body = body[: body.index("\n\n", body.index("|---"))]
+    ours = [ln for ln in body.splitlines() if ln.startswith(f"| {label} |")]
+    assert len(ours) == 1, (label, ours)
+    report = (ROOT / "benchmarks" / "results" / "gpu" / run / "report.md").read_text()
+    assert ours[0][len(f"| {label} |") :].strip() == _score_row(report, name)
+
+
+def test_fidelity_validation_table_is_the_stored_validation_runs():
+    doc = (ROOT / "docs" / "fidelity.md").read_text()
+    envs = {"PointMass": "point_mass", "PointMassFriction": "point_mass_friction"}
+    seen = 0
+    for line in doc[doc.index("## The Reptile step chosen on validation tasks") :].splitlines():
+        cells = [c.strip() for c in line.strip("|").split("|")]
+        if len(cells) != 5 or cells[0] not in envs:
+            continue
+        env, name, *steps, chosen = cells
+        got = []
+        for tag in ("01", "05"):
+            report = ROOT / f"benchmarks/results/gpu/h200_val_step{tag}_{envs[env]}/report.md"
+            text = report.read_text()
+            assert "validation tasks" in text
+            k1 = _score_row(text, name).split("|")[0].strip()
+            got.append(k1.replace("best ", ""))
+        assert steps == got, (env, name)
+        means = [float(g.split(" ± ")[0]) for g in got]
+        assert chosen == ("0.1" if means[0] >= means[1] else "0.5")
+        seen += 1
+    assert seen == 4

@@ -117,6 +117,26 @@ def test_custom_ant_model():
     assert m.opt.iterations == 4 and m.opt.ls_iterations == 4
 
 
+def test_inverse_rl_ant_options():
+    """The CustomAnt options: RK4, every body geom colliding with the floor (feet alone by
+    default), and the −1 flip penalty below torso height 0.2 (none when upright)."""
+    plain = make("ant_vel").mj_model
+    assert plain.opt.integrator == mujoco.mjtIntegrator.mjINT_EULER
+    assert int((plain.geom_contype == 1).sum()) == 4
+    env = make("ant_vel", integrator="rk4", all_geoms_collide=True, flip_cost=1.0)
+    m = env.mj_model
+    assert m.opt.integrator == mujoco.mjtIntegrator.mjINT_RK4
+    assert (m.geom_contype[m.geom_bodyid > 0] == 1).all() and m.geom_contype[0] == 0
+    with pytest.raises(ValueError, match="euler, rk4"):
+        _ = make("ant_vel", integrator="verlet").mj_model
+    task = VelTask(jnp.asarray(1.0))
+    d = jax.jit(env.reset)(jax.random.PRNGKey(0), task).physics
+    a, v = jnp.zeros(8), jnp.asarray(1.0)
+    upright = float(env.reward(v, a, d, task))
+    flipped = float(env.reward(v, a, d.replace(qpos=d.qpos.at[2].set(0.1)), task))
+    assert float(d.qpos[2]) > 0.2 and flipped == pytest.approx(upright - 1.0)
+
+
 def test_diverged_physics_terminates_and_stays_finite(env, jitted):
     reset, step = jitted
     task = VelTask(jnp.asarray(1.0))
