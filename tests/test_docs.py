@@ -1,6 +1,8 @@
-"""The README's GPU results tables are the stored runs' own numbers: each algorithm row of a
-"Results (..., one H200)" section equals the row of the report.md that `experiments.hosts` wrote
-from that run's results.json, and that report agrees with the results.json it came from."""
+"""The docs' results tables are the stored runs' own numbers: each algorithm row of a
+"Results (..., one H200)" section of docs/results-mujoco.md equals the row of the report.md that
+`experiments.hosts` wrote from that run's results.json, and that report agrees with the
+results.json it came from; docs/fidelity.md's grids and the README's headline table are the
+stored reports' rows; every relative link of the README and docs/ resolves."""
 
 import json
 import re
@@ -17,7 +19,7 @@ NAMES = {
     "meta_rnn": "Meta-RNN",
 }
 ALL = tuple(NAMES)
-# (README heading, results folder, the algorithms its tables hold)
+# (docs/results-mujoco.md heading, results folder, the algorithms its tables hold)
 RUNS = [
     (
         "## Results (HalfCheetahVel, gpu preset cut short, one H200)",
@@ -54,9 +56,9 @@ def _rows(text: str, heading: str) -> dict[str, list[list[float]]]:
 
 
 @pytest.mark.parametrize(("heading", "run", "algos"), RUNS, ids=[r[1] for r in RUNS])
-def test_readme_gpu_tables_are_the_stored_results(heading, run, algos):
+def test_mujoco_gpu_tables_are_the_stored_results(heading, run, algos):
     folder = ROOT / "benchmarks" / "results" / "gpu" / run
-    ours = _rows((ROOT / "README.md").read_text(), heading)
+    ours = _rows((ROOT / "docs" / "results-mujoco.md").read_text(), heading)
     report = (folder / "report.md").read_text()
     loss, score = _rows(report, "## Loss"), _rows(report, "## Normalised")
     res = json.loads((folder / "results.json").read_text())
@@ -102,15 +104,19 @@ FIDELITY_ROWS = [
 ]
 
 
-@pytest.mark.parametrize(("table", "label", "run", "name"), FIDELITY_ROWS)
-def test_fidelity_grid_rows_are_the_stored_reports(table, label, run, name):
+def _fidelity_row(table: str, label: str) -> str:
     doc = (ROOT / "docs" / "fidelity.md").read_text()
     body = doc[doc.index(table) :]
     body = body[: body.index("\n\n", body.index("|---"))]
     ours = [ln for ln in body.splitlines() if ln.startswith(f"| {label} |")]
     assert len(ours) == 1, (label, ours)
+    return ours[0][len(f"| {label} |") :].strip()
+
+
+@pytest.mark.parametrize(("table", "label", "run", "name"), FIDELITY_ROWS)
+def test_fidelity_grid_rows_are_the_stored_reports(table, label, run, name):
     report = (ROOT / "benchmarks" / "results" / "gpu" / run / "report.md").read_text()
-    assert ours[0][len(f"| {label} |") :].strip() == _score_row(report, name)
+    assert _fidelity_row(table, label) == _score_row(report, name)
 
 
 def test_fidelity_validation_table_is_the_stored_validation_runs():
@@ -134,3 +140,53 @@ def test_fidelity_validation_table_is_the_stored_validation_runs():
         assert chosen == ("0.1" if means[0] >= means[1] else "0.5")
         seen += 1
     assert seen == 4
+
+
+def test_readme_headline_is_the_k1_column_of_the_fidelity_grids():
+    readme = (ROOT / "README.md").read_text()
+    body = readme[readme.index("## Headline result") :]
+    friction_meta_airl = "Meta-AIRL, step 0.5 (its validation choice)"
+    seen = 0
+    for name in NAMES.values():
+        line = next(ln for ln in body.splitlines() if ln.startswith(f"| {name} |"))
+        cells = [c.strip() for c in line.strip("|").split("|")][1:]
+        want = [
+            _fidelity_row(_PM, name),
+            _fidelity_row(_FR, friction_meta_airl if name == "Meta-AIRL" else name),
+        ]
+        k1 = [w.split("|")[0].strip().replace("best ", "") for w in want]
+        assert cells == k1, name
+        seen += 1
+    assert seen == 4
+
+
+def _anchors(md: str) -> set[str]:
+    out = set()
+    for line in md.splitlines():
+        m = re.match(r"^#{1,6} (.*)", line)
+        if m:
+            a = re.sub(r"[^\w\- ]", "", m.group(1).lower()).replace(" ", "-")
+            out.add(a)
+    return out
+
+
+@pytest.mark.parametrize(
+    "page",
+    [
+        "README.md",
+        "benchmarks/README.md",
+        "benchmarks/results/gpu/README.md",
+        *sorted(p.relative_to(ROOT).as_posix() for p in (ROOT / "docs").glob("*.md")),
+    ],
+)
+def test_relative_links_resolve(page):
+    path = ROOT / page
+    text = path.read_text()
+    for target in re.findall(r"\]\(([^)\s]+)\)", text):
+        if target.startswith(("http://", "https://", "mailto:")):
+            continue
+        file, _, anchor = target.partition("#")
+        dest = (path.parent / file).resolve() if file else path
+        assert dest.exists(), (page, target)
+        if anchor and dest.suffix == ".md":
+            assert anchor in _anchors(dest.read_text()), (page, target)
