@@ -107,7 +107,7 @@ _POINT_MASS_EXPERT = ExpertConfig(
 # in rllab's TRPO: the AIRL paper's f − log π diverged on PointMass (docs/fidelity.md, item 1).
 _PAPER_META = MetaConfig(
     airl=AIRLConfig(
-        ppo=PPOConfig(n_envs=100, lr=3e-3, update_epochs=4, num_minibatches=20),
+        ppo=PPOConfig(n_envs=100, lr=3e-3, update_epochs=4, num_minibatches=20, clip_value=False),
         optimizer="trpo",
     ),
     meta_iterations=100,

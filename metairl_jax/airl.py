@@ -36,7 +36,12 @@ class AIRLConfig:
     paper's, ``metairl_jax.trpo``; its value fit and GAE take their settings from ``ppo``) or
     ``"ppo"``."""
 
-    ppo: PPOConfig = PPOConfig(n_envs=20, lr=3e-3, update_epochs=4, num_minibatches=8)
+    # The generator's value loss is unclipped in every preset, as TRPO's value fit and the MJX
+    # presets' PPO: PPO2's clipping in raw reward units (±0.1 on PointMass returns of tens)
+    # held a transferred value head in place (docs/fidelity.md, item 3). Experts keep it.
+    ppo: PPOConfig = PPOConfig(
+        n_envs=20, lr=3e-3, update_epochs=4, num_minibatches=8, clip_value=False
+    )
     optimizer: str = "ppo"
     trpo: TRPOConfig = TRPOConfig()
     disc_updates: int = 10

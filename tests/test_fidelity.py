@@ -91,6 +91,26 @@ def test_paper_presets_follow_the_paper():
         assert preset("paper", env).reoptimize_shots == (1, 100)  # Table 1 is Ant 100-shot
 
 
+@pytest.mark.parametrize(
+    ("name", "env"),
+    [
+        ("quick", "point_mass"),
+        ("quick", "point_mass_friction"),
+        ("paper", "point_mass"),
+        ("paper", "point_mass_friction"),
+        ("paper", "half_cheetah_vel"),
+        ("gpu", "ant_vel"),
+    ],
+)
+def test_generator_value_loss_is_unclipped_in_every_preset(name, env):
+    """Item 3: PPO2's value clipping is in raw reward units, so the generator (PPO or TRPO,
+    whose value fit never clips) does without it in every preset; experts keep it on
+    PointMass, where it was measured better."""
+    cfg = preset(name, env)
+    assert cfg.meta.airl.ppo.clip_value is False
+    assert cfg.expert.ppo.clip_value is (env.startswith("point_mass"))
+
+
 def test_expert_restarts_keep_the_best_run_per_task(tmp_path):
     """``expert.restarts = 3``: three PPO runs per task; the stored expert of every task is the
     run with the lowest ground-truth loss, its demos rolled out from that run."""
