@@ -190,3 +190,13 @@ def test_relative_links_resolve(page):
         assert dest.exists(), (page, target)
         if anchor and dest.suffix == ".md":
             assert anchor in _anchors(dest.read_text()), (page, target)
+
+
+def test_readme_python_quickstart_runs(capsys):
+    readme = (ROOT / "README.md").read_text()
+    body = readme[readme.index("## Python quickstart") :]
+    code = body[body.index("```python\n") + 10 : body.index("\n```", body.index("```python"))]
+    exec(compile(code, "README.md", "exec"), {"__name__": "readme_quickstart"})
+    line = capsys.readouterr().out.strip().splitlines()[-1]
+    loss, score = (float(x) for x in re.findall(r"[-\d.]+(?=,|$)", line))
+    assert np.isfinite(loss) and score > 0.3, line  # 3 meta-iterations: better than nothing

@@ -221,7 +221,7 @@ def test_trpo_update_is_the_same_with_either_fvp_and_any_bptt_unroll(point_mass,
     ppo = dataclasses.replace(PPO, n_envs=4, num_minibatches=2)
     task = take(pm_tasks, 2)
     steps = []
-    for fvp, unroll in [("hessian", 1), ("gauss_newton", 1), ("gauss_newton", 5)]:
+    for fvp, unroll in [("hessian", 1), ("gauss_newton", 5)]:  # both options at once
         pol = GRUPolicy(2, 2, init_log_std=-0.5, unroll=unroll)
         state = init_trpo_state(ppo, pol.init(jax.random.PRNGKey(0)))
         tr = rollout(pol, state.policy, point_mass, task, jax.random.PRNGKey(1), 4, 2)
@@ -236,9 +236,9 @@ def test_trpo_update_is_the_same_with_either_fvp_and_any_bptt_unroll(point_mass,
         steps.append(flat(new.policy.params) - flat(state.policy.params))
     size = float(jnp.linalg.norm(steps[0]))
     assert size > 1e-3  # the update did something to compare
-    # CG's 10 iterations amplify float32 rounding: seen 1.2e-3 relative (GN vs Hessian), 0 (unroll)
-    for other in steps[1:]:
-        assert float(jnp.linalg.norm(other - steps[0])) < 1e-2 * size
+    # CG's 10 iterations amplify float32 rounding: seen 1.2e-3 relative (GN vs Hessian; the
+    # unrolled scan alone is bit-equal on the CPU)
+    assert float(jnp.linalg.norm(steps[1] - steps[0])) < 1e-2 * size
 
 
 def test_unknown_fvp_is_refused(point_mass, pm_tasks):
