@@ -12,8 +12,9 @@
 #   ALGOS="airl policy_meta_airl" bash benchmarks/gpu_point_mass.sh 540 ppo \
 #     --set meta.airl.optimizer=ppo
 # ENVS (default both PointMass envs) picks the envs. A run that cannot finish in one call
-# (Meta-RNN): KEEP_STATE=1 packs checkpoints, demos, experts and the compile cache into
-# $OUT/state_TAG.tgz; carry it back as runs/state_TAG.tgz and the next call resumes from it:
+# (Meta-RNN): KEEP_STATE=1 packs checkpoints, demos and experts into $OUT/state_TAG.tgz (and
+# the compile cache into state_TAG_cache.tgz when under 16 MB); carry them back as
+# runs/state_TAG*.tgz (name them in the call's carry) and the next call resumes from them:
 #   KEEP_STATE=1 ALGOS=meta_rnn bash benchmarks/gpu_point_mass.sh 560 rnn
 set -u
 deadline=$1 tag=$2
@@ -28,9 +29,9 @@ envs=${ENVS:-point_mass point_mass_friction}
 algos=${ALGOS:-airl meta_airl policy_meta_airl meta_rnn}
 left() { echo $((deadline - ($(date +%s) - t0))); }
 keep=${KEEP_STATE:-0}
-if [ -f "runs/state_$tag.tgz" ]; then
-  tar xzf "runs/state_$tag.tgz" && echo "resuming from runs/state_$tag.tgz"
-fi
+for f in "runs/state_$tag.tgz" "runs/state_${tag}_cache.tgz"; do
+  if [ -f "$f" ]; then tar xzf "$f" && mv "$f" "$f.done" && echo "unpacked $f"; fi
+done
 for env in $envs; do
   exp=runs/pm_exp_$env
   if [ ! -f "$exp/experts.json" ]; then
@@ -75,8 +76,11 @@ done
 if [ "$keep" = 1 ]; then
   state=()
   for env in $envs; do state+=("runs/pm_${tag}_$env" "runs/pm_exp_$env"); done
-  tar czf "$OUT/state_$tag.tgz" "${state[@]}" runs/jax_cache 2> /dev/null
-  ls -la "$OUT/state_$tag.tgz"
+  tar czf "$OUT/state_$tag.tgz" "${state[@]}" 2> /dev/null
+  # a returned file may have 16 MiB: the compile cache comes back on its own, if it fits
+  tar czf "$OUT/state_${tag}_cache.tgz" runs/jax_cache 2> /dev/null
+  [ "$(stat -c %s "$OUT/state_${tag}_cache.tgz")" -lt 16000000 ] || rm "$OUT/state_${tag}_cache.tgz"
+  ls -la "$OUT"/state_*
 fi
 # a device call returns only a few files: everything in one archive
 (cd "$OUT" && tar czf ../pm_out.tgz --exclude='state_*' . && find . -mindepth 1 \

@@ -36,12 +36,11 @@ class AIRLConfig:
     paper's, ``metairl_jax.trpo``; its value fit and GAE take their settings from ``ppo``) or
     ``"ppo"``."""
 
-    # The generator's value loss is unclipped in every preset, as TRPO's value fit and the MJX
-    # presets' PPO: PPO2's clipping in raw reward units (±0.1 on PointMass returns of tens)
-    # held a transferred value head in place (docs/fidelity.md, item 3). Experts keep it.
-    ppo: PPOConfig = PPOConfig(
-        n_envs=20, lr=3e-3, update_epochs=4, num_minibatches=8, clip_value=False
-    )
+    # PPO2's value clipping is kept for the quick preset's PPO generator: without it
+    # PolicyMetaAIRL fell from 0.905 to 0.709 (PointMass) and 0.837 to 0.637 (Friction) at
+    # k = 1, while Meta-RNN rose (0.911 → 0.960, 0.915 → 0.943): docs/fidelity.md, item 3.
+    # The paper presets' generator (TRPO) fits its value unclipped.
+    ppo: PPOConfig = PPOConfig(n_envs=20, lr=3e-3, update_epochs=4, num_minibatches=8)
     optimizer: str = "ppo"
     trpo: TRPOConfig = TRPOConfig()
     disc_updates: int = 10

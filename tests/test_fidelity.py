@@ -92,22 +92,23 @@ def test_paper_presets_follow_the_paper():
 
 
 @pytest.mark.parametrize(
-    ("name", "env"),
+    ("name", "env", "clipped"),
     [
-        ("quick", "point_mass"),
-        ("quick", "point_mass_friction"),
-        ("paper", "point_mass"),
-        ("paper", "point_mass_friction"),
-        ("paper", "half_cheetah_vel"),
-        ("gpu", "ant_vel"),
+        ("quick", "point_mass", True),
+        ("quick", "point_mass_friction", True),
+        ("paper", "point_mass", False),
+        ("paper", "point_mass_friction", False),
+        ("paper", "half_cheetah_vel", False),
+        ("gpu", "ant_vel", False),
     ],
 )
-def test_generator_value_loss_is_unclipped_in_every_preset(name, env):
-    """Item 3: PPO2's value clipping is in raw reward units, so the generator (PPO or TRPO,
-    whose value fit never clips) does without it in every preset; experts keep it on
-    PointMass, where it was measured better."""
+def test_generator_value_clipping_per_preset(name, env, clipped):
+    """Item 3: PPO2's value clipping is in raw reward units. The paper presets' generator
+    fits its value unclipped (TRPO; also its PPO, so that a PPO-vs-TRPO comparison differs in
+    the policy step alone), the MJX presets scale rewards and do not clip; the quick preset's
+    PPO generator keeps clipping, measured better there (docs/fidelity.md, item 3)."""
     cfg = preset(name, env)
-    assert cfg.meta.airl.ppo.clip_value is False
+    assert cfg.meta.airl.ppo.clip_value is clipped
     assert cfg.expert.ppo.clip_value is (env.startswith("point_mass"))
 
 
