@@ -200,3 +200,20 @@ def test_readme_python_quickstart_runs(capsys):
     line = capsys.readouterr().out.strip().splitlines()[-1]
     loss, score = (float(x) for x in re.findall(r"[-\d.]+(?=,|$)", line))
     assert np.isfinite(loss) and score > 0.3, line  # 3 meta-iterations: better than nothing
+
+
+def test_fidelity_value_clip_table_is_the_stored_runs():
+    doc = (ROOT / "docs" / "fidelity.md").read_text()
+    body = doc[doc.index("## Value clipping of the quick preset's PPO generator") :]
+    envs = {"PointMass": "point_mass", "PointMassFriction": "point_mass_friction"}
+    seen = 0
+    for line in body[: body.index("\n## ")].splitlines():
+        cells = [c.strip() for c in line.strip("|").split("|")]
+        if len(cells) != 4 or cells[0] not in envs:
+            continue
+        for clip, cell in zip(("true", "false"), cells[2:], strict=True):
+            run = ROOT / f"benchmarks/results/value-clip/{envs[cells[0]]}_clip_{clip}"
+            k1 = _score_row((run / "report.md").read_text(), cells[1]).split("|")[0].strip()
+            assert cell == k1.replace("best ", ""), (cells, clip)
+        seen += 1
+    assert seen == 4
