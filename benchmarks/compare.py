@@ -85,6 +85,7 @@ class MatchedConfig:
             ent_coef=self.ent_coef,
             update_epochs=self.epochs,
             num_minibatches=self.minibatches,
+            clip_value=False,  # SB3's PPO default clip_range_vf=None: no value clipping
         )
         return AIRLConfig(
             ppo=ppo,

@@ -149,3 +149,11 @@ def test_one_restart_trains_the_experts_as_before(point_mass):
     _, best, _, tries = pipeline.train_best_experts(cfg, point_mass, tasks, keys)
     np.testing.assert_array_equal(final, best)
     assert tries.shape == (1, 1, 5)
+
+
+def test_torch_comparison_fits_the_value_unclipped_like_sb3(point_mass):
+    """benchmarks/compare.py's "matched hyperparameters": SB3's PPO has no value clipping
+    (clip_range_vf=None), so neither has the JAX side."""
+    from benchmarks.compare import MatchedConfig
+
+    assert MatchedConfig().airl(point_mass).ppo.clip_value is False
