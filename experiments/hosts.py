@@ -100,7 +100,7 @@ def wait_for(out: Path, n: int, timeout_s: float, poll_s: float = 2.0) -> None:
 
 def _write_csv_and_report(out: Path, rows: list, algos_t: dict, report: bool) -> None:
     """The merged folder's results.csv and, if ``report``, its figure and tables."""
-    from experiments.run import write_results_csv
+    from experiments.results import write_results_csv
 
     write_results_csv(out, rows, algos_t)
     if report:
@@ -126,7 +126,7 @@ def merge_timing(parts: list[dict]) -> dict:
 def merge(out: Path, report: bool = True) -> dict:
     """Merges ``OUT/host-*/results.json`` into ``OUT/results.json`` (+ csv, timing, report)."""
     from experiments.presets import from_dict, to_dict
-    from experiments.run import summarize
+    from experiments.results import summarize
     from metairl_jax.fileio import atomic_write_json
 
     out = Path(out)
@@ -202,7 +202,7 @@ def merge_algos(out: Path, parts: list[Path], report: bool = True) -> dict:
     ``OUT/results.json`` (+ csv, timing, report). Rows keep their seeds; the config, demos'
     reference losses and shots must be identical, the algorithms disjoint."""
     from experiments.presets import ALL_ALGOS, from_dict, to_dict
-    from experiments.run import summarize
+    from experiments.results import summarize
     from metairl_jax.fileio import atomic_write_json
 
     out = Path(out)

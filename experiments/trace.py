@@ -201,7 +201,7 @@ def trace(args) -> list[dict]:
 
 def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
-    from experiments.run import _quiet
+    from experiments.runtime import quiet as _quiet
 
     _quiet()
     try:

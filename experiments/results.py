@@ -1,0 +1,150 @@
+"""results.json, results.csv and timing.json of a run folder: one row per seed × task × k, the
+per-algorithm summary over seeds, the machine record. Used by the CLI, the multi-host merge
+and the report alike."""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import os
+import platform
+from pathlib import Path
+
+RESULTS_VERSION = 1
+
+
+def machine_info() -> dict:
+    import jax
+
+    return {
+        "platform": platform.platform(),
+        "python": platform.python_version(),
+        "cpu_count": os.cpu_count(),
+        "jax": jax.__version__,
+        "backend": jax.default_backend(),
+        "devices": [str(d) for d in jax.devices()],
+        "device_kind": jax.devices()[0].device_kind,
+    }
+
+
+def build_rows(algo, cfg, env, data, res, reopt, meta_steps: int, adapt_steps: int) -> list:
+
+    from metairl_jax.evaluate import normalized_score
+
+    zero, ref = data.test_reference()
+    rows = []
+    for s in range(cfg.seeds):
+        for p in range(cfg.n_eval_tasks):
+            for i, k in enumerate(cfg.shots):
+                loss = float(res["loss"][s, p, i])
+                ep = res["episode_losses"][s, p, i]
+                row = {
+                    "env": cfg.env,
+                    "algo": algo,
+                    "k": k,
+                    "seed": cfg.first_seed + s,
+                    "test_task": p,
+                    "loss": loss,
+                    "score": float(normalized_score(loss, zero[p], ref[p])),
+                    "zero_shot_loss": float(res["curve"][s, p, i, 0]),
+                    "first_episode_loss": float(ep[0]),
+                    "last_episode_loss": float(ep[-1]),
+                    "reference_loss": float(ref[p]),
+                    "zero_action_loss": float(zero[p]),
+                    "reopt_loss": None,
+                    "reopt_score": None,
+                    "env_steps": meta_steps + adapt_steps,
+                }
+                if reopt is not None and k in cfg.reoptimize_shots:
+                    r = float(reopt[s, p, cfg.reoptimize_shots.index(k)])
+                    row["reopt_loss"] = r
+                    row["reopt_score"] = float(normalized_score(r, zero[p], ref[p]))
+                rows.append(row)
+    return rows
+
+
+def summarize(rows: list, cfg) -> dict:
+    """Per algo × k: over seeds of the test-task mean — mean, std, best (lowest loss)."""
+    import numpy as np
+
+    out: dict = {}
+    for algo in sorted({r["algo"] for r in rows}):
+        out[algo] = {}
+        for k in cfg.shots:
+            sel = [r for r in rows if r["algo"] == algo and r["k"] == k]
+            if not sel:
+                continue
+            entry = {}
+            for field in (
+                "loss",
+                "score",
+                "reopt_loss",
+                "reopt_score",
+                "first_episode_loss",
+                "last_episode_loss",
+                "zero_shot_loss",
+            ):
+                if any(r[field] is None for r in sel):
+                    continue
+                seeds = sorted({r["seed"] for r in sel})
+                per_seed = np.array(
+                    [np.mean([r[field] for r in sel if r["seed"] == s]) for s in seeds]
+                )
+                best = per_seed.max() if "score" in field else per_seed.min()
+                entry[field] = {
+                    "mean": float(per_seed.mean()),
+                    "std": float(per_seed.std()),
+                    "best": float(best),
+                }
+            out[algo][str(k)] = entry
+    return out
+
+
+def write_results(out: Path, cfg, algos, data, rows, extras, timing_extra=None) -> None:
+    from experiments.presets import to_dict
+    from metairl_jax.fileio import atomic_write_json
+
+    zero, ref = data.test_reference()
+    results = {
+        "format_version": RESULTS_VERSION,
+        "env": cfg.env,
+        "preset": cfg.preset,
+        "algos": list(algos),
+        "config": to_dict(cfg),
+        "experts": {
+            "expert_loss": data.meta["expert_loss"],
+            "reference_loss": data.meta["reference_loss"],
+            "zero_action_loss": data.meta["zero_action_loss"],
+            "n_train": data.meta["n_train"],
+            "eval_start": data.eval_start,
+            "n_eval": cfg.n_eval_tasks,
+            "eval_split": cfg.eval_split,
+            "demo_policy": data.meta.get("demo_policy", "deterministic"),
+        },
+        "rows": rows,
+        "curves": {a: e["curves"] for a, e in extras.items()},
+        "summary": summarize(rows, cfg),
+    }
+    gt = out / "reopt_ground_truth.json"
+    if gt.exists():
+        results["reopt_ground_truth"] = json.loads(gt.read_text())
+    atomic_write_json(out / "results.json", results)
+    timing = {a: e["timing"] for a, e in extras.items()}
+    atomic_write_json(
+        out / "timing.json", {"machine": machine_info(), "algos": timing, **(timing_extra or {})}
+    )
+    if rows:
+        write_results_csv(out, rows, timing)
+
+
+def write_results_csv(out: Path, rows: list, timing: dict) -> None:
+    """``out/results.csv``: one line per row, with its algorithm's wall time."""
+    from metairl_jax.fileio import atomic_write
+
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=[*rows[0], "wall_s"])
+    w.writeheader()
+    for r in rows:
+        w.writerow({**r, "wall_s": round(timing[r["algo"]]["wall_s"], 3)})
+    atomic_write(out / "results.csv", lambda f: f.write(buf.getvalue().encode()))
