@@ -566,12 +566,36 @@ def ground_truth_reopt(cfg, env, data, out: Path, log, mesh=None) -> None:
     )
 
 
+def _expert_rows(cfg, tasks, final, score, tries, zero, ref) -> list[dict]:
+    """``--algo expert``'s results rows: per task its parameters, references, and per seed the
+    expert's loss and score (and each restart's loss)."""
+    from metairl_jax.demos import task_dict
+
+    columns = task_dict(tasks)
+    return [
+        {
+            "task": i,
+            **{k: v[i] for k, v in columns.items()},
+            "optimal_loss": float(ref[i]),
+            "zero_action_loss": float(zero[i]),
+            "expert_loss": [float(x) for x in final[:, i]],
+            "normalized_score": [float(x) for x in score[:, i]],
+            **(
+                {"restart_losses": [[float(x) for x in r] for r in tries[:, :, i]]}
+                if cfg.expert.restarts > 1
+                else {}
+            ),
+        }
+        for i in range(cfg.n_tasks)
+    ]
+
+
 def run_expert_only(cfg, env, out: Path, log: Log, mesh=None) -> None:
     """``--algo expert``: experts for seeds × tasks in one jitted call, demos, results.json."""
     import numpy as np
 
     from experiments import pipeline
-    from metairl_jax.demos import save_demos, task_dict
+    from metairl_jax.demos import save_demos
     from metairl_jax.evaluate import normalized_score
     from metairl_jax.fileio import atomic_write_json
 
@@ -604,22 +628,7 @@ def run_expert_only(cfg, env, out: Path, log: Log, mesh=None) -> None:
     )
     save_demos(out / "demos", demos, pipeline.demo_meta(cfg, env, tasks, final[0], zero, ref))
     score = normalized_score(final, zero[None], ref[None])
-    per_task = [
-        {
-            "task": i,
-            **{k: v[i] for k, v in task_dict(tasks).items()},
-            "optimal_loss": float(ref[i]),
-            "zero_action_loss": float(zero[i]),
-            "expert_loss": [float(x) for x in final[:, i]],
-            "normalized_score": [float(x) for x in score[:, i]],
-            **(
-                {"restart_losses": [[float(x) for x in r] for r in tries[:, :, i]]}
-                if cfg.expert.restarts > 1
-                else {}
-            ),
-        }
-        for i in range(cfg.n_tasks)
-    ]
+    per_task = _expert_rows(cfg, tasks, final, score, tries, zero, ref)
     from experiments.presets import to_dict
 
     iterations = cfg.expert.iterations - restored["n"]  # trained (and timed) in this process
