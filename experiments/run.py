@@ -566,12 +566,9 @@ def ground_truth_reopt(cfg, env, data, out: Path, log, mesh=None) -> None:
     )
 
 
-def _expert_rows(cfg, tasks, final, score, tries, zero, ref) -> list[dict]:
-    """``--algo expert``'s results rows: per task its parameters, references, and per seed the
-    expert's loss and score (and each restart's loss)."""
-    from metairl_jax.demos import task_dict
-
-    columns = task_dict(tasks)
+def _expert_rows(cfg, columns: dict, *, final, score, tries, zero, ref) -> list[dict]:
+    """``--algo expert``'s results rows: per task its parameters (``columns``), references,
+    and per seed the expert's loss and score (and each restart's loss)."""
     return [
         {
             "task": i,
@@ -595,7 +592,7 @@ def run_expert_only(cfg, env, out: Path, log: Log, mesh=None) -> None:
     import numpy as np
 
     from experiments import pipeline
-    from metairl_jax.demos import save_demos
+    from metairl_jax.demos import save_demos, task_dict
     from metairl_jax.evaluate import normalized_score
     from metairl_jax.fileio import atomic_write_json
 
@@ -628,7 +625,9 @@ def run_expert_only(cfg, env, out: Path, log: Log, mesh=None) -> None:
     )
     save_demos(out / "demos", demos, pipeline.demo_meta(cfg, env, tasks, final[0], zero, ref))
     score = normalized_score(final, zero[None], ref[None])
-    per_task = _expert_rows(cfg, tasks, final, score, tries, zero, ref)
+    per_task = _expert_rows(
+        cfg, task_dict(tasks), final=final, score=score, tries=tries, zero=zero, ref=ref
+    )
     from experiments.presets import to_dict
 
     iterations = cfg.expert.iterations - restored["n"]  # trained (and timed) in this process
