@@ -15,6 +15,7 @@ be on a file system all hosts share.
 
 from __future__ import annotations
 
+import argparse
 import dataclasses
 import json
 import os
@@ -253,28 +254,33 @@ def merge_algos(out: Path, parts: list[Path], report: bool = True) -> dict:
     return merged
 
 
-USAGE = (
-    "usage: python -m experiments.hosts RUN_DIR               (merges RUN_DIR/host-*/)\n"
-    "       python -m experiments.hosts OUT --algos DIR DIR…  (merges runs of other algorithms)"
-)
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="python -m experiments.hosts",
+        description="Merge the results of a multi-process run (RUN_DIR/host-*/) into RUN_DIR, "
+        "or with --algos the run folders of other algorithms (same env, tasks and demos) "
+        "into OUT.",
+    )
+    p.add_argument("out", metavar="RUN_DIR", help="the run folder to merge into")
+    p.add_argument(
+        "--algos", nargs="+", metavar="DIR", help="run folders of single algorithms to merge"
+    )
+    return p
 
 
 def main(argv=None) -> int:
-    argv = sys.argv[1:] if argv is None else argv
-    if len(argv) == 1:
-        fn, target = (lambda: merge(Path(argv[0]))), argv[0]
-    elif len(argv) >= 3 and argv[1] == "--algos":
-        fn, target = (lambda: merge_algos(Path(argv[0]), [Path(p) for p in argv[2:]])), argv[0]
-    else:
-        print(USAGE, file=sys.stderr)
-        return 2
+    args = build_parser().parse_args(argv)  # --help and bad usage exit before any disk access
+    target = Path(args.out)
     try:
-        Path(target).mkdir(parents=True, exist_ok=True)
-        fn()
+        target.mkdir(parents=True, exist_ok=True)
+        if args.algos:
+            merge_algos(target, [Path(d) for d in args.algos])
+        else:
+            merge(target)
     except (ConfigError, FileNotFoundError, KeyError, json.JSONDecodeError) as e:
         print(f"error: cannot merge into {target}: {e}", file=sys.stderr)
         return 2
-    print(f"merged into {Path(target) / 'results.json'}")
+    print(f"merged into {target / 'results.json'}")
     return 0
 
 

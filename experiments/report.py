@@ -6,6 +6,7 @@ An expert-only run folder (``--algo expert``) gets ``experts.md`` and ``experts.
 
 from __future__ import annotations
 
+import argparse
 import json
 import sys
 from pathlib import Path
@@ -383,10 +384,13 @@ def build(run_dir: str | Path) -> None:
 
 
 def main(argv=None) -> int:
-    argv = sys.argv[1:] if argv is None else argv
-    if not argv:
-        print("usage: python -m experiments.report RUN_DIR [RUN_DIR ...]", file=sys.stderr)
-        return 2
+    p = argparse.ArgumentParser(
+        prog="python -m experiments.report",
+        description="Rebuild report.md, table1.md and the figures of finished run folders from "
+        "their results.json; with several folders also one figure of them all in the first.",
+    )
+    p.add_argument("runs", nargs="+", metavar="RUN_DIR")
+    argv = p.parse_args(argv).runs  # --help and bad usage exit before any disk access
     try:
         for d in argv:
             build(d)

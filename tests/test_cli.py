@@ -632,3 +632,18 @@ def test_set_parses_booleans_in_any_case():
     cfg = preset("quick", "point_mass")
     for value, want in (("false", False), ("False", False), ("TRUE", True), ("true", True)):
         assert apply_sets(cfg, [f"reoptimize={value}"]).reoptimize is want
+
+
+@pytest.mark.parametrize("module", ["hosts", "report"])
+def test_help_of_the_other_entry_points_touches_no_disk(module, tmp_path, monkeypatch, capsys):
+    """``python -m experiments.hosts --help`` made a folder named ``--help``; ``report --help``
+    read ``--help`` as a run folder."""
+    import importlib
+
+    mod = importlib.import_module(f"experiments.{module}")
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(SystemExit) as exit_:
+        mod.main(["--help"])
+    assert exit_.value.code == 0
+    assert f"python -m experiments.{module}" in capsys.readouterr().out
+    assert list(tmp_path.iterdir()) == []
