@@ -273,6 +273,20 @@ def experts_figure(results: list[dict], path: Path) -> None:
     plt.close(fig)
 
 
+def _m(entry: dict, field: str) -> str:
+    return f"{entry[field]['mean']:.2f}"
+
+
+def _ms(entry: dict, field: str) -> str:
+    return f"{entry[field]['mean']:.2f} ± {entry[field]['std']:.2f}"
+
+
+def _k_table(shots, summary: dict, columns, cells) -> list[str]:
+    """A markdown table with one row per k: ``cells(summary entry)`` after the k."""
+    head = [f"| k | {' | '.join(columns)} |", "|---|" + "---|" * len(columns)]
+    return head + [f"| {k} | {cells(summary[str(k)])} |" for k in shots]
+
+
 def report_md(res: dict, timing: dict | None) -> str:
     env = ENV_LABELS.get(res["env"], res["env"])
     cfg = res["config"]
@@ -336,16 +350,12 @@ def report_md(res: dict, timing: dict | None) -> str:
         parts += [
             "## Meta-RNN: first vs last episode of the evaluation trial",
             "",
-            "| k | first-episode loss | last-episode loss |",
-            "|---|---|---|",
-        ]
-        for k in cfg["shots"]:
-            e = s[str(k)]
-            parts.append(
-                f"| {k} | {e['first_episode_loss']['mean']:.2f} | "
-                f"{e['last_episode_loss']['mean']:.2f} |"
-            )
-        parts += [
+            *_k_table(
+                cfg["shots"],
+                s,
+                ("first-episode loss", "last-episode loss"),
+                lambda e: f"{_m(e, 'first_episode_loss')} | {_m(e, 'last_episode_loss')}",
+            ),
             "",
             "## Meta-RNN: RL²-style (θ fixed) vs fine-tuned",
             "",
@@ -355,15 +365,13 @@ def report_md(res: dict, timing: dict | None) -> str:
             "fine-tuned loss, as for the other algorithms: the paper's protocol fine-tunes every "
             "method within the same test-task budget.",
             "",
-            "| k | RL²-style loss | fine-tuned loss |",
-            "|---|---|---|",
+            *_k_table(
+                cfg["shots"],
+                s,
+                ("RL²-style loss", "fine-tuned loss"),
+                lambda e: f"{_ms(e, 'zero_shot_loss')} | {_ms(e, 'loss')}",
+            ),
         ]
-        for k in cfg["shots"]:
-            e = s[str(k)]
-            parts.append(
-                f"| {k} | {e['zero_shot_loss']['mean']:.2f} ± {e['zero_shot_loss']['std']:.2f} | "
-                f"{e['loss']['mean']:.2f} ± {e['loss']['std']:.2f} |"
-            )
         parts.append("")
     return "\n".join(parts)
 
