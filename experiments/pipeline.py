@@ -32,6 +32,7 @@ from metairl_jax.demos import collect_demos, load_demos, save_demos, task_dict, 
 from metairl_jax.evaluate import normalized_score
 from metairl_jax.expert import expert_policy, make_expert
 from metairl_jax.parallel import sharded
+from metairl_jax.trpo import FVP_KINDS
 from metairl_jax.types import Demos
 
 ALGO_CHOICES = ("expert", *ALL_ALGOS, "all")
@@ -116,8 +117,6 @@ def validate(cfg: ExperimentConfig, algos: tuple[str, ...]) -> None:
         raise ConfigError(f"meta.airl.optimizer={m.airl.optimizer!r}: choose trpo or ppo")
     if m.airl.optimizer == "trpo" and not m.airl.trpo.max_kl > 0:
         raise ConfigError(f"meta.airl.trpo.max_kl={m.airl.trpo.max_kl} must be positive")
-    from metairl_jax.trpo import FVP_KINDS
-
     if m.airl.trpo.fvp not in FVP_KINDS:
         raise ConfigError(
             f"meta.airl.trpo.fvp={m.airl.trpo.fvp!r}: choose {' or '.join(FVP_KINDS)}"

@@ -110,33 +110,35 @@ def hessian_fvp(kl_fn, x0: jax.Array):
 
 
 def gauss_newton_fvp(dist_fn, x0: jax.Array):
-    """v ↦ Jᵀ M J v for ``dist_fn: x → (mean [..., A], log_std broadcastable to mean)``, M the
-    Fisher of the mean KL of diagonal Gaussians: 1/(n σ²) on the mean, 2/n on the log std per
-    sample (n samples). The forward pass is linearised once, outside the CG loop."""
-
-    def outputs(x):
-        mean, log_std = dist_fn(x)
-        return mean, jnp.broadcast_to(log_std, mean.shape)
-
-    (mean0, log_std0), jvp_fn = jax.linearize(outputs, x0)
+    """``(fvp, (mean0, log_std0))``: v ↦ Jᵀ M J v for ``dist_fn: x → (mean [..., A], log_std
+    [A] or [..., A])``, M the Fisher of the mean KL of diagonal Gaussians over the n samples:
+    1/(n σ²) on the mean, 2/n per sample on the log std (summed over the samples sharing it).
+    The forward pass is linearised once, outside the CG loop; its outputs at ``x0`` come back
+    for the caller's old policy."""
+    (mean0, log_std0), jvp_fn = jax.linearize(dist_fn, x0)
     vjp_fn = jax.linear_transpose(jvp_fn, x0)
     n = mean0.size // mean0.shape[-1]
     m_mean = jnp.exp(-2.0 * log_std0) / n
+    m_log_std = 2.0 * mean0.shape[-1] / log_std0.size  # 2 for a shared [A], 2/n per sample
 
     def fvp(v):
         d_mean, d_log_std = jvp_fn(v)
-        return vjp_fn((m_mean * d_mean, (2.0 / n) * d_log_std))[0]
+        return vjp_fn((m_mean * d_mean, m_log_std * d_log_std))[0]
 
-    return fvp
+    return fvp, (mean0, log_std0)
 
 
-def trust_region_step(loss_fn, kl_fn, x0: jax.Array, tcfg: TRPOConfig, fvp_fn=None):
+def trust_region_step(
+    loss_fn, kl_fn, x0: jax.Array, tcfg: TRPOConfig, fvp_fn=None, loss_and_kl_fn=None
+):
     """One TRPO step on flat parameters: natural-gradient direction, then backtracking.
 
     Args:
       loss_fn: flat params → surrogate loss (to be lowered).
       kl_fn: flat params → mean KL(π_old ‖ π_params); 0 with zero gradient at ``x0``.
       fvp_fn: v ↦ the KL's Hessian at ``x0`` times v (default: ``hessian_fvp(kl_fn, x0)``).
+      loss_and_kl_fn: both from one forward pass, for the line search's candidates (default:
+        ``loss_fn`` and ``kl_fn`` apart).
     Returns:
       ``(new params, info)``; ``info``: ``accepted`` (bool), ``kl`` and ``loss`` of the
       kept parameters, ``backtracks`` (the index of the accepted ratio; max_backtracks if
@@ -153,7 +155,8 @@ def trust_region_step(loss_fn, kl_fn, x0: jax.Array, tcfg: TRPOConfig, fvp_fn=No
     full_step = jnp.sqrt(2.0 * tcfg.max_kl / (shs + 1e-8)) * direction
     ratios = tcfg.backtrack_ratio ** jnp.arange(tcfg.max_backtracks, dtype=x0.dtype)
     candidates = x0[None] - ratios[:, None] * full_step[None]
-    losses, kls = jax.vmap(lambda x: (loss_fn(x), kl_fn(x)))(candidates)
+    both = loss_and_kl_fn or (lambda x: (loss_fn(x), kl_fn(x)))
+    losses, kls = jax.vmap(both)(candidates)
     ok = (losses < loss0) & (kls <= tcfg.max_kl) & jnp.isfinite(losses) & jnp.isfinite(kls)
     accepted = ok.any()
     first = jnp.argmax(ok)
@@ -205,27 +208,36 @@ def trpo_update(
         mean, log_std, _ = policy.distribution(params, obs_stats, *inputs)
         return mean, log_std
 
-    mean_old, log_std_old = jax.lax.stop_gradient(dist(x0))
+    if tcfg.fvp == "gauss_newton":
+        fvp_fn, old_dist = gauss_newton_fvp(dist, x0)
+    elif tcfg.fvp == "hessian":
+        fvp_fn, old_dist = None, dist(x0)
+    else:
+        raise ValueError(f"unknown TRPOConfig.fvp {tcfg.fvp!r}; valid: {', '.join(FVP_KINDS)}")
+    mean_old, log_std_old = jax.lax.stop_gradient(old_dist)
     log_prob_old = traj.log_prob
 
-    def surrogate(x):
-        mean, log_std = dist(x)
+    def surrogate_of(mean, log_std):
         z = (traj.action - mean) * jnp.exp(-log_std)
         log_prob = jnp.sum(-0.5 * z**2 - log_std - 0.5 * jnp.log(2 * jnp.pi), axis=-1)
         entropy = jnp.sum(log_std + 0.5 * jnp.log(2 * jnp.pi * jnp.e))
         return -(jnp.exp(log_prob - log_prob_old) * adv).mean() - tcfg.ent_coef * entropy
 
-    def mean_kl(x):
-        mean, log_std = dist(x)
+    def kl_of(mean, log_std):
         return gaussian_kl(mean_old, log_std_old, mean, log_std).mean()
 
-    if tcfg.fvp == "gauss_newton":
-        fvp_fn = gauss_newton_fvp(dist, x0)
-    elif tcfg.fvp == "hessian":
-        fvp_fn = hessian_fvp(mean_kl, x0)
-    else:
-        raise ValueError(f"unknown TRPOConfig.fvp {tcfg.fvp!r}; valid: {', '.join(FVP_KINDS)}")
-    x_new, info = trust_region_step(surrogate, mean_kl, x0, tcfg, fvp_fn)
+    def surrogate_and_kl(x):  # one forward pass per line-search candidate
+        d = dist(x)
+        return surrogate_of(*d), kl_of(*d)
+
+    x_new, info = trust_region_step(
+        lambda x: surrogate_of(*dist(x)),
+        lambda x: kl_of(*dist(x)),
+        x0,
+        tcfg,
+        fvp_fn,
+        surrogate_and_kl,
+    )
     new_pol_part = unravel(x_new)
 
     # Value fit on the new trunk (the GRU's value head reads the shared hidden state).

@@ -207,7 +207,7 @@ def test_gauss_newton_fvp_equals_the_kl_hessian_at_the_old_policy(point_mass, pm
     m0, s0 = jax.lax.stop_gradient(dist(x0))
     kl = lambda x: gaussian_kl(m0, s0, *dist(x)).mean()  # noqa: E731
     v = jax.random.normal(jax.random.PRNGKey(2), x0.shape)
-    gn = jax.jit(lambda v: gauss_newton_fvp(dist, x0)(v))(v)
+    gn = jax.jit(lambda v: gauss_newton_fvp(dist, x0)[0](v))(v)
     he = jax.jit(lambda v: hessian_fvp(kl, x0)(v))(v)
     assert float(jnp.abs(he).max()) > 1e-3  # not a trivially zero product
     np.testing.assert_allclose(gn, he, rtol=1e-4, atol=1e-6 * float(jnp.abs(he).max()))
