@@ -11,7 +11,9 @@
 #   ALGOS="airl meta_airl policy_meta_airl meta_rnn" bash benchmarks/gpu_point_mass.sh 540 trpo
 #   ALGOS="airl policy_meta_airl" bash benchmarks/gpu_point_mass.sh 540 ppo \
 #     --set meta.airl.optimizer=ppo
-# ENVS (default both PointMass envs) picks the envs. A run that cannot finish in one call
+# ENVS (default both PointMass envs) picks the envs; EXTRA_ENV_ALGO adds flags to one run
+# (a hyperparameter chosen on validation tasks for that pair only), e.g.
+#   EXTRA_point_mass_friction_meta_airl="--set meta.reward_step=0.5 --set meta.policy_step=0.5" A run that cannot finish in one call
 # (Meta-RNN): KEEP_STATE=1 packs checkpoints, demos and experts into $OUT/state_TAG.tgz (and
 # the compile cache into state_TAG_cache.tgz when under 16 MB); carry them back as
 # runs/state_TAG*.tgz (name them in the call's carry) and the next call resumes from them:
@@ -47,13 +49,15 @@ export XLA_PYTHON_CLIENT_MEM_FRACTION=${XLA_PYTHON_CLIENT_MEM_FRACTION:-$(python
 for env in $envs; do
   for algo in $algos; do
     out=runs/pm_${tag}_$env/$algo
+    extra_var=EXTRA_${env}_$algo
+    read -r -a extra <<< "${!extra_var:-}"
     mkdir -p "$(dirname "$out")"
     if [ -f "$out/results.json" ]; then continue; fi
     if [ -f "$out/config.json" ]; then
       cmd=(python -m experiments.run --resume "$out" --no-report)
     else
       cmd=(python -m experiments.run --algo "$algo" --env "$env" --preset paper
-        --experts "runs/pm_exp_$env" --out "$out" --no-report "$@")
+        --experts "runs/pm_exp_$env" --out "$out" --no-report "$@" "${extra[@]}")
     fi
     timeout -s INT -k 20 "$(($(left) - 40))" "${cmd[@]}" > "runs/pm_${tag}_$env/$algo.log" 2>&1 &
   done
