@@ -25,7 +25,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from envs import make as make_env
-from experiments.presets import ALL_ALGOS, ConfigError, ExperimentConfig
+from experiments.presets import ALL_ALGOS, ConfigError, ExperimentConfig, to_dict
 from metairl_jax import algorithms
 from metairl_jax.airl import GENERATOR_OPTIMIZERS, base_reward
 from metairl_jax.demos import collect_demos, load_demos, save_demos, task_dict, tasks_from_meta
@@ -153,6 +153,43 @@ def validate(cfg: ExperimentConfig, algos: tuple[str, ...]) -> None:
         raise ConfigError(
             f"reoptimize_shots {cfg.reoptimize_shots} must be a subset of shots {cfg.shots}"
         )
+
+
+# What a run may change against the run whose meta-training it reuses (``--meta-from``): only
+# what acts after meta-training. Everything else (tasks, demos, seeds, chunking: the keys come
+# per chunk) must match, or the restored meta-state would not be the one this config trains.
+TEST_TIME_FIELDS = (
+    "eval_split",
+    "reoptimize",
+    "reoptimize_shots",
+    "reopt",
+    "meta.adapt_timesteps",
+    "meta.eval_every",
+    "meta.eval_episodes",
+    "meta.adapt_disc_anneal",
+    "meta.meta_airl_frozen_fraction",
+)
+
+
+def _flatten(d: dict, prefix: str = "") -> dict:
+    flat = {}
+    for k, v in d.items():
+        if isinstance(v, dict):
+            flat.update(_flatten(v, f"{prefix}{k}."))
+        else:
+            flat[f"{prefix}{k}"] = v
+    return flat
+
+
+def meta_training_differences(cfg: ExperimentConfig, other: ExperimentConfig) -> list[str]:
+    """Config fields (dotted) that differ between two runs and act on meta-training."""
+    a, b = _flatten(to_dict(cfg)), _flatten(to_dict(other))
+    return sorted(
+        k
+        for k in a.keys() | b.keys()
+        if a.get(k) != b.get(k)
+        and not any(k == f or k.startswith(f + ".") for f in TEST_TIME_FIELDS)
+    )
 
 
 def _check_ppo(label, ppo, recurrent: bool, episode_steps: bool) -> None:

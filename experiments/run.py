@@ -181,6 +181,14 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="RUN_DIR",
         help="continue the killed run in RUN_DIR with its stored config",
     )
+    p.add_argument(
+        "--meta-from",
+        default=None,
+        metavar="RUN_DIR",
+        help="start adaptation from the meta-training finished in RUN_DIR (same config but "
+        "for test-time fields, e.g. --split validation): meta-train once, adapt on validation "
+        "and on test tasks",
+    )
     p.add_argument("--overwrite", action="store_true", help="replace an existing run folder")
     p.add_argument(
         "--devices",
@@ -398,9 +406,10 @@ def _expert_progress(bar, log: Log, lines: int = 10):
 
 
 def run_algo(
-    algo, cfg, env, data, out: Path, log: Log, resume: bool, mesh=None
+    algo, cfg, env, data, out: Path, log: Log, resume: bool, mesh=None, meta_from=None
 ) -> tuple[list, dict]:
-    """Meta-trains (chunked, checkpointed), adapts and reoptimises one algorithm."""
+    """Meta-trains (chunked, checkpointed; or restores the meta-training finished in the run
+    folder ``meta_from``), adapts and reoptimises one algorithm."""
     import jax
     import numpy as np
 
@@ -415,7 +424,10 @@ def run_algo(
     ckpt = Checkpointer(out / "checkpoints" / algo)
     start = 0
     latest = ckpt.latest_step() if resume else None
-    if latest is not None:
+    if meta_from is not None and spec.meta_trains:
+        ms, start = _restore_meta(Path(meta_from), algo, ms, n_chunks), n_chunks
+        log(f"{algo}: meta-training restored from {meta_from}")
+    elif latest is not None:
         ms = ckpt.restore(latest, ms)
         start = latest
         log(f"{algo}: resumed meta-training after chunk {start}/{n_chunks}")
@@ -535,6 +547,49 @@ def run_algo(
         },
     }
     return rows, {"timing": timing, "curves": curves}
+
+
+def _restore_meta(src: Path, algo: str, like, n_chunks: int):
+    """The final meta-state of ``algo`` in the run folder ``src``."""
+    from experiments.presets import ConfigError
+    from metairl_jax.checkpoint import Checkpointer
+
+    ckpt = Checkpointer(src / "checkpoints" / algo)
+    last = ckpt.latest_step()
+    if last != n_chunks:
+        ckpt.close()
+        got = "none" if last is None else f"{last}/{n_chunks}"
+        raise ConfigError(
+            f"--meta-from {src}: {algo} has not finished meta-training there "
+            f"(checkpoint {got}); finish it with --resume {src}"
+        )
+    try:
+        return ckpt.restore(last, like)
+    finally:
+        ckpt.close()
+
+
+def meta_source(path: str, cfg, algos) -> str:
+    """Checks that the run folder ``path`` meta-trained ``algos`` under this config (test-time
+    fields aside) and returns it."""
+    from experiments import pipeline
+    from experiments.presets import ConfigError, from_dict
+
+    try:
+        stored = json.loads((Path(path) / "config.json").read_text())
+        other, other_algos = from_dict(stored["config"]), stored["algos"]
+    except (OSError, json.JSONDecodeError, KeyError, TypeError) as e:
+        raise ConfigError(f"--meta-from {path}: not a readable run folder ({e})") from None
+    missing = [a for a in algos if a not in other_algos]
+    if missing:
+        raise ConfigError(f"--meta-from {path}: it did not run {', '.join(missing)}")
+    diff = pipeline.meta_training_differences(cfg, other)
+    if diff:
+        raise ConfigError(
+            f"--meta-from {path}: its meta-training config differs in {', '.join(diff[:6])}"
+            + (" …" if len(diff) > 6 else "")
+        )
+    return str(path)
 
 
 def ground_truth_reopt(cfg, env, data, out: Path, log, mesh=None) -> None:
@@ -685,6 +740,7 @@ def run(args) -> int:
             algos = tuple(stored["algos"])
             demo_path = stored.get("demos")
             experts_path = stored.get("experts")
+            meta_from = stored.get("meta_from")
         except (json.JSONDecodeError, KeyError, TypeError) as e:
             raise ConfigError(f"--resume {out}: config.json is unreadable ({e})") from None
     else:
@@ -694,6 +750,7 @@ def run(args) -> int:
             raise ConfigError("--experts and --demos PATH exclude each other (both give demos)")
         if experts_path is not None and algos == ("expert",):
             raise ConfigError("--experts reuses trained experts; --algo expert trains them")
+        meta_from = args.meta_from and meta_source(args.meta_from, cfg, algos)
     from experiments import hosts as hosts_mod
 
     hosts = hosts_mod.Hosts() if resume else hosts_mod.from_args(args)
@@ -727,6 +784,7 @@ def run(args) -> int:
                 "algos": list(algos),
                 "demos": demo_path,
                 "experts": experts_path,
+                "meta_from": meta_from,
             },
         )
     from metairl_jax.parallel import make_mesh
@@ -777,7 +835,7 @@ def run(args) -> int:
         if algo in extras:
             log(f"{algo}: already finished, kept")
             continue
-        algo_rows, extra = run_algo(algo, cfg, env, data, out, log, resume, mesh)
+        algo_rows, extra = run_algo(algo, cfg, env, data, out, log, resume, mesh, meta_from)
         rows += algo_rows
         extras[algo] = extra
         write_results(out, cfg, tuple(extras), data, rows, extras, {"data_s": data_s})

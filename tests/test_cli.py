@@ -647,3 +647,37 @@ def test_help_of_the_other_entry_points_touches_no_disk(module, tmp_path, monkey
     assert exit_.value.code == 0
     assert f"python -m experiments.{module}" in capsys.readouterr().out
     assert list(tmp_path.iterdir()) == []
+
+
+def test_meta_from_reuses_a_finished_meta_training(tmp_path, capsys, tiny_cli_args):
+    """``--meta-from`` adapts from another run's final meta-state: with the same config it
+    gives that run's results without meta-training again; on validation tasks it adapts there;
+    a difference that acts on meta-training is one line naming the field."""
+    base = ["--algo", "policy_meta_airl", *tiny_cli_args, "--val-tasks", "2"]
+    first = tmp_path / "first"
+    assert _run_cli([*base, "--out", str(first)], capsys)[0] == 0
+    again = tmp_path / "again"
+    args = [*base, "--experts", str(first), "--meta-from", str(first), "--out", str(again)]
+    code, err = _run_cli(args, capsys)
+    assert code == 0, err
+    assert "meta-training restored from" in (again / "run.log").read_text()
+    a, b = (json.loads((d / "results.json").read_text()) for d in (first, again))
+    assert a["rows"] == b["rows"]
+    assert not any((again / "checkpoints" / "policy_meta_airl").iterdir())  # no meta-training
+    val = tmp_path / "val"
+    args = [*base, "--experts", str(first), "--meta-from", str(first), "--split", "validation"]
+    code, err = _run_cli([*args, "--out", str(val)], capsys)
+    assert code == 0, err
+    v = json.loads((val / "results.json").read_text())
+    assert v["config"]["eval_split"] == "validation" and v["rows"] != a["rows"]
+    bad = tmp_path / "bad"
+    args = [*base, "--meta-from", str(first), "--set", "meta.reward_step=0.3"]
+    code, err = _run_cli([*args, "--out", str(bad)], capsys)
+    assert code == 2 and err.count("\n") == 1 and "meta.reward_step" in err, err
+    assert not bad.exists()
+    code, err = _run_cli([*base, "--meta-from", str(tmp_path / "none"), "--out", str(bad)], capsys)
+    assert code == 2 and "not a readable run folder" in err, err
+    # a run cut in its meta-training cannot be a source
+    shutil.rmtree(first / "checkpoints" / "policy_meta_airl")
+    code, err = _run_cli([*base, "--meta-from", str(first), "--out", str(bad)], capsys)
+    assert code == 2 and "has not finished meta-training" in err, err
