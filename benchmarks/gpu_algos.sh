@@ -30,10 +30,11 @@ fi
 algos=${ALGOS:-airl meta_airl policy_meta_airl meta_rnn}
 pids=()
 for algo in $algos; do
-  if [ -f "$out/$algo/results.json" ]; then
+  state=$(python -m experiments.rundir "$out/$algo")  # new, cut or finished
+  if [ "$state" = finished ]; then
     echo "$algo: finished earlier, kept"
     continue
-  elif [ -f "$out/$algo/config.json" ]; then
+  elif [ "$state" = cut ]; then
     echo "$algo: resuming $out/$algo"
     timeout -s INT -k 30 "$limit" python -m experiments.run --resume "$out/$algo" --no-report \
       >> "$out/$algo.log" 2>&1 &

@@ -52,8 +52,9 @@ for env in $envs; do
     extra_var=EXTRA_${env}_$algo
     read -r -a extra <<< "${!extra_var:-}"
     mkdir -p "$(dirname "$out")"
-    if [ -f "$out/results.json" ]; then continue; fi
-    if [ -f "$out/config.json" ]; then
+    state=$(python -m experiments.rundir "$out")  # new, cut or finished
+    if [ "$state" = finished ]; then continue; fi
+    if [ "$state" = cut ]; then
       cmd=(python -m experiments.run --resume "$out" --no-report)
     else
       cmd=(python -m experiments.run --algo "$algo" --env "$env" --preset paper

@@ -26,13 +26,13 @@ import numpy as np
 
 from envs import make as make_env
 from experiments.presets import ALL_ALGOS, ConfigError, ExperimentConfig, to_dict
+from experiments.stage import Stage
 from metairl_jax import algorithms
-from metairl_jax.airl import GENERATOR_OPTIMIZERS, base_reward
+from metairl_jax.airl import base_reward
 from metairl_jax.demos import collect_demos, load_demos, save_demos, task_dict, tasks_from_meta
 from metairl_jax.evaluate import normalized_score
 from metairl_jax.expert import expert_policy, make_expert
 from metairl_jax.parallel import sharded
-from metairl_jax.trpo import FVP_KINDS
 from metairl_jax.types import Demos
 
 ALGO_CHOICES = ("expert", *ALL_ALGOS, "all")
@@ -72,87 +72,15 @@ def build_env(cfg: ExperimentConfig):
     return make_env(cfg.env, **kwargs)
 
 
-def _positive(name: str, v: int) -> None:
-    if not isinstance(v, int) or v <= 0:
-        raise ConfigError(f"{name} must be a positive integer, got {v!r}")
-
-
 def validate(cfg: ExperimentConfig, algos: tuple[str, ...]) -> None:
-    """Checks the config before anything is compiled; raises ``ConfigError`` naming the fix."""
-    for name in ("seeds", "n_train_tasks", "train_demos", "chunk"):
-        _positive(name.replace("n_train_tasks", "tasks"), getattr(cfg, name))
-    if "expert" not in algos:
-        _positive("test tasks", cfg.n_test_tasks)
-    if not cfg.shots or any((not isinstance(k, int)) or k <= 0 for k in cfg.shots):
-        raise ConfigError(f"shots must be positive integers, got {cfg.shots!r}")
-    if cfg.friction_range is not None:
-        lo, hi = cfg.friction_range
-        if not (0 < lo <= hi <= 1):
-            raise ConfigError(
-                f"friction range ({lo}, {hi}) must satisfy 0 < low <= high <= 1, e.g. 0.1,1"
-            )
-    for label, e in (("expert", cfg.expert), ("reopt", cfg.reopt)):
-        _positive(f"{label}.iterations", e.iterations)
-        _positive(f"{label}.restarts", e.restarts)
-        _check_ppo(label, e.ppo, recurrent=False, episode_steps=True)
-    m = cfg.meta
-    for name in (
-        "meta_iterations",
-        "inner_iterations",
-        "meta_batch",
-        "adapt_timesteps",
-        "eval_every",
-        "eval_episodes",
-        "episodes_per_trial",
-        "rnn_trials",
-    ):
-        _positive(f"meta.{name}", getattr(m, name))
-    _check_ppo("meta.airl", m.airl.ppo, recurrent=False, episode_steps=True)
-    if "meta_rnn" in algos and m.rnn_trials % m.rnn_minibatches:
-        raise ConfigError(
-            f"meta.rnn_trials={m.rnn_trials} is not divisible by meta.rnn_minibatches="
-            f"{m.rnn_minibatches} (Meta-RNN minibatches whole trials)"
-        )
-    if m.airl.optimizer not in GENERATOR_OPTIMIZERS:
-        raise ConfigError(f"meta.airl.optimizer={m.airl.optimizer!r}: choose trpo or ppo")
-    if m.airl.optimizer == "trpo" and not m.airl.trpo.max_kl > 0:
-        raise ConfigError(f"meta.airl.trpo.max_kl={m.airl.trpo.max_kl} must be positive")
-    if m.airl.trpo.fvp not in FVP_KINDS:
-        raise ConfigError(
-            f"meta.airl.trpo.fvp={m.airl.trpo.fvp!r}: choose {' or '.join(FVP_KINDS)}"
-        )
-    if m.airl.bptt_unroll < 0:
-        raise ConfigError(
-            f"meta.airl.bptt_unroll={m.airl.bptt_unroll} must be >= 0 (0: by backend)"
-        )
-    if cfg.n_val_tasks < 0:
-        raise ConfigError(f"validation tasks must be >= 0, got {cfg.n_val_tasks}")
-    if cfg.eval_split not in ("test", "validation"):
-        raise ConfigError(f"eval_split={cfg.eval_split!r}: choose test or validation")
-    if cfg.eval_split == "validation" and "expert" not in algos and cfg.n_val_tasks <= 0:
-        raise ConfigError("--split validation needs validation tasks (--val-tasks N)")
-    if cfg.demo_policy not in ("stochastic", "deterministic"):
-        raise ConfigError(f"demo_policy={cfg.demo_policy!r}: choose stochastic or deterministic")
-    _positive("meta.airl.disc_updates", m.airl.disc_updates)
-    _positive("meta.airl.disc_batch", m.airl.disc_batch)
-    if m.meta_batch > cfg.n_train_tasks and algos != ("expert",):
-        raise ConfigError(
-            f"meta.meta_batch={m.meta_batch} exceeds the {cfg.n_train_tasks} training tasks"
-        )
-    for name in ("reward_step", "policy_step"):
-        v = getattr(m, name)
-        if not 0 < v <= 1:
-            raise ConfigError(f"meta.{name}={v} must be in (0, 1]")
-    if m.meta_airl_policy not in ("task_specific", "random"):
-        raise ConfigError("meta.meta_airl_policy must be task_specific or random")
-    if not 0.0 <= m.meta_airl_frozen_fraction < 1.0:
-        raise ConfigError(
-            f"meta.meta_airl_frozen_fraction={m.meta_airl_frozen_fraction} must be in [0, 1)"
-        )
-    if any(k not in cfg.shots for k in cfg.reoptimize_shots) and cfg.reoptimize:
-        raise ConfigError(
-            f"reoptimize_shots {cfg.reoptimize_shots} must be a subset of shots {cfg.shots}"
-        )
+    """Checks the config before anything is compiled (``ExperimentConfig.check`` and the
+    configs inside it); raises ``ConfigError`` naming the fix."""
+    try:
+        cfg.check(algos)
+    except ConfigError:
+        raise
+    except ValueError as e:
+        raise ConfigError(str(e)) from None
 
 
 # What a run may change against the run whose meta-training it reuses (``--meta-from``): only
@@ -190,14 +118,6 @@ def meta_training_differences(cfg: ExperimentConfig, other: ExperimentConfig) ->
         if a.get(k) != b.get(k)
         and not any(k == f or k.startswith(f + ".") for f in TEST_TIME_FIELDS)
     )
-
-
-def _check_ppo(label, ppo, recurrent: bool, episode_steps: bool) -> None:
-    _positive(f"{label}.ppo.n_envs", ppo.n_envs)
-    _positive(f"{label}.ppo.num_minibatches", ppo.num_minibatches)
-    _positive(f"{label}.ppo.update_epochs", ppo.update_epochs)
-    if ppo.lr <= 0:
-        raise ConfigError(f"{label}.ppo.lr must be positive, got {ppo.lr}")
 
 
 def check_budget_divisible(cfg: ExperimentConfig, env) -> None:
@@ -286,6 +206,23 @@ def expert_ckpt(out: Path) -> Path:
     return Path(out) / "checkpoints" / "experts_training"
 
 
+def _expert_stage_progress(progress, steps_per_it: int):
+    """The Stage's progress as ``progress(iterations, env steps/s, {"loss"})``; restored
+    iterations as ``progress(done, None, {"loss"})``."""
+    if progress is None:
+        return None
+    last = [0]
+
+    def report(done, info, dt):
+        n, last[0] = done - last[0], done
+        if dt is None:
+            progress(done, None, {"loss": float(info["curve"][:, -1].mean())})
+        else:
+            progress(n, n * steps_per_it / dt, {"loss": info})
+
+    return report
+
+
 def train_experts(cfg: ExperimentConfig, env, tasks, keys, progress=None, mesh=None, ckpt_dir=None):
     """PPO experts for ``keys [S]`` × ``tasks [n]`` in chunks of one jitted, vmapped call
     (the seed × task runs flattened into one axis, sharded over the devices of ``mesh``).
@@ -296,8 +233,6 @@ def train_experts(cfg: ExperimentConfig, env, tasks, keys, progress=None, mesh=N
 
     Returns ``(states [S, n], final losses [S, n], curve [S, n, iterations])``.
     """
-    from metairl_jax.checkpoint import Checkpointer, CheckpointError
-
     init, chunk, final_loss = make_expert(cfg.expert, env)
     n_tasks = jax.tree.leaves(tasks)[0].shape[0]
     S = keys.shape[0]
@@ -310,42 +245,28 @@ def train_experts(cfg: ExperimentConfig, env, tasks, keys, progress=None, mesh=N
         mesh,
         static_argnums=(3,),
     )
-    curves, done, c = [], 0, 0
-    ckpt = None if ckpt_dir is None else Checkpointer(ckpt_dir, max_to_keep=1)
-    if ckpt is not None and (step := ckpt.latest_step()) is not None:
-        n_runs = jax.tree.leaves(states)[0].shape[0]
-        like = {"states": states, "curve": np.zeros((n_runs, step), np.float32)}
-        try:
-            saved = ckpt.restore(step, like)
-        except CheckpointError as e:
-            raise ConfigError(f"expert training: {e}") from None
-        states, curves, done, c = saved["states"], [saved["curve"]], step, step // n_chunk
-        if progress is not None:
-            progress(done, None, {"loss": float(saved["curve"][:, -1].mean())})
+    n_runs = jax.tree.leaves(states)[0].shape[0]
     steps_per_it = cfg.expert.steps_per_iteration(env) * S * n_tasks
-    while done < cfg.expert.iterations:
-        n = min(n_chunk, cfg.expert.iterations - done)
-        ks = jax.vmap(jax.random.fold_in, in_axes=(0, None))(run_keys, 1000 + c)
-        t0 = time.perf_counter()
-        states, m = run_chunk(states, run_tasks, ks, n)
-        loss = float(m["loss"][..., -1].mean())
-        dt = time.perf_counter() - t0
-        curves.append(np.asarray(m["loss"], np.float32))
-        done += n
-        c += 1
-        if ckpt is not None:
-            ckpt.save(done, {"states": states, "curve": np.concatenate(curves, axis=-1)})
-        if progress is not None:
-            progress(n, n * steps_per_it / dt, {"loss": loss})
-    if ckpt is not None:
-        ckpt.close()
+
+    def step(carry, done, n):
+        ks = jax.vmap(jax.random.fold_in, in_axes=(0, None))(run_keys, 1000 + done // n_chunk)
+        new, m = run_chunk(carry["states"], run_tasks, ks, n)
+        curve = np.concatenate([carry["curve"], np.asarray(m["loss"], np.float32)], axis=-1)
+        return {"states": new, "curve": curve}, float(m["loss"][..., -1].mean())
+
+    def like(done):
+        return {"states": states, "curve": np.zeros((n_runs, done), np.float32)}
+
+    stage = Stage("expert training", cfg.expert.iterations, n_chunk, ckpt_dir)
+    carry = stage.run(like(0), step, like, _expert_stage_progress(progress, steps_per_it))
+    states, curve = carry["states"], carry["curve"]
     k_eval = jax.vmap(lambda k: jax.random.fold_in(k, 2))(run_keys)
     final = sharded(jax.vmap(final_loss), 3, mesh)(states, run_tasks, k_eval)
     unflat = lambda x: x.reshape(S, n_tasks, *x.shape[1:])  # noqa: E731
     return (
         jax.tree.map(unflat, states),
         np.asarray(unflat(final)),
-        unflat(np.concatenate(curves, axis=-1)),
+        unflat(curve),
     )
 
 
@@ -691,8 +612,6 @@ def adapt_all(
 
     Returns ``(airl_states, results)`` with leading axes ``[S, P, n_shots]``.
     """
-    from metairl_jax.checkpoint import Checkpointer, CheckpointError
-
     spec = algorithms.get(algo)
     adapter = algorithms.make_adapter(spec, cfg.meta, env)
     s_i, p_i, k_i = _runs_index(cfg, len(cfg.shots))
@@ -707,44 +626,39 @@ def adapt_all(
     evaluate = sharded(jax.vmap(adapter.evaluate, in_axes=(0, 0, 0, None)), 3, mesh)
     states = init(run_ms, run_tasks, keys)
     loss0 = evaluate(states, run_tasks, keys, jnp.asarray(0))
-    evals, trains, start = [], [], 0
     n_runs = len(s_i)
-    ckpt = None if ckpt_dir is None else Checkpointer(ckpt_dir, max_to_keep=1)
-    if ckpt is not None and (start := ckpt.latest_step() or 0):
-        args = (states, run_tasks, run_demos, run_shots, keys, jnp.asarray(0))
-        tr = jax.eval_shape(jax.vmap(adapter.block, in_axes=block_in), *args)[1]
-        like = {
+    args = (states, run_tasks, run_demos, run_shots, keys, jnp.asarray(0))
+    tr = jax.eval_shape(jax.vmap(adapter.block, in_axes=block_in), *args)[1]
+
+    def like(done):  # evaluations and training losses so far, [runs, blocks, ...]
+        return {
             "states": states,
-            "evals": np.zeros((n_runs, start, *loss0.shape[1:]), loss0.dtype),
-            "trains": np.zeros((n_runs, start, *tr.shape[1:]), tr.dtype),
+            "evals": np.zeros((n_runs, done, *loss0.shape[1:]), loss0.dtype),
+            "trains": np.zeros((n_runs, done, *tr.shape[1:]), tr.dtype),
         }
-        try:
-            saved = ckpt.restore(start, like)
-        except CheckpointError as e:
-            raise ConfigError(f"{algo} adaptation: {e}") from None
-        states = saved["states"]
-        evals = [saved["evals"][:, i] for i in range(start)]
-        trains = [saved["trains"][:, i] for i in range(start)]
-        if progress is not None:
-            progress(start, adapter.n_points, None, float(np.mean(evals[-1][:, -1])))
-    saved_at = time.perf_counter()
-    for j in range(start, adapter.n_points):
+
+    def step(carry, j, n):
         t0 = time.perf_counter()
-        states, tr = block(states, run_tasks, run_demos, run_shots, keys, jnp.asarray(j))
-        ev = evaluate(states, run_tasks, keys, jnp.asarray(j + 1))
-        evals.append(ev)
-        trains.append(tr)
-        last = j + 1 == adapter.n_points
-        if ckpt is not None and (last or time.perf_counter() - saved_at >= ADAPT_SAVE_EVERY_S):
-            tree = {"states": states, "evals": np.stack(evals, 1), "trains": np.stack(trains, 1)}
-            ckpt.save(j + 1, tree)
-            saved_at = time.perf_counter()
-        if progress is not None:
-            sps = n_runs * adapter.steps_per_block / (time.perf_counter() - t0)
-            progress(j + 1, adapter.n_points, sps, float(np.mean(ev[:, -1])))
-    if ckpt is not None:
-        ckpt.close()
-    res = algorithms.adapt_results(adapter, loss0, np.stack(evals, 1), np.stack(trains, 1))
+        new, tr = block(carry["states"], run_tasks, run_demos, run_shots, keys, jnp.asarray(j))
+        ev = evaluate(new, run_tasks, keys, jnp.asarray(j + 1))
+        grow = lambda a, x: np.concatenate([a, np.asarray(x)[:, None]], 1)  # noqa: E731
+        out = {"states": new, "evals": grow(carry["evals"], ev)}
+        out["trains"] = grow(carry["trains"], tr)
+        sps = n_runs * adapter.steps_per_block / (time.perf_counter() - t0)
+        return out, (sps, float(np.mean(ev[:, -1])))
+
+    def report(done, info, dt):
+        if progress is None:
+            return
+        if dt is None:  # restored
+            progress(done, adapter.n_points, None, float(np.mean(info["evals"][:, -1, -1])))
+        else:
+            progress(done, adapter.n_points, *info)
+
+    stage = Stage(f"{algo} adaptation", adapter.n_points, 1, ckpt_dir, ADAPT_SAVE_EVERY_S)
+    carry = stage.run(like(0), step, like, report)
+    states, evals, trains = carry["states"], carry["evals"], carry["trains"]
+    res = algorithms.adapt_results(adapter, loss0, evals, trains)
     return _unflat(cfg, len(cfg.shots), states), _unflat(cfg, len(cfg.shots), res)
 
 

@@ -13,8 +13,10 @@ import json
 import typing
 from typing import Any
 
+from experiments.errors import ConfigError
 from metairl_jax.airl import AIRLConfig
 from metairl_jax.algorithms import MetaConfig
+from metairl_jax.checks import positive
 from metairl_jax.expert import ExpertConfig
 from metairl_jax.ppo import PPOConfig
 
@@ -71,6 +73,44 @@ class ExperimentConfig:
     def n_eval_tasks(self) -> int:
         """The tasks the k-shot adaptation runs on: the test or the validation tasks."""
         return self.n_val_tasks if self.eval_split == "validation" else self.n_test_tasks
+
+    def check(self, algos: tuple[str, ...]) -> None:
+        """Raises ``ValueError`` naming the field and the fix; ``algos``: what will run."""
+        for name in ("seeds", "n_train_tasks", "train_demos", "chunk"):
+            positive(name.replace("n_train_tasks", "tasks"), getattr(self, name))
+        experts_only = algos == ("expert",)
+        if "expert" not in algos:
+            positive("test tasks", self.n_test_tasks)
+        if not self.shots or any((not isinstance(k, int)) or k <= 0 for k in self.shots):
+            raise ValueError(f"shots must be positive integers, got {self.shots!r}")
+        if self.friction_range is not None:
+            lo, hi = self.friction_range
+            if not (0 < lo <= hi <= 1):
+                raise ValueError(
+                    f"friction range ({lo}, {hi}) must satisfy 0 < low <= high <= 1, e.g. 0.1,1"
+                )
+        self.expert.check("expert")
+        self.reopt.check("reopt")
+        self.meta.check(recurrent="meta_rnn" in algos)
+        if self.n_val_tasks < 0:
+            raise ValueError(f"validation tasks must be >= 0, got {self.n_val_tasks}")
+        if self.eval_split not in ("test", "validation"):
+            raise ValueError(f"eval_split={self.eval_split!r}: choose test or validation")
+        if self.eval_split == "validation" and "expert" not in algos and self.n_val_tasks <= 0:
+            raise ValueError("--split validation needs validation tasks (--val-tasks N)")
+        if self.demo_policy not in ("stochastic", "deterministic"):
+            raise ValueError(
+                f"demo_policy={self.demo_policy!r}: choose stochastic or deterministic"
+            )
+        if self.meta.meta_batch > self.n_train_tasks and not experts_only:
+            raise ValueError(
+                f"meta.meta_batch={self.meta.meta_batch} exceeds the {self.n_train_tasks} "
+                "training tasks"
+            )
+        if self.reoptimize and any(k not in self.shots for k in self.reoptimize_shots):
+            raise ValueError(
+                f"reoptimize_shots {self.reoptimize_shots} must be a subset of shots {self.shots}"
+            )
 
     @property
     def eval_start(self) -> int:
@@ -241,10 +281,6 @@ PRESETS: dict[str, dict[str, ExperimentConfig]] = {
 for _name in ("paper", "gpu"):
     for _env in MJX_ENVS:
         PRESETS[_name][_env] = _mjx_presets(_name, _env)
-
-
-class ConfigError(ValueError):
-    """A config value that cannot be used; the message names it and the fix."""
 
 
 def preset(name: str, env: str) -> ExperimentConfig:

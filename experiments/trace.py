@@ -22,13 +22,8 @@ import sys
 from pathlib import Path
 
 from experiments.presets import ConfigError
-
-# what ``--fresh`` can reset: the reward's observation normaliser (count 0), the whole reward
-# (parameters and normaliser), the policy's value head, the policy's log std (to its init), and
-# the count of the policy's observation normaliser (mean and variance kept, so the zero-shot
-# policy is unchanged; its first update moves them to the test task's statistics, as in
-# single-task AIRL, instead of drifting slowly from meta-training's, count 1e6 on PointMass)
-FRESH_PARTS = ("reward_stats", "reward", "value", "log_std", "policy_stats")
+from metairl_jax.ablation import PARTS as FRESH_PARTS
+from metairl_jax.ablation import reset_parts
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -81,40 +76,10 @@ def _load(args):
 
 def _fresh(m, parts: str, acfg, policy, env, key):
     """``m`` with the ``--fresh`` parts replaced by freshly initialised ones."""
-    from functools import partial
-
-    import jax
-    import jax.numpy as jnp
-
-    from metairl_jax.airl import init_reward
-    from metairl_jax.types import RunningStats
-
-    names = [p for p in parts.split(",") if p]
-    bad = [p for p in names if p not in FRESH_PARTS]
-    if bad:
-        raise ConfigError(f"--fresh {bad[0]!r}: choose from {', '.join(FRESH_PARTS)}")
-    k_r, k_p = jax.random.split(key)
-    if "reward_stats" in names:
-        m = m.replace(reward=m.reward.replace(obs_stats=RunningStats.create(env.observation_size)))
-    if "reward" in names:
-        m = m.replace(reward=init_reward(acfg, env, k_r))
-    if "policy_stats" in names:
-        stats = m.policy.obs_stats
-        if stats.count.ndim:  # per-task policies (Meta-AIRL): nothing global to forget
-            raise ConfigError("--fresh policy_stats: this algorithm transfers no global policy")
-        fresh_count = RunningStats.create(env.observation_size).count
-        m = m.replace(policy=m.policy.replace(obs_stats=stats.replace(count=fresh_count)))
-    policy_parts = [(p, leaf) for p, leaf in (("value", "v"), ("log_std", "log_std")) if p in names]
-    if not policy_parts:
-        return m
-    new = policy.init(k_p).params["params"]
-    params = dict(m.policy.params["params"])
-    shape = partial(jax.tree.map, jnp.shape)
-    for part, leaf in policy_parts:
-        if leaf not in params or shape(params[leaf]) != shape(new[leaf]):  # e.g. stacked per task
-            raise ConfigError(f"--fresh {part}: this algorithm transfers no global policy {leaf!r}")
-        params[leaf] = new[leaf]
-    return m.replace(policy=m.policy.replace(params={**m.policy.params, "params": params}))
+    try:
+        return reset_parts(m, tuple(p for p in parts.split(",") if p), acfg, policy, env, key)
+    except ValueError as e:
+        raise ConfigError(str(e)) from None
 
 
 def trace(args) -> list[dict]:

@@ -20,11 +20,12 @@ import jax.numpy as jnp
 import optax
 from flax import struct
 
+from metairl_jax.checks import choice, positive
 from metairl_jax.networks import RewardNet
 from metairl_jax.policy import PolicyVars, make_policy
 from metairl_jax.ppo import PPOConfig, PPOState, init_ppo_state, ppo_update
 from metairl_jax.rollout import episode_returns, rollout
-from metairl_jax.trpo import TRPOConfig, init_trpo_state, trpo_update
+from metairl_jax.trpo import FVP_KINDS, TRPOConfig, init_trpo_state, trpo_update
 from metairl_jax.types import Demos, RunningStats, Transition
 
 
@@ -66,6 +67,18 @@ class AIRLConfig:
 
     def steps_per_iteration(self, env) -> int:
         return self.ppo.n_envs * self.episodes_per_trial * env.episode_length
+
+    def check(self, label: str = "meta.airl") -> None:
+        self.ppo.check(label)
+        if self.optimizer not in GENERATOR_OPTIMIZERS:
+            raise ValueError(f"{label}.optimizer={self.optimizer!r}: choose trpo or ppo")
+        choice(f"{label}.trpo.fvp", self.trpo.fvp, FVP_KINDS)  # checked whichever optimizer
+        if self.optimizer == "trpo":
+            self.trpo.check(label)
+        if self.bptt_unroll < 0:
+            raise ValueError(f"{label}.bptt_unroll={self.bptt_unroll} must be >= 0 (0: by backend)")
+        positive(f"{label}.disc_updates", self.disc_updates)
+        positive(f"{label}.disc_batch", self.disc_batch)
 
 
 @struct.dataclass

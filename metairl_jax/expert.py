@@ -11,6 +11,7 @@ from typing import Any
 
 import jax
 
+from metairl_jax.checks import positive
 from metairl_jax.evaluate import policy_loss
 from metairl_jax.policy import MLPPolicy
 from metairl_jax.ppo import PPOConfig, PPOState, init_ppo_state, ppo_update
@@ -39,6 +40,11 @@ class ExpertConfig:
 
     def steps_per_iteration(self, env) -> int:
         return self.ppo.n_envs * env.episode_length
+
+    def check(self, label: str = "expert") -> None:
+        positive(f"{label}.iterations", self.iterations)
+        positive(f"{label}.restarts", self.restarts)
+        self.ppo.check(label)
 
 
 def expert_policy(cfg: ExpertConfig, env) -> MLPPolicy:

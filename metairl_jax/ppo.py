@@ -15,6 +15,7 @@ import jax.numpy as jnp
 import optax
 from flax import struct
 
+from metairl_jax.checks import positive
 from metairl_jax.policy import PolicyVars
 from metairl_jax.rollout import segment_ends
 from metairl_jax.types import Transition
@@ -42,6 +43,12 @@ class PPOConfig:
     # off and scale rewards instead (brax's ``reward_scaling``).
     clip_value: bool = True
     reward_scale: float = 1.0
+
+    def check(self, label: str) -> None:
+        for name in ("n_envs", "num_minibatches", "update_epochs"):
+            positive(f"{label}.ppo.{name}", getattr(self, name))
+        if self.lr <= 0:
+            raise ValueError(f"{label}.ppo.lr must be positive, got {self.lr}")
 
 
 @struct.dataclass

@@ -35,6 +35,7 @@ import jax.numpy as jnp
 import optax
 from jax.flatten_util import ravel_pytree
 
+from metairl_jax.checks import choice
 from metairl_jax.policy import PolicyVars
 from metairl_jax.ppo import PPOConfig, PPOState, _minibatches, advantages
 from metairl_jax.types import Transition
@@ -56,6 +57,11 @@ class TRPOConfig:
     # "hessian" = jvp(grad(mean KL)) (rllab's, re-running the network twice per product).
     # Equal at θ_old, where KL's gradient in the outputs vanishes (tests/test_trpo.py).
     fvp: str = "gauss_newton"
+
+    def check(self, label: str) -> None:
+        if not self.max_kl > 0:
+            raise ValueError(f"{label}.trpo.max_kl={self.max_kl} must be positive")
+        choice(f"{label}.trpo.fvp", self.fvp, FVP_KINDS)
 
 
 FVP_KINDS = ("gauss_newton", "hessian")

@@ -23,6 +23,10 @@ import jax  # noqa: E402
 import jax.numpy as jnp  # noqa: E402
 import pytest  # noqa: E402
 
+from experiments.runtime import use_all_cpu_cores  # noqa: E402
+
+use_all_cpu_cores()  # as the CLI does, whichever test touches jax first
+
 warnings.filterwarnings("ignore")
 
 

@@ -242,6 +242,7 @@ def test_interrupt_lost_in_a_callback_still_stops_the_run(
         return result
 
     out = tmp_path / "run"
+    before = signal.getsignal(signal.SIGINT)  # SIG_IGN under nohup: it must come back as it was
     monkeypatch.setattr(pipeline.MetaTrainer, "run_chunk", run_chunk)
     args = ["--algo", "policy_meta_airl", "--out", str(out), *tiny_cli_args, "--no-report"]
     code, err = _run_cli(args, capsys)
@@ -252,7 +253,7 @@ def test_interrupt_lost_in_a_callback_still_stops_the_run(
     assert err.strip().splitlines()[-1] == (
         f"interrupted: finished results and checkpoints are kept; continue with --resume {out}"
     )
-    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    assert signal.getsignal(signal.SIGINT) is before
 
 
 def test_interrupted_expert_training_resumes_to_the_same_experts(tmp_path, capsys, monkeypatch):
@@ -354,13 +355,14 @@ def test_sigterm_stops_like_an_interrupt(tmp_path, capsys, monkeypatch):
         raise AssertionError("SIGTERM did not stop the run")
 
     monkeypatch.setattr(run_mod, "run", fake_run)
+    before = signal.getsignal(signal.SIGTERM)
     code, err = _run_cli(["--out", str(tmp_path / "r")], capsys)
     assert code == 143
     assert err.strip() == (
         "terminated (SIGTERM): finished results and checkpoints are kept; continue with "
         f"--resume {tmp_path / 'r'}"
     )
-    assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL
+    assert signal.getsignal(signal.SIGTERM) is before
 
 
 def _check_trace(out, algo, res, tmp_path, capsys):
@@ -663,7 +665,7 @@ def test_meta_from_reuses_a_finished_meta_training(tmp_path, capsys, tiny_cli_ar
     assert "meta-training restored from" in (again / "run.log").read_text()
     a, b = (json.loads((d / "results.json").read_text()) for d in (first, again))
     assert a["rows"] == b["rows"]
-    assert not any((again / "checkpoints" / "policy_meta_airl").iterdir())  # no meta-training
+    assert not (again / "checkpoints" / "policy_meta_airl").exists()  # no meta-training
     val = tmp_path / "val"
     args = [*base, "--experts", str(first), "--meta-from", str(first), "--split", "validation"]
     code, err = _run_cli([*args, "--out", str(val)], capsys)

@@ -124,7 +124,8 @@ def test_sigkill_mid_checkpoint_then_resume_matches_uninterrupted(tmp_path, tiny
         assert r.returncode == 2, r.stderr
         # stderr: the run's log lines ("[HH:MM:SS] ...") and exactly one error line.
         err = [ln for ln in r.stderr.splitlines() if ln.strip() and not ln.startswith("[")]
-        assert len(err) == 1 and err[0].startswith("error: checkpoint"), r.stderr
+        assert len(err) == 1, r.stderr
+        assert err[0].startswith("error: policy_meta_airl meta-training: checkpoint"), r.stderr
         assert name != "truncated" or "truncated or from another config" in err[0]
         assert "Traceback" not in r.stderr
         assert _digest(bad) == before

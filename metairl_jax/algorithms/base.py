@@ -1,13 +1,14 @@
 """What the four algorithms share: one Reptile meta-trainer and one k-shot adapter.
 
-The algorithms differ only in *what is transferred* (``AlgorithmSpec``):
+The algorithms differ only in *what is transferred* (``AlgorithmSpec``, one per file of this
+folder; the policy's hooks are a ``PolicyTransfer``):
 
-| algo             | policy | policy meta-training  | reward  | test-time start     |
-|------------------|--------|-----------------------|---------|---------------------|
-| airl             | MLP    | none                  | none    | fresh φ, fresh θ    |
-| meta_airl        | MLP    | per task, or random   | Reptile | φ_G, fresh θ (¼ φ frozen) |
-| policy_meta_airl | MLP    | Reptile (β)           | Reptile | φ_G, θ_G            |
-| meta_rnn         | GRU    | continuous (β = 1)    | Reptile | φ_G, θ              |
+| algo             | policy | ``PolicyTransfer``           | reward  | test-time start           |
+|------------------|--------|------------------------------|---------|---------------------------|
+| airl             | MLP    | FreshPolicy                  | none    | fresh φ, fresh θ          |
+| meta_airl        | MLP    | TaskSpecificPolicy (or Fresh)| Reptile | φ_G, fresh θ (¼ φ frozen) |
+| policy_meta_airl | MLP    | GlobalPolicy (Reptile β)     | Reptile | φ_G, θ_G                  |
+| meta_rnn         | GRU    | GlobalPolicy(continuous): β=1| Reptile | φ_G, θ                    |
 
 A meta-iteration samples a meta-batch of B training tasks, runs M AIRL iterations on each as
 one ``vmap`` (from the transferred starting points, fresh optimiser states), then takes the
@@ -17,6 +18,7 @@ Reptile step towards the meta-batch mean. B = 1 is the paper's Algorithm 1/2.
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Callable
 from typing import Any, NamedTuple
 
 import jax
@@ -33,27 +35,11 @@ from metairl_jax.airl import (
     init_reward,
     make_airl_policy,
 )
+from metairl_jax.checks import positive
 from metairl_jax.evaluate import policy_loss
 from metairl_jax.policy import PolicyVars
 from metairl_jax.reptile import interpolate, meta_batch_mean, transfer_stats
 from metairl_jax.types import Demos
-
-POLICY_TRANSFERS = ("none", "global", "task_specific", "random")
-
-
-@dataclasses.dataclass(frozen=True)
-class AlgorithmSpec:
-    name: str
-    policy_kind: str = "mlp"
-    policy_transfer: str = "global"  # one of POLICY_TRANSFERS
-    transfer_reward: bool = True
-    transfer_policy: bool = True  # start test-time adaptation from the meta-learned policy
-    continuous_policy: bool = False  # β := 1 (Meta-RNN: θ trained continuously across tasks)
-    frozen_reward_fraction: float = 0.0  # policy-only phase first (Meta-AIRL: from MetaConfig)
-
-    @property
-    def meta_trains(self) -> bool:
-        return self.transfer_reward or self.policy_transfer != "none"
 
 
 @dataclasses.dataclass(frozen=True)
@@ -87,6 +73,37 @@ class MetaConfig:
     # own data outweighs it after a few iterations (metairl_jax/reptile.py:transfer_stats).
     transfer_stats_batches: float = 1.0
 
+    def check(self, recurrent: bool = False, label: str = "meta") -> None:
+        """``recurrent``: a GRU algorithm runs (its trials are minibatched whole)."""
+        for name in (
+            "meta_iterations",
+            "inner_iterations",
+            "meta_batch",
+            "adapt_timesteps",
+            "eval_every",
+            "eval_episodes",
+            "episodes_per_trial",
+            "rnn_trials",
+        ):
+            positive(f"{label}.{name}", getattr(self, name))
+        self.airl.check(f"{label}.airl")
+        if recurrent and self.rnn_trials % self.rnn_minibatches:
+            raise ValueError(
+                f"{label}.rnn_trials={self.rnn_trials} is not divisible by {label}."
+                f"rnn_minibatches={self.rnn_minibatches} (Meta-RNN minibatches whole trials)"
+            )
+        for name in ("reward_step", "policy_step"):
+            v = getattr(self, name)
+            if not 0 < v <= 1:
+                raise ValueError(f"{label}.{name}={v} must be in (0, 1]")
+        if self.meta_airl_policy not in ("task_specific", "random"):
+            raise ValueError(f"{label}.meta_airl_policy must be task_specific or random")
+        if not 0.0 <= self.meta_airl_frozen_fraction < 1.0:
+            raise ValueError(
+                f"{label}.meta_airl_frozen_fraction={self.meta_airl_frozen_fraction} must be "
+                "in [0, 1)"
+            )
+
 
 @struct.dataclass
 class MetaState:
@@ -109,14 +126,91 @@ def _broadcast(tree, n: int):
     return jax.tree.map(lambda x: jnp.broadcast_to(x, (n, *x.shape)), tree)
 
 
+class PolicyTransfer:
+    """How an algorithm's policy θ crosses tasks (the hooks each algorithm's file picks):
+    ``init`` its meta-learned form, ``starts`` the B inner runs' starting policies in a
+    meta-iteration, ``update`` the meta-policy from the B adapted ones, ``test_start`` the
+    test-time start. The base class is "no meta-learned policy": fresh everywhere."""
+
+    meta_trains = False  # whether meta-training changes the policy at all
+
+    def init(self, policy, key, n_tasks: int):
+        return policy.init(key)
+
+    def starts(self, meta_policy, policy, ids, key):
+        return jax.vmap(policy.init)(jax.random.split(key, ids.shape[0]))
+
+    def update(self, meta_policy, local, ids, cfg: MetaConfig, prior: float):
+        return meta_policy
+
+    def test_start(self, meta_policy, policy, key, prior: float):
+        return policy.init(key)
+
+
+@dataclasses.dataclass(frozen=True)
+class FreshPolicy(PolicyTransfer):
+    """A fresh θ for every task, in meta-training and at test time (AIRL; Meta-AIRL's
+    ``random`` variant)."""
+
+
+@dataclasses.dataclass(frozen=True)
+class TaskSpecificPolicy(PolicyTransfer):
+    """One θ per training task (a stacked pytree indexed by task id), continued whenever its
+    task is drawn; a fresh θ at test time (Meta-AIRL, the paper's choice)."""
+
+    meta_trains = True
+
+    def init(self, policy, key, n_tasks: int):
+        return jax.vmap(policy.init)(jax.random.split(key, n_tasks))
+
+    def starts(self, meta_policy, policy, ids, key):
+        return _tree_take(meta_policy, ids)
+
+    def update(self, meta_policy, local, ids, cfg: MetaConfig, prior: float):
+        return jax.tree.map(lambda all_, new: all_.at[ids].set(new), meta_policy, local)
+
+
+@dataclasses.dataclass(frozen=True)
+class GlobalPolicy(PolicyTransfer):
+    """One global θ_G moved by Reptile (step β = ``MetaConfig.policy_step``) towards the
+    meta-batch mean: the start of every task and of test-time adaptation (PolicyMetaAIRL).
+    ``continuous``: β := 1, θ trained continuously across tasks (Meta-RNN)."""
+
+    continuous: bool = False
+    meta_trains = True
+
+    def starts(self, meta_policy, policy, ids, key):
+        return _broadcast(meta_policy, ids.shape[0])
+
+    def update(self, meta_policy, local, ids, cfg: MetaConfig, prior: float):
+        beta = 1.0 if self.continuous else cfg.policy_step
+        # the global policy is what the next task starts from: its normaliser count capped
+        return transfer_stats(interpolate(meta_policy, meta_batch_mean(local), beta), prior)
+
+    def test_start(self, meta_policy, policy, key, prior: float):
+        return transfer_stats(meta_policy, prior)
+
+
+@dataclasses.dataclass(frozen=True)
+class AlgorithmSpec:
+    """What one algorithm is: its policy network, how its policy and reward cross tasks, and
+    (``configure``) the choices it takes from ``MetaConfig``."""
+
+    name: str
+    policy_kind: str = "mlp"
+    policy: PolicyTransfer = FreshPolicy()
+    transfer_reward: bool = True
+    frozen_reward_fraction: float = 0.0  # test time: a policy-only phase first (Meta-AIRL)
+    configure: Callable[[AlgorithmSpec, MetaConfig], AlgorithmSpec] | None = None
+
+    @property
+    def meta_trains(self) -> bool:
+        return self.transfer_reward or self.policy.meta_trains
+
+
 def resolve_spec(spec: AlgorithmSpec, cfg: MetaConfig) -> AlgorithmSpec:
-    if spec.name == "meta_airl":
-        return dataclasses.replace(
-            spec,
-            policy_transfer=cfg.meta_airl_policy,
-            frozen_reward_fraction=cfg.meta_airl_frozen_fraction,
-        )
-    return spec
+    """The spec with the algorithm's config-dependent choices made (``spec.configure``)."""
+    return spec if spec.configure is None else spec.configure(spec, cfg)
 
 
 def airl_config_for(spec: AlgorithmSpec, cfg: MetaConfig) -> AIRLConfig:
@@ -140,10 +234,7 @@ def init_meta_state(spec: AlgorithmSpec, cfg: MetaConfig, env, key, n_tasks: int
     acfg = airl_config_for(spec, cfg)
     policy = make_airl_policy(acfg, env)
     k_r, k_p = jax.random.split(key)
-    if spec.policy_transfer == "task_specific":
-        pvars = jax.vmap(policy.init)(jax.random.split(k_p, n_tasks))
-    else:
-        pvars = policy.init(k_p)
+    pvars = spec.policy.init(policy, k_p, n_tasks)
     return MetaState(init_reward(acfg, env, k_r), pvars, jnp.zeros((), jnp.int32))
 
 
@@ -157,19 +248,13 @@ def make_meta_chunk(spec: AlgorithmSpec, cfg: MetaConfig, env, n_iterations: int
     acfg = airl_config_for(spec, cfg)
     policy = make_airl_policy(acfg, env)
     B, M = cfg.meta_batch, cfg.inner_iterations
-    beta = 1.0 if spec.continuous_policy else cfg.policy_step
     prior = transfer_stats_count(spec, cfg, env)
 
     def meta_iteration(ms: MetaState, key, tasks, demos: Demos):
         n_tasks = demos.obs.shape[0]
         k_task, k_init, k_inner = jax.random.split(key, 3)
         ids = jax.random.choice(k_task, n_tasks, (B,), replace=B > n_tasks)
-        if spec.policy_transfer == "global":
-            pvars = _broadcast(ms.policy, B)
-        elif spec.policy_transfer == "task_specific":
-            pvars = _tree_take(ms.policy, ids)
-        else:  # random (and "none", which never meta-trains the policy)
-            pvars = jax.vmap(policy.init)(jax.random.split(k_init, B))
+        pvars = spec.policy.starts(ms.policy, policy, ids, k_init)
         states = jax.vmap(lambda p, r: init_airl_state(acfg, p, r))(pvars, _broadcast(ms.reward, B))
         n_demos = demos.obs.shape[1]
 
@@ -179,20 +264,12 @@ def make_meta_chunk(spec: AlgorithmSpec, cfg: MetaConfig, env, n_iterations: int
         states, metrics = jax.vmap(inner)(
             states, _tree_take(tasks, ids), _tree_take(demos, ids), jax.random.split(k_inner, B)
         )
-        local_pol = states.policy.policy
-        reward = interpolate(ms.reward, meta_batch_mean(states.reward), cfg.reward_step)
-        if spec.policy_transfer == "global":
-            pol = interpolate(ms.policy, meta_batch_mean(local_pol), beta)
-        elif spec.policy_transfer == "task_specific":
-            pol = jax.tree.map(lambda all_, new: all_.at[ids].set(new), ms.policy, local_pol)
-        else:
-            pol = ms.policy
-        if not spec.transfer_reward:
-            reward = ms.reward
-        # Globals (reward, and the global policy) are what the next task starts from.
+        pol = spec.policy.update(ms.policy, states.policy.policy, ids, cfg, prior)
+        reward = ms.reward
+        if spec.transfer_reward:
+            reward = interpolate(ms.reward, meta_batch_mean(states.reward), cfg.reward_step)
+        # the global reward is what the next task starts from: its normaliser count capped
         reward = transfer_stats(reward, prior)
-        if spec.policy_transfer == "global":
-            pol = transfer_stats(pol, prior)
         # Metrics of the last inner iteration, averaged over the meta-batch.
         metrics = jax.tree.map(lambda m: m[:, -1].mean(), metrics)
         return MetaState(reward, pol, ms.iteration + 1), metrics
@@ -259,10 +336,7 @@ def make_adapter(spec: AlgorithmSpec, cfg: MetaConfig, env) -> Adapter:
             if spec.transfer_reward
             else init_reward(acfg, env, k_r)
         )
-        if spec.transfer_policy and spec.policy_transfer == "global":
-            pvars = transfer_stats(ms.policy, prior)
-        else:
-            pvars = policy.init(k_p)
+        pvars = spec.policy.test_start(ms.policy, policy, k_p, prior)
         return init_airl_state(acfg, pvars, reward)
 
     def block(state: AIRLState, task, demos: Demos, n_demos, key, j):

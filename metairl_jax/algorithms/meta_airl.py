@@ -7,14 +7,28 @@ trains against the frozen meta-reward for the first quarter of the budget, then 
 (``MetaConfig.meta_airl_frozen_fraction``, default 0.25).
 """
 
-from metairl_jax.algorithms.base import AlgorithmSpec, make_adapt, meta_train
+import dataclasses
 
-SPEC = AlgorithmSpec(
-    "meta_airl",
-    policy_transfer="task_specific",
-    transfer_reward=True,
-    transfer_policy=False,
-    # frozen_reward_fraction comes from MetaConfig.meta_airl_frozen_fraction (resolve_spec)
+from metairl_jax.algorithms.base import (
+    AlgorithmSpec,
+    FreshPolicy,
+    MetaConfig,
+    TaskSpecificPolicy,
+    make_adapt,
+    meta_train,
 )
 
-__all__ = ["SPEC", "make_adapt", "meta_train"]
+META_AIRL_POLICIES = {"task_specific": TaskSpecificPolicy(), "random": FreshPolicy()}
+
+
+def configure(spec: AlgorithmSpec, cfg: MetaConfig) -> AlgorithmSpec:
+    return dataclasses.replace(
+        spec,
+        policy=META_AIRL_POLICIES[cfg.meta_airl_policy],
+        frozen_reward_fraction=cfg.meta_airl_frozen_fraction,
+    )
+
+
+SPEC = AlgorithmSpec("meta_airl", policy=TaskSpecificPolicy(), configure=configure)
+
+__all__ = ["SPEC", "configure", "make_adapt", "meta_train"]

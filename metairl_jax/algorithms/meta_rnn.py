@@ -2,10 +2,8 @@
 its hidden state carried across the episodes of a trial; θ trained continuously across tasks
 by AIRL (β = 1), the reward φ by Reptile. Evaluated on the trial's last episode."""
 
-from metairl_jax.algorithms.base import AlgorithmSpec, make_adapt, meta_train
+from metairl_jax.algorithms.base import AlgorithmSpec, GlobalPolicy, make_adapt, meta_train
 
-SPEC = AlgorithmSpec(
-    "meta_rnn", policy_kind="gru", policy_transfer="global", continuous_policy=True
-)
+SPEC = AlgorithmSpec("meta_rnn", policy_kind="gru", policy=GlobalPolicy(continuous=True))
 
 __all__ = ["SPEC", "make_adapt", "meta_train"]
