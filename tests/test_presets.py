@@ -1,0 +1,54 @@
+"""Presets, --set overrides and the configs' own checks (experiments/presets.py)."""
+
+import dataclasses
+import json
+
+import pytest
+
+
+def test_set_parses_booleans_in_any_case():
+    from experiments.presets import apply_sets, preset
+
+    cfg = preset("quick", "point_mass")
+    for value, want in (("false", False), ("False", False), ("TRUE", True), ("true", True)):
+        assert apply_sets(cfg, [f"reoptimize={value}"]).reoptimize is want
+
+
+def _all_presets():
+    from experiments.presets import PRESETS
+
+    return [(name, env) for name, envs in PRESETS.items() for env in envs]
+
+
+@pytest.mark.parametrize("name, env", _all_presets())
+def test_every_preset_passes_its_checks_and_round_trips(name, env):
+    from experiments.presets import ALL_ALGOS, from_dict, preset, to_dict
+
+    cfg = preset(name, env)
+    cfg.check(ALL_ALGOS)
+    assert from_dict(json.loads(json.dumps(to_dict(cfg)))) == cfg
+
+
+def test_each_config_checks_its_own_fields():
+    from experiments.presets import preset
+    from metairl_jax.airl import AIRLConfig
+    from metairl_jax.expert import ExpertConfig
+    from metairl_jax.ppo import PPOConfig
+    from metairl_jax.trpo import TRPOConfig
+
+    with pytest.raises(ValueError, match=r"^expert\.ppo\.n_envs must be a positive integer"):
+        PPOConfig(n_envs=0).check("expert")
+    with pytest.raises(ValueError, match=r"^reopt\.restarts must be a positive integer"):
+        ExpertConfig(restarts=0).check("reopt")
+    with pytest.raises(ValueError, match=r"^meta\.airl\.optimizer='sgd': choose trpo or ppo"):
+        AIRLConfig(optimizer="sgd").check()
+    with pytest.raises(ValueError, match=r"^meta\.airl\.trpo\.max_kl=0\.0 must be positive"):
+        AIRLConfig(optimizer="trpo", trpo=TRPOConfig(max_kl=0.0)).check()
+    AIRLConfig(optimizer="ppo", trpo=TRPOConfig(max_kl=0.0)).check()  # unused by PPO
+    meta = preset("quick", "point_mass").meta
+    with pytest.raises(ValueError, match=r"^meta\.reward_step=0 must be in \(0, 1\]"):
+        dataclasses.replace(meta, reward_step=0).check()
+    odd = dataclasses.replace(meta, rnn_trials=5, rnn_minibatches=2)
+    odd.check(recurrent=False)  # only a GRU algorithm minibatches whole trials
+    with pytest.raises(ValueError, match="meta.rnn_trials=5 is not divisible"):
+        odd.check(recurrent=True)

@@ -1,0 +1,78 @@
+"""Tables and figures from results.json (experiments/report.py)."""
+
+import json
+
+
+def test_report_curve_table_reads_the_curves():
+    """The report's adaptation-speed table: the curves' values at 0, ~10 %, ~30 % and 100 % of
+    the budget, for the smallest and largest k."""
+    from experiments.report import curve_table
+
+    steps = [0, 100, 200, 300, 400, 500, 600, 700, 800, 900, 1000]
+    res = {
+        "config": {"shots": [1, 4, 16]},
+        "algos": ["airl", "meta_rnn"],
+        "curves": {
+            a: {
+                "steps": steps,
+                "loss": {str(k): [k + o + i for i in range(11)] for k in (1, 4, 16)},
+            }
+            for a, o in (("airl", 0.0), ("meta_rnn", 0.5))
+        },
+    }
+    text = curve_table(res)
+    assert "| algorithm | 0 | 100 | 300 | 1,000 |" in text
+    assert "| AIRL (single task) | 1.00 | 2.00 | 4.00 | 11.00 |" in text
+    assert "| Meta-RNN | 16.50 | 17.50 | 19.50 | 26.50 |" in text  # k = 16 block
+    assert "k = 4" not in text
+
+
+def test_expert_only_report_tables_and_plots_the_experts(tmp_path):
+    """An expert-only run folder's report: per task sorted by the one scalar task parameter,
+    the seed-mean expert loss against the zero action, test tasks starred; the figure is a
+    PNG and no meta-IRL figure is attempted. A non-scalar task falls back to the task index."""
+    from experiments import report
+
+    rows = [
+        {
+            "task": i,
+            "goal_velocity": v,
+            "expert_loss": e,
+            "zero_action_loss": z,
+            "optimal_loss": 0.0,
+            "normalized_score": [1.0] * len(e),
+        }
+        for i, (v, e, z) in enumerate(
+            ((1.0, [1.0, 3.0], 10.0), (0.5, [1.0, 1.0], 5.0), (2.0, [8.0, 8.0], 16.0))
+        )
+    ]
+    res = {
+        "env": "ant_vel",
+        "algos": ["expert"],
+        "config": {"n_train_tasks": 2},
+        "experts": rows,
+        "loss_curve": [5.0, 4.0, 3.0],
+    }
+    text = report.experts_table(res)
+    lines = [ln for ln in text.splitlines() if ln.startswith("| ") and ln[2].isdigit()]
+    assert lines == [
+        "| 0.50 | 1.0 | 5.0 | 0.200 |",
+        "| 1.00 | 2.0 | 10.0 | 0.200 |",
+        "| 2.00* | 8.0 | 16.0 | 0.500 |",
+    ], text
+    assert "median 0.200, max 0.500" in text
+    (tmp_path / "results.json").write_text(json.dumps(res))
+    report.build(tmp_path)
+    assert (tmp_path / "experts.png").read_bytes()[:4] == b"\x89PNG"
+    assert not (tmp_path / "figure3.png").exists()
+    for r in rows:
+        r["goal"] = [r.pop("goal_velocity"), 0.0]
+    assert report.experts_table(res).splitlines()[0].startswith("| task |")
+
+
+def test_table1_without_reoptimisation_says_so():
+    """A run without reoptimisation (the gpu preset's) gets a sentence, not an empty table."""
+    from experiments.report import table1
+
+    res = {"config": {"reoptimize": False, "reoptimize_shots": [1]}, "env": "point_mass"}
+    assert table1(res).startswith("No reoptimisation in this run") and "|" not in table1(res)
