@@ -197,11 +197,26 @@ def _close(a: dict, b: dict, rel: float = 1e-4) -> bool:
     return a.keys() == b.keys() and all(same(a[k], b[k]) for k in a)
 
 
+def _flat(d: dict, prefix: str = "") -> dict:
+    out = {}
+    for k, v in d.items():
+        out.update(_flat(v, f"{prefix}{k}.") if isinstance(v, dict) else {f"{prefix}{k}": v})
+    return out
+
+
+def _config_differences(a: dict, b: dict) -> dict:
+    """Dotted fields whose values differ, with ``b``'s value."""
+    fa, fb = _flat(a), _flat(b)
+    return {k: fb.get(k) for k in fa.keys() | fb.keys() if fa.get(k) != fb.get(k)}
+
+
 def merge_algos(out: Path, parts: list[Path], report: bool = True) -> dict:
     """Merges run folders that ran *different algorithms* on the same config and data (e.g.
     one process per algorithm on one GPU, each with ``--experts`` from one expert run) into
-    ``OUT/results.json`` (+ csv, timing, report). Rows keep their seeds; the config, demos'
-    reference losses and shots must be identical, the algorithms disjoint."""
+    ``OUT/results.json`` (+ csv, timing, report). Rows keep their seeds; the demos' reference
+    losses must be identical, the algorithms disjoint, and the configs identical but for
+    ``meta.*`` hyperparameters (e.g. a Reptile step chosen per algorithm on validation tasks),
+    which the merged file records per algorithm under ``algo_overrides``."""
     from experiments.presets import ALL_ALGOS, from_dict, to_dict
     from experiments.results import summarize
     from metairl_jax.fileio import atomic_write_json
@@ -217,11 +232,18 @@ def merge_algos(out: Path, parts: list[Path], report: bool = True) -> dict:
     for r in res:  # a folder from before a config field existed has that field's default
         r["config"] = to_dict(from_dict(r["config"]))
     first = res[0]
+    own = {}  # per algorithm: the meta.* hyperparameters it ran with where they differ
     for p, r in zip(parts, res, strict=True):
-        if r["config"] != first["config"]:
+        diff = _config_differences(first["config"], r["config"])
+        if any(not k.startswith("meta.") for k in diff):
             raise ConfigError(f"{p}: its config differs from {parts[0]}'s; cannot merge")
         if not _close(r["experts"], first["experts"]):
             raise ConfigError(f"{p}: its experts differ from {parts[0]}'s; cannot merge")
+        for a in r["algos"]:
+            own[a] = diff
+    fields = sorted({k for d in own.values() for k in d})
+    flat0 = _flat(first["config"])
+    per_algo = {a: {k: own[a].get(k, flat0[k]) for k in fields} for a in own} if fields else {}
     algos = [a for r in res for a in r["algos"]]
     if len(set(algos)) != len(algos):
         raise ConfigError(f"the folders share algorithms ({', '.join(algos)}); cannot merge")
@@ -239,6 +261,8 @@ def merge_algos(out: Path, parts: list[Path], report: bool = True) -> dict:
         "curves": {a: curves[a] for a in algos},
         "summary": summarize(rows, cfg),
     }
+    if per_algo:  # "config" is the first folder's; these algorithms ran with their own values
+        merged["algo_overrides"] = {a: per_algo[a] for a in algos}
     atomic_write_json(out / "results.json", merged)
     algos_t = {a: t["algos"][a] for t in timings for a in t["algos"]}
     atomic_write_json(

@@ -328,6 +328,19 @@ def report_md(res: dict, timing: dict | None) -> str:
         f"steps; IRL generator {cfg['meta']['airl'].get('optimizer', 'ppo').upper()}; demos "
         f"from the {res['experts'].get('demo_policy', 'deterministic')} expert.",
         "",
+        *(
+            [
+                "Per-algorithm settings (the rest as above): "
+                + "; ".join(
+                    f"{LABELS.get(a, a)} " + ", ".join(f"{k}={v}" for k, v in sorted(d.items()))
+                    for a, d in res["algo_overrides"].items()
+                )
+                + ".",
+                "",
+            ]
+            if res.get("algo_overrides")
+            else []
+        ),
         "![Figure 3](figure3.png)",
         "",
         "## Loss (lower is better)",

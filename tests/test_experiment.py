@@ -249,9 +249,21 @@ def test_experts_reused_give_identical_results(tmp_path, capsys, tiny_cli_args):
     assert hosts.main([str(tmp_path / "m3"), "--algos", str(old), str(third)]) == 0
     m3 = json.loads((tmp_path / "m3" / "results.json").read_text())
     assert m3["config"]["meta"]["adapt_disc_anneal"] is False and m3["rows"] == merged["rows"]
-    old_res["config"]["meta"]["adapt_disc_anneal"] = True  # a real difference still refuses
+    # an algorithm's own meta.* hyperparameter merges, recorded per algorithm (and reported)
+    old_res["config"]["meta"]["adapt_disc_anneal"] = True
     (old / "results.json").write_text(json.dumps(old_res))
-    assert hosts.main([str(tmp_path / "m4"), "--algos", str(old), str(third)]) == 2
+    assert hosts.main([str(tmp_path / "m4"), "--algos", str(old), str(third)]) == 0
+    m4 = json.loads((tmp_path / "m4" / "results.json").read_text())
+    assert m4["algo_overrides"] == {
+        "airl": {"meta.adapt_disc_anneal": True},
+        "meta_rnn": {"meta.adapt_disc_anneal": False},
+    }
+    assert "AIRL (single task) meta.adapt_disc_anneal=True" in (
+        tmp_path / "m4" / "report.md"
+    ).read_text()
+    old_res["config"]["data_seed"] = 7  # a difference in the data still refuses
+    (old / "results.json").write_text(json.dumps(old_res))
+    assert hosts.main([str(tmp_path / "m5"), "--algos", str(old), str(third)]) == 2
     assert "config differs" in capsys.readouterr().err
     # Reference losses summed in another order (two processes on one GPU) still merge; a
     # real difference in the experts refuses.

@@ -1,0 +1,62 @@
+"""The device-call launcher (benchmarks/gpu_grid.py) on the CPU with a tiny grid: experts,
+algorithms on them, the merge, the archives; a second call keeps what finished, and a kept
+state unpacks into a fresh machine's folder."""
+
+import json
+import subprocess
+import sys
+import tarfile
+from pathlib import Path
+
+TINY = ["--tasks", "3", "--test-tasks", "2", "--seeds", "2", "--shots", "1,2"]
+TINY += ["--set", "expert.iterations=10", "--set", "expert.ppo.n_envs=4"]
+TINY += ["--set", "expert.ppo.num_minibatches=2"]
+ALGO_ONLY = ["--set", "meta.meta_iterations=2", "--set", "meta.inner_iterations=2"]
+ALGO_ONLY += ["--set", "meta.adapt_timesteps=4000", "--set", "meta.eval_every=2"]
+ALGO_ONLY += ["--set", "meta.airl.ppo.n_envs=4", "--set", "meta.airl.ppo.num_minibatches=2"]
+ALGO_ONLY += ["--set", "reoptimize=false"]
+
+
+def _grid(tmp_path: Path, tag: str, *more: str) -> subprocess.CompletedProcess:
+    root = Path(__file__).resolve().parents[1]
+    cmd = [sys.executable, str(root / "benchmarks" / "gpu_grid.py"), "--deadline", "600"]
+    cmd += ["--tag", tag, "--envs", "point_mass", "--algos", "airl", "policy_meta_airl"]
+    cmd += ["--preset", "quick", "--runs", str(tmp_path / "runs"), "--out", str(tmp_path / "out")]
+    cmd += ["--expert-flags", " ".join(TINY), *more, "--", *TINY, *ALGO_ONLY]
+    env = {"PYTHONPATH": str(root), "PATH": "/usr/bin:/bin"}
+    return subprocess.run(cmd, capture_output=True, text=True, cwd=tmp_path, env=env, timeout=900)
+
+
+def test_a_tiny_grid_runs_merges_packs_and_keeps_what_finished(tmp_path):
+    extra = "point_mass:policy_meta_airl=--set meta.reward_step=0.3"
+    r = _grid(tmp_path, "t", "--keep-state", "--extra", extra)
+    assert r.returncode == 0, r.stdout + r.stderr
+    top = tmp_path / "runs" / "pm_t_point_mass"
+    merged = json.loads((top / "results.json").read_text())
+    assert merged["algos"] == ["airl", "policy_meta_airl"]
+    pma = json.loads((top / "policy_meta_airl" / "config.json").read_text())
+    assert pma["config"]["meta"]["reward_step"] == 0.3  # --extra reached that run only
+    airl = json.loads((top / "airl" / "config.json").read_text())
+    assert airl["config"]["meta"]["reward_step"] != 0.3
+    with tarfile.open(tmp_path / "out" / "pm_t.tgz") as t:
+        names = t.getnames()
+    assert "runs/pm_t_point_mass/results.json" in names
+    assert "runs/pm_exp_point_mass/experts.json" in names
+    assert not [n for n in names if "checkpoints" in n or n.endswith("demos.npz")]
+    with tarfile.open(tmp_path / "out" / "state_t.tgz") as t:
+        assert any("checkpoints" in n for n in t.getnames())  # what a resume needs
+    # a second call on the same folders: everything finished, nothing rerun
+    (tmp_path / "out" / "pm_t.tgz").unlink()
+    r = _grid(tmp_path, "t")
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert "experts ready: point_mass" in r.stdout
+    log = (top / "airl.log").read_text()
+    assert log.count("done:") == 1  # the finished run was not started again
+    # the kept state, carried to a fresh machine as runs/state_t.tgz, unpacks there
+    fresh = tmp_path / "fresh"
+    (fresh / "runs").mkdir(parents=True)
+    (tmp_path / "out" / "state_t.tgz").rename(fresh / "runs" / "state_t.tgz")
+    r = _grid(fresh, "t")
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert "unpacked" in r.stdout and (fresh / "runs" / "state_t.tgz.done").is_file()
+    assert (fresh / "runs" / "pm_t_point_mass" / "airl" / "results.json").is_file()
