@@ -1,3 +1,62 @@
-"""metairl-jax: meta inverse reinforcement learning, vmapped over tasks and seeds."""
+"""metairl-jax: meta inverse reinforcement learning, vmapped over tasks and seeds.
+
+    import metairl_jax as mj
+
+    env = mj.make_env("point_mass")
+    spec = mj.get_algorithm("policy_meta_airl")
+    meta_state, _ = mj.meta_train(spec, mj.MetaConfig(), env, tasks, demos, key)
+    _, res = mj.make_adapt(spec, mj.MetaConfig(), env)(meta_state, task, task_demos, 1, key)
+
+The names below load on first use (so ``import metairl_jax`` stays light for tools that need
+one submodule); each is also importable from the submodule named beside it.
+"""
+
+from __future__ import annotations
+
+import importlib
 
 __version__ = "0.1.0"
+
+_API = {
+    # environments (envs/): task families with analytic references where known
+    "make_env": ("envs", "make"),
+    "env_names": ("envs", "names"),
+    # configs: frozen dataclasses
+    "PPOConfig": ("metairl_jax.ppo", "PPOConfig"),
+    "TRPOConfig": ("metairl_jax.trpo", "TRPOConfig"),
+    "AIRLConfig": ("metairl_jax.airl", "AIRLConfig"),
+    "ExpertConfig": ("metairl_jax.expert", "ExpertConfig"),
+    "MetaConfig": ("metairl_jax.algorithms", "MetaConfig"),
+    # the algorithms: specs, meta-training, k-shot adaptation
+    "ALGORITHMS": ("metairl_jax.algorithms", "ALGORITHMS"),
+    "get_algorithm": ("metairl_jax.algorithms", "get"),
+    "AlgorithmSpec": ("metairl_jax.algorithms", "AlgorithmSpec"),
+    "meta_train": ("metairl_jax.algorithms", "meta_train"),
+    "make_adapt": ("metairl_jax.algorithms", "make_adapt"),
+    "make_adapter": ("metairl_jax.algorithms", "make_adapter"),
+    "make_expert": ("metairl_jax.expert", "make_expert"),
+    # demos and their files
+    "Demos": ("metairl_jax.types", "Demos"),
+    "optimal_demos": ("metairl_jax.demos", "optimal_demos"),
+    "collect_demos": ("metairl_jax.demos", "collect_demos"),
+    "save_demos": ("metairl_jax.demos", "save_demos"),
+    "load_demos": ("metairl_jax.demos", "load_demos"),
+    # evaluation
+    "policy_loss": ("metairl_jax.evaluate", "policy_loss"),
+    "normalized_score": ("metairl_jax.evaluate", "normalized_score"),
+}
+
+__all__ = ["__version__", *_API]
+
+
+def __getattr__(name: str):
+    if name not in _API:
+        raise AttributeError(f"module 'metairl_jax' has no attribute {name!r}")
+    module, attr = _API[name]
+    value = getattr(importlib.import_module(module), attr)
+    globals()[name] = value  # the next lookup skips this function
+    return value
+
+
+def __dir__():
+    return sorted(__all__)

@@ -258,9 +258,10 @@ def test_experts_reused_give_identical_results(tmp_path, capsys, tiny_cli_args):
         "airl": {"meta.adapt_disc_anneal": True},
         "meta_rnn": {"meta.adapt_disc_anneal": False},
     }
-    assert "AIRL (single task) meta.adapt_disc_anneal=True" in (
-        tmp_path / "m4" / "report.md"
-    ).read_text()
+    assert (
+        "AIRL (single task) meta.adapt_disc_anneal=True"
+        in (tmp_path / "m4" / "report.md").read_text()
+    )
     old_res["config"]["data_seed"] = 7  # a difference in the data still refuses
     (old / "results.json").write_text(json.dumps(old_res))
     assert hosts.main([str(tmp_path / "m5"), "--algos", str(old), str(third)]) == 2
