@@ -287,6 +287,17 @@ def _k_table(shots, summary: dict, columns, cells) -> list[str]:
     return head + [f"| {k} | {cells(summary[str(k)])} |" for k in shots]
 
 
+def _overrides_lines(res: dict) -> list[str]:
+    """The per-algorithm settings of a merged folder (``hosts.merge_algos``), if any."""
+    if not res.get("algo_overrides"):
+        return []
+    each = (
+        f"{LABELS.get(a, a)} " + ", ".join(f"{k}={v}" for k, v in sorted(d.items()))
+        for a, d in res["algo_overrides"].items()
+    )
+    return ["Per-algorithm settings (the rest as above): " + "; ".join(each) + ".", ""]
+
+
 def report_md(res: dict, timing: dict | None) -> str:
     env = ENV_LABELS.get(res["env"], res["env"])
     cfg = res["config"]
@@ -328,19 +339,7 @@ def report_md(res: dict, timing: dict | None) -> str:
         f"steps; IRL generator {cfg['meta']['airl'].get('optimizer', 'ppo').upper()}; demos "
         f"from the {res['experts'].get('demo_policy', 'deterministic')} expert.",
         "",
-        *(
-            [
-                "Per-algorithm settings (the rest as above): "
-                + "; ".join(
-                    f"{LABELS.get(a, a)} " + ", ".join(f"{k}={v}" for k, v in sorted(d.items()))
-                    for a, d in res["algo_overrides"].items()
-                )
-                + ".",
-                "",
-            ]
-            if res.get("algo_overrides")
-            else []
-        ),
+        *_overrides_lines(res),
         "![Figure 3](figure3.png)",
         "",
         "## Loss (lower is better)",

@@ -22,10 +22,18 @@ def build_parser() -> argparse.ArgumentParser:
         description="Meta-IRL experiments: expert demos, meta-training, k-shot adaptation, "
         "reoptimisation; results.json/csv, figure and tables in the run folder.",
     )
+    _what_args(p, ALGO_CHOICES)
+    _data_args(p.add_argument_group("tasks, demos and config"))
+    _run_args(p.add_argument_group("run folder and devices"))
+    _host_args(p.add_argument_group("several hosts"))
+    return p
+
+
+def _what_args(p, algo_choices) -> None:
     p.add_argument(
         "--algo",
         default="meta_rnn",
-        help=f"what to run: {', '.join(ALGO_CHOICES)} (all = the four meta-IRL "
+        help=f"what to run: {', '.join(algo_choices)} (all = the four meta-IRL "
         "algorithms; expert = PPO experts and demos only), or a comma-separated subset of "
         "the four, e.g. airl,meta_rnn. Default: meta_rnn",
     )
@@ -53,44 +61,47 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         help="learning seeds, run as one vmapped axis (default: the preset's, 5)",
     )
-    p.add_argument(
+
+
+def _data_args(g) -> None:
+    g.add_argument(
         "--tasks",
         type=int,
         default=None,
         help="training tasks (for --algo expert: tasks to train experts on)",
     )
-    p.add_argument(
+    g.add_argument(
         "--test-tasks",
         type=int,
         default=None,
         help="held-out test tasks (default: the preset's; 0 with --algo expert)",
     )
-    p.add_argument(
+    g.add_argument(
         "--val-tasks",
         type=int,
         default=None,
         help="validation tasks, drawn from their own data stream (default: the preset's)",
     )
-    p.add_argument(
+    g.add_argument(
         "--split",
         choices=("test", "validation"),
         default=None,
         help="adapt on the test tasks (default) or on the validation tasks: choose every "
         "hyperparameter with --split validation, report --split test (docs/protocol.md)",
     )
-    p.add_argument(
+    g.add_argument(
         "--shots",
         default=None,
         help="comma-separated k values: expert demos available on a test task, e.g. 1,2,4,8",
     )
-    p.add_argument(
+    g.add_argument(
         "--demos",
         default=None,
         help="an integer: expert demos per training task (with --algo expert: per "
         "task); or a PATH to a demo set (PATH.npz + PATH.json) to use instead of "
         "training experts",
     )
-    p.add_argument(
+    g.add_argument(
         "--experts",
         default=None,
         metavar="RUN_DIR",
@@ -98,18 +109,18 @@ def build_parser() -> argparse.ArgumentParser:
         "them; same env, tasks, data seed and expert config) instead of training them: demos "
         "are rolled out again, as many as this run needs",
     )
-    p.add_argument(
+    g.add_argument(
         "--data-seed",
         type=int,
         default=None,
         help="seed of the task sets, experts and demos (shared by all algorithms)",
     )
-    p.add_argument(
+    g.add_argument(
         "--friction-range",
         default=None,
         help="point_mass_friction: κ range LOW,HIGH with 0 < LOW <= HIGH <= 1",
     )
-    p.add_argument(
+    g.add_argument(
         "--set",
         action="append",
         default=[],
@@ -117,13 +128,16 @@ def build_parser() -> argparse.ArgumentParser:
         help="override any config field, dotted for nested ones, e.g. "
         "--set meta.inner_iterations=5 --set meta.airl.ppo.lr=1e-3 (repeatable)",
     )
-    p.add_argument(
+
+
+def _run_args(g) -> None:
+    g.add_argument(
         "--resume",
         default=None,
         metavar="RUN_DIR",
         help="continue the killed run in RUN_DIR with its stored config",
     )
-    p.add_argument(
+    g.add_argument(
         "--meta-from",
         default=None,
         metavar="RUN_DIR",
@@ -131,44 +145,46 @@ def build_parser() -> argparse.ArgumentParser:
         "for test-time fields, e.g. --split validation): meta-train once, adapt on validation "
         "and on test tasks",
     )
-    p.add_argument("--overwrite", action="store_true", help="replace an existing run folder")
-    p.add_argument(
+    g.add_argument("--overwrite", action="store_true", help="replace an existing run folder")
+    g.add_argument(
         "--devices",
         type=int,
         default=None,
         help="devices to shard seeds/tasks/runs over (default: all; on the CPU one per core)",
     )
-    p.add_argument(
+    g.add_argument(
+        "--tensorboard",
+        action="store_true",
+        help="also write TensorBoard scalars (losses, env steps/s) to RUN/tensorboard "
+        "(needs tensorboardX)",
+    )
+    g.add_argument("--no-report", action="store_true", help="skip the figure and tables")
+    g.add_argument("--debug", action="store_true", help="show full tracebacks on errors")
+
+
+def _host_args(g) -> None:
+    g.add_argument(
         "--num-processes",
         type=int,
         default=None,
         help="hosts taking part (multi-host; env METAIRL_NUM_PROCESSES): each runs a block "
         "of the seeds, process 0 merges (see experiments/hosts.py)",
     )
-    p.add_argument(
+    g.add_argument(
         "--process-id", type=int, default=None, help="this host's index (METAIRL_PROCESS_ID)"
     )
-    p.add_argument(
+    g.add_argument(
         "--coordinator",
         default=None,
         metavar="HOST:PORT",
         help="process 0's address for jax.distributed (METAIRL_COORDINATOR)",
     )
-    p.add_argument(
+    g.add_argument(
         "--merge-timeout",
         type=float,
         default=7 * 24 * 3600,
         help="seconds process 0 waits for the other hosts before giving up the merge",
     )
-    p.add_argument(
-        "--tensorboard",
-        action="store_true",
-        help="also write TensorBoard scalars (losses, env steps/s) to RUN/tensorboard "
-        "(needs tensorboardX)",
-    )
-    p.add_argument("--no-report", action="store_true", help="skip the figure and tables")
-    p.add_argument("--debug", action="store_true", help="show full tracebacks on errors")
-    return p
 
 
 def _int_list(text: str, name: str) -> tuple[int, ...]:
