@@ -28,7 +28,9 @@ from experiments.progress import Log, Scalars, bar, expert_progress
 from experiments.results import (
     RESULTS_VERSION,
     build_rows,
+    git_revision,
     machine_info,
+    package_versions,
     summarize,
     write_results,
 )
@@ -460,6 +462,7 @@ def run_experiment(
             demos=sources.demos,
             experts=sources.experts,
             meta_from=sources.meta_from,
+            provenance={"git": git_revision(), "packages": package_versions()},
         )
     log = Log(
         run_dir.path / "run.log", Scalars(run_dir.path / "tensorboard" if tensorboard else None)

@@ -114,38 +114,58 @@ def table1(res: dict) -> str:
 
 
 def figure3(results: list[dict], path: Path) -> None:
-    """Loss vs k, one line per algorithm (band: ± std over seeds; marker: best of seeds),
-    dashed: the reference (optimum or PPO expert); one panel per env."""
+    """Figure 3 against k, one line per algorithm (band: ± std over seeds; ★: best seed), one
+    column per env. Top: the normalised score (1 = the optimum or PPO expert, dashed; 0 = the
+    zero action, dotted), its axis just below the lowest mean, so that one diverged seed's band
+    cannot flatten the rest; bottom: the loss on a log axis. PNG and, beside it, PDF."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(1, len(results), figsize=(5.2 * len(results), 4), squeeze=False)
-    for ax, res in zip(axes[0], results, strict=True):
+    n = len(results)
+    fig, axes = plt.subplots(2, n, figsize=(5.2 * n, 7.2), squeeze=False, sharex="col")
+    for col, res in enumerate(results):
+        top, bottom = axes[0][col], axes[1][col]
         shots = res["config"]["shots"]
-        for algo in res["algos"]:
-            s = res["summary"][algo]
-            m = np.array([s[str(k)]["loss"]["mean"] for k in shots])
-            sd = np.array([s[str(k)]["loss"]["std"] for k in shots])
-            best = np.array([s[str(k)]["loss"]["best"] for k in shots])
-            (line,) = ax.plot(shots, m, marker="o", label=LABELS.get(algo, algo))
-            ax.fill_between(shots, m - sd, m + sd, alpha=0.2, color=line.get_color())
-            ax.plot(shots, best, ls="none", marker="*", ms=9, color=line.get_color())
         ref = _mean(_eval_slice(res, res["experts"]["reference_loss"]))
-        ax.axhline(ref, ls="--", color="k", lw=1, label="optimal / PPO expert")
-        ax.set_xscale("log", base=2)
-        ax.set_xticks(shots, [str(k) for k in shots])
-        ax.set_xlabel("k (expert trajectories on the test task)")
-        ax.set_ylabel("loss (− ground-truth return)")
-        ax.set_title(
+        summ = res["summary"]
+        means = [summ[a][str(k)]["score"]["mean"] for a in res["algos"] for k in shots]
+        score_lo = min(-0.05, *means) - 0.1  # every mean in view, the bands cut there
+        bests = [summ[a][str(k)]["loss"]["best"] for a in res["algos"] for k in shots]
+        loss_lo = 0.5 * min(ref, *bests)  # a band's mean − std below 0 cannot be drawn in log
+        for algo in res["algos"]:
+            s = summ[algo]
+            for ax, metric, floor in ((top, "score", score_lo), (bottom, "loss", loss_lo)):
+                m = np.array([s[str(k)][metric]["mean"] for k in shots])
+                sd = np.array([s[str(k)][metric]["std"] for k in shots])
+                best = np.array([s[str(k)][metric]["best"] for k in shots])
+                (line,) = ax.plot(shots, m, marker="o", label=LABELS.get(algo, algo))
+                low = np.maximum(m - sd, floor)
+                ax.fill_between(shots, low, m + sd, alpha=0.2, color=line.get_color())
+                ax.plot(shots, best, ls="none", marker="*", ms=9, color=line.get_color())
+        top.axhline(1.0, ls="--", color="k", lw=1, label="optimal / PPO expert")
+        top.axhline(0.0, ls=":", color="k", lw=1, label="zero action")
+        top.set_ylim(score_lo, 1.05)
+        bottom.set_ylim(bottom=loss_lo)
+        top.set_ylabel("normalised score (mean over test tasks)")
+        bottom.axhline(ref, ls="--", color="k", lw=1, label="optimal / PPO expert")
+        bottom.set_yscale("log")
+        bottom.set_ylabel("loss (− ground-truth return), log axis")
+        bottom.set_xscale("log", base=2)
+        bottom.set_xticks(shots, [str(k) for k in shots])
+        bottom.set_xlabel("k (expert trajectories on the test task)")
+        top.set_title(
             f"{ENV_LABELS.get(res['env'], res['env'])}: mean ± std over "
             f"{res['config']['seeds']} seeds, ★ best"
         )
-        ax.grid(alpha=0.3)
+        for ax in (top, bottom):
+            ax.grid(alpha=0.3)
     axes[0][0].legend(fontsize=8)
     fig.tight_layout()
+    path = Path(path)
     atomic_write(path, lambda f: fig.savefig(f, format="png", dpi=120))
+    atomic_write(path.with_suffix(".pdf"), lambda f: fig.savefig(f, format="pdf"))
     plt.close(fig)
 
 

@@ -36,11 +36,12 @@ def test_same_seed_identical_results(tmp_path, tiny_cli_args, tiny_pma_run, caps
     (a / "timing.json").unlink()  # results alone
     assert report.main([str(a)]) == 0
     first = {n: (a / n).read_bytes() for n in ("table1.md", "report.md")}
-    for n in (*first, "figure3.png", "curves.png"):
+    for n in (*first, "figure3.png", "figure3.pdf", "curves.png"):
         (a / n).unlink()
     assert report.main([str(a)]) == 0
     assert {n: (a / n).read_bytes() for n in first} == first
-    assert (a / "figure3.png").stat().st_size > 0 and (a / "curves.png").stat().st_size > 0
+    for n in ("figure3.png", "figure3.pdf", "curves.png"):
+        assert (a / n).stat().st_size > 0, n
     # ... and the same results give the same tables in another run folder.
     (b / "timing.json").unlink()
     assert report.main([str(b)]) == 0

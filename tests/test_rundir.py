@@ -103,3 +103,15 @@ def test_a_full_disk_while_writing_results_keeps_the_last_good_ones(
 @pytest.mark.parametrize("argv", [[], ["-x", "y"]])
 def test_state_command_usage(argv, capsys):
     assert rundir.main(argv) == 2 and "usage" in capsys.readouterr().out
+
+
+def test_a_run_records_its_code_and_package_versions(tiny_pma_run):
+    import jax
+
+    from experiments.results import git_revision
+
+    stored = json.loads((tiny_pma_run / "config.json").read_text())
+    assert stored["provenance"]["packages"]["jax"] == jax.__version__
+    assert stored["provenance"]["git"] == git_revision()  # None outside a git clone
+    machine = json.loads((tiny_pma_run / "timing.json").read_text())["machine"]
+    assert machine["packages"]["mujoco-mjx"] and "git" in machine
