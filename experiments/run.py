@@ -159,6 +159,12 @@ def _run_args(g) -> None:
         "(needs tensorboardX)",
     )
     g.add_argument("--no-report", action="store_true", help="skip the figure and tables")
+    g.add_argument(
+        "--print-config",
+        action="store_true",
+        help="print every config field (what --set can change) with its value for these "
+        "flags, and exit without running or writing anything",
+    )
     g.add_argument("--debug", action="store_true", help="show full tracebacks on errors")
 
 
@@ -261,6 +267,20 @@ def config_from_args(args):
     return apply_sets(cfg, args.set), algos, demo_path
 
 
+def config_listing(cfg) -> str:
+    """``FIELD = VALUE`` for every (dotted) field of ``cfg``: the names ``--set`` takes."""
+    from experiments.presets import to_dict
+
+    def walk(d: dict, prefix: str = ""):
+        for k, v in d.items():
+            if isinstance(v, dict):
+                yield from walk(v, f"{prefix}{k}.")
+            else:
+                yield f"{prefix}{k} = {v!r}"
+
+    return "\n".join(walk(to_dict(cfg)))
+
+
 def run(args) -> int:
     from experiments import hosts as hosts_mod
     from experiments.experiment import Sources, run_experiment
@@ -275,6 +295,9 @@ def run(args) -> int:
         run_experiment(None, (), args.resume, resume=True, **common)
         return 0
     cfg, algos, demo_path = config_from_args(args)
+    if args.print_config:
+        print(config_listing(cfg))
+        return 0
     sources = Sources(demos=demo_path, experts=args.experts, meta_from=args.meta_from)
     out = args.out or f"runs/{args.algo.replace(',', '+')}-{cfg.env}-{cfg.preset}"
     hosts = hosts_mod.from_args(args)

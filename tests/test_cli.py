@@ -275,3 +275,44 @@ def test_help_of_the_other_entry_points_touches_no_disk(module, tmp_path, monkey
     assert exit_.value.code == 0
     assert f"python -m experiments.{module}" in capsys.readouterr().out
     assert list(tmp_path.iterdir()) == []
+
+
+def test_print_config_lists_every_set_field_and_touches_no_disk(tmp_path, capsys):
+    from experiments.run import main
+
+    out = tmp_path / "never"
+    args = ["--preset", "paper", "--env", "point_mass", "--set", "meta.reward_step=0.3"]
+    code = main([*args, "--print-config", "--out", str(out)])
+    listing = capsys.readouterr().out.splitlines()
+    assert code == 0 and not out.exists()
+    assert "meta.reward_step = 0.3" in listing and "meta.airl.optimizer = 'trpo'" in listing
+    from experiments.presets import apply_sets, preset
+
+    cfg = preset("paper", "point_mass")
+    for line in listing:  # every listed name is one --set accepts
+        field, _, value = line.partition(" = ")
+        if not value.startswith(("(", "[", "None")):
+            apply_sets(cfg, [f"{field}={value.strip(chr(39))}"])
+
+
+def test_the_metairl_console_script_dispatches(tiny_pma_run, capsys):
+    from pathlib import Path
+
+    import tomllib
+
+    from experiments import cli
+
+    root = Path(__file__).resolve().parents[1]
+    scripts = tomllib.loads((root / "pyproject.toml").read_text())["project"]["scripts"]
+    assert scripts == {"metairl": "experiments.cli:main"}
+    assert cli.main(["state", str(tiny_pma_run)]) == 0
+    assert capsys.readouterr().out.strip() == "finished"
+    assert cli.main([]) == 2 and "usage: metairl COMMAND" in capsys.readouterr().out
+    assert cli.main(["fly"]) == 2 and "unknown command 'fly'" in capsys.readouterr().err
+    p = subprocess.run(
+        [sys.executable, "-m", "experiments.cli", "run", "--help"],
+        capture_output=True,
+        text=True,
+        cwd=root,
+    )
+    assert p.returncode == 0 and "--print-config" in p.stdout
