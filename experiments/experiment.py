@@ -68,6 +68,11 @@ class Context:
     mesh: object = None
 
 
+def meta_chunks(spec, cfg) -> int:
+    """Meta-training's chunks of ``cfg.chunk`` meta-iterations (0: nothing meta-trains)."""
+    return math.ceil(cfg.meta.meta_iterations / cfg.chunk) if spec.meta_trains else 0
+
+
 def _finite(metrics: dict) -> bool:
     return all(bool(np.all(np.isfinite(np.asarray(v)))) for v in metrics.values())
 
@@ -82,7 +87,7 @@ def meta_train(ctx: Context, algo: str, data, meta_from: str | None = None):
     trainer = pipeline.MetaTrainer(algo, cfg, env, data, ctx.mesh)
     ms = trainer.init()
     spec, m = trainer.spec, cfg.meta
-    n_chunks = math.ceil(m.meta_iterations / cfg.chunk) if spec.meta_trains else 0
+    n_chunks = meta_chunks(spec, cfg)
     if meta_from is not None and spec.meta_trains:
         log(f"{algo}: meta-training restored from {meta_from}")
         return _restore_meta(Path(meta_from), algo, ms, n_chunks), n_chunks, 0.0
@@ -191,7 +196,7 @@ def run_algo(ctx: Context, algo: str, data, meta_from: str | None = None):
     rows = build_rows(
         algo, cfg, env, data, res, reopt, meta_steps=meta_steps, adapt_steps=adapt_steps
     )
-    n_chunks = math.ceil(cfg.meta.meta_iterations / cfg.chunk) if spec.meta_trains else 0
+    n_chunks = meta_chunks(spec, cfg)
     # the times and env steps of this process: a resumed run does not count what it restored
     timing = {
         "meta_train_s": meta_s,

@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from experiments.presets import ConfigError
+from experiments.presets import ConfigError, flat_fields
 
 
 @dataclasses.dataclass(frozen=True)
@@ -197,16 +197,9 @@ def _close(a: dict, b: dict, rel: float = 1e-4) -> bool:
     return a.keys() == b.keys() and all(same(a[k], b[k]) for k in a)
 
 
-def _flat(d: dict, prefix: str = "") -> dict:
-    out = {}
-    for k, v in d.items():
-        out.update(_flat(v, f"{prefix}{k}.") if isinstance(v, dict) else {f"{prefix}{k}": v})
-    return out
-
-
 def _config_differences(a: dict, b: dict) -> dict:
     """Dotted fields whose values differ, with ``b``'s value."""
-    fa, fb = _flat(a), _flat(b)
+    fa, fb = flat_fields(a), flat_fields(b)
     return {k: fb.get(k) for k in fa.keys() | fb.keys() if fa.get(k) != fb.get(k)}
 
 
@@ -242,7 +235,7 @@ def merge_algos(out: Path, parts: list[Path], report: bool = True) -> dict:
         for a in r["algos"]:
             own[a] = diff
     fields = sorted({k for d in own.values() for k in d})
-    flat0 = _flat(first["config"])
+    flat0 = flat_fields(first["config"])
     per_algo = {a: {k: own[a].get(k, flat0[k]) for k in fields} for a in own} if fields else {}
     algos = [a for r in res for a in r["algos"]]
     if len(set(algos)) != len(algos):

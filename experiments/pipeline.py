@@ -25,7 +25,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from envs import make as make_env
-from experiments.presets import ALL_ALGOS, ConfigError, ExperimentConfig, to_dict
+from experiments.presets import ALL_ALGOS, ConfigError, ExperimentConfig, flat_fields, to_dict
 from experiments.stage import Stage
 from metairl_jax import algorithms
 from metairl_jax.airl import base_reward
@@ -99,19 +99,9 @@ TEST_TIME_FIELDS = (
 )
 
 
-def _flatten(d: dict, prefix: str = "") -> dict:
-    flat = {}
-    for k, v in d.items():
-        if isinstance(v, dict):
-            flat.update(_flatten(v, f"{prefix}{k}."))
-        else:
-            flat[f"{prefix}{k}"] = v
-    return flat
-
-
 def meta_training_differences(cfg: ExperimentConfig, other: ExperimentConfig) -> list[str]:
     """Config fields (dotted) that differ between two runs and act on meta-training."""
-    a, b = _flatten(to_dict(cfg)), _flatten(to_dict(other))
+    a, b = flat_fields(to_dict(cfg)), flat_fields(to_dict(other))
     return sorted(
         k
         for k in a.keys() | b.keys()

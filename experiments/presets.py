@@ -358,6 +358,15 @@ def to_dict(cfg) -> dict:
     return dataclasses.asdict(cfg)
 
 
+def flat_fields(d: dict, prefix: str = "") -> dict:
+    """A nested config dict (``to_dict``) as ``{dotted field: value}``: the names ``--set``
+    takes."""
+    out = {}
+    for k, v in d.items():
+        out.update(flat_fields(v, f"{prefix}{k}.") if isinstance(v, dict) else {prefix + k: v})
+    return out
+
+
 def to_json(cfg) -> str:
     return json.dumps(to_dict(cfg), indent=1, sort_keys=True)
 

@@ -269,16 +269,9 @@ def config_from_args(args):
 
 def config_listing(cfg) -> str:
     """``FIELD = VALUE`` for every (dotted) field of ``cfg``: the names ``--set`` takes."""
-    from experiments.presets import to_dict
+    from experiments.presets import flat_fields, to_dict
 
-    def walk(d: dict, prefix: str = ""):
-        for k, v in d.items():
-            if isinstance(v, dict):
-                yield from walk(v, f"{prefix}{k}.")
-            else:
-                yield f"{prefix}{k} = {v!r}"
-
-    return "\n".join(walk(to_dict(cfg)))
+    return "\n".join(f"{k} = {v!r}" for k, v in flat_fields(to_dict(cfg)).items())
 
 
 def run(args) -> int:

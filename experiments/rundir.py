@@ -46,9 +46,10 @@ class RunDir:
             raise ConfigError(f"{self.path}: no config.json there (not a run folder)")
         try:
             stored = json.loads(self.config_path.read_text())
-            assert isinstance(stored["config"], dict)
+            if not isinstance(stored["config"], dict):
+                raise TypeError("its config is not a mapping")
             stored["algos"] = tuple(stored["algos"])
-        except (json.JSONDecodeError, KeyError, TypeError, AssertionError) as e:
+        except (json.JSONDecodeError, KeyError, TypeError) as e:
             raise ConfigError(f"{self.path}: config.json is unreadable ({e!r})") from None
         return stored
 

@@ -72,9 +72,10 @@ class AIRLConfig:
         self.ppo.check(label)
         if self.optimizer not in GENERATOR_OPTIMIZERS:
             raise ValueError(f"{label}.optimizer={self.optimizer!r}: choose trpo or ppo")
-        choice(f"{label}.trpo.fvp", self.trpo.fvp, FVP_KINDS)  # checked whichever optimizer
         if self.optimizer == "trpo":
             self.trpo.check(label)
+        else:  # unused by PPO, but a typo is still refused
+            choice(f"{label}.trpo.fvp", self.trpo.fvp, FVP_KINDS)
         if self.bptt_unroll < 0:
             raise ValueError(f"{label}.bptt_unroll={self.bptt_unroll} must be >= 0 (0: by backend)")
         positive(f"{label}.disc_updates", self.disc_updates)
