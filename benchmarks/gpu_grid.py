@@ -4,6 +4,12 @@ env and packed for the trip back (a device call returns only a few files of ≤ 
 
     python benchmarks/gpu_grid.py --deadline 540 --tag trpo \\
         --algos airl meta_airl policy_meta_airl meta_rnn [-- extra run.py flags]
+    python benchmarks/gpu_grid.py --deadline 560 --tag paper --prefix mj --wheels .whl \\
+        --envs half_cheetah_vel ant_vel --preset paper     # MuJoCo: the MJX wheels carried
+
+Folders: experts in ``RUNS/PREFIX_exp_ENV``, algorithms in ``RUNS/PREFIX_TAG_ENV/ALGO``, each
+algorithm's log beside its folder. ``--wheels DIR`` installs ``DIR/*.whl`` into /tmp/site for
+the runs when ``--imports`` cannot be imported (the device image lacks mujoco-mjx and brax).
 
 Each run folder's state (new, cut, finished) comes from ``experiments.rundir``: a finished run
 is kept, a cut one resumed with ``--resume``, a new one started. ``--keep-state`` packs run
@@ -19,30 +25,34 @@ from __future__ import annotations
 import argparse
 import os
 import shlex
-import signal
 import subprocess
 import sys
 import tarfile
 import time
 from pathlib import Path
 
-from experiments.presets import preset
-from experiments.rundir import CUT, FINISHED, RunDir
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from benchmarks._gpu import Deadline, install_wheels, machine_card, start, tail, wait_all  # noqa: E402
+from experiments.presets import preset  # noqa: E402
+from experiments.rundir import CUT, FINISHED, RunDir  # noqa: E402
 
 ENVS = ("point_mass", "point_mass_friction")
 ALGOS = ("airl", "meta_airl", "policy_meta_airl", "meta_rnn")
 GRACE_S = 40  # a cut process gets SIGINT this long before the deadline, to checkpoint and exit
-KILL_AFTER_S = 20  # then SIGKILL, if it is still compiling (it cannot stop mid-compile)
 MAX_RETURNED = 16_000_000  # bytes: a device call returns no bigger file
 
 
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="python benchmarks/gpu_grid.py", description=__doc__)
     p.add_argument("--deadline", type=float, required=True, help="seconds for the whole call")
-    p.add_argument("--tag", required=True, help="names runs/pm_TAG_ENV/ALGO and the archives")
+    p.add_argument("--tag", required=True, help="names runs/PREFIX_TAG_ENV/ALGO and the archives")
     p.add_argument("--envs", nargs="+", default=list(ENVS))
     p.add_argument("--algos", nargs="+", default=list(ALGOS))
     p.add_argument("--preset", default="paper")
+    p.add_argument("--prefix", default="pm", help="names the folders (PointMass records: pm)")
+    p.add_argument("--wheels", action="append", default=[], metavar="DIR", help="wheels to add")
+    p.add_argument("--imports", default="mujoco.mjx, brax", help="what the wheels provide")
     p.add_argument("--runs", default="runs", help="where the run folders live")
     p.add_argument("--out", default=os.environ.get("OUT", "/tmp/out"), help="what goes back")
     p.add_argument("--keep-state", action="store_true", help="pack checkpoints to carry back")
@@ -65,39 +75,8 @@ def _extras(items: list[str]) -> dict[tuple[str, str], list[str]]:
     return out
 
 
-class Deadline:
-    def __init__(self, seconds: float):
-        self.end = time.monotonic() + seconds
-
-    def left(self) -> float:
-        return self.end - time.monotonic()
-
-
-def _start(cmd: list[str], log: Path, env: dict) -> subprocess.Popen:
-    log.parent.mkdir(parents=True, exist_ok=True)
-    with open(log, "a") as f:
-        return subprocess.Popen(cmd, stdout=f, stderr=subprocess.STDOUT, env=env)
-
-
-def _wait_all(procs: list[subprocess.Popen], stop_at: float) -> None:
-    """Waits for ``procs``; at ``stop_at`` (monotonic) SIGINT to the rest, SIGKILL later."""
-    while any(p.poll() is None for p in procs) and time.monotonic() < stop_at:
-        time.sleep(1.0)
-    alive = [p for p in procs if p.poll() is None]
-    for p in alive:
-        p.send_signal(signal.SIGINT)
-    kill_at = time.monotonic() + KILL_AFTER_S
-    while any(p.poll() is None for p in alive) and time.monotonic() < kill_at:
-        time.sleep(0.5)
-    for p in alive:
-        if p.poll() is None:
-            p.kill()
-            p.wait()
-
-
 def _unpack_state(runs: Path, tag: str) -> None:
-    for name in (f"state_{tag}.tgz", f"state_{tag}_cache.tgz"):
-        f = runs / name
+    for f in sorted([*runs.glob(f"state_{tag}.tgz"), *runs.glob(f"state_{tag}_*.tgz")]):
         if f.is_file():
             with tarfile.open(f) as t:
                 try:
@@ -119,6 +98,37 @@ def _pack(path: Path, folders: list[Path], base: Path, skip=("checkpoints", "dem
                 t.add(d, arcname=str(d.relative_to(base)), filter=keep if skip else None)
 
 
+def _size(path: Path) -> int:
+    return (
+        sum(f.stat().st_size for f in path.rglob("*") if f.is_file())
+        if path.is_dir()
+        else (path.stat().st_size if path.exists() else 0)
+    )
+
+
+def _pack_state(out: Path, tag: str, folders: list[Path], base: Path) -> None:
+    """Checkpoints and all in ``state_TAG.tgz``; when that is too big to come back (MuJoCo
+    checkpoints: several MB per algorithm), in ``state_TAG_NN.tgz`` parts of whole runs."""
+    whole = out / f"state_{tag}.tgz"
+    _pack(whole, folders, base, skip=())
+    if whole.stat().st_size < MAX_RETURNED:
+        return
+    whole.unlink()
+    pieces = [
+        s for d in folders if d.exists() for s in (sorted(d.iterdir()) if d.is_dir() else [d])
+    ]
+    groups: list[list[Path]] = [[]]
+    for piece in pieces:  # greedy by uncompressed size: checkpoints hardly compress
+        if groups[-1] and sum(map(_size, groups[-1])) + _size(piece) > 0.9 * MAX_RETURNED:
+            groups.append([])
+        groups[-1].append(piece)
+    for i, group in enumerate(groups):
+        part = out / f"state_{tag}_{i:02d}.tgz"
+        _pack(part, group, base, skip=())
+        if part.stat().st_size >= MAX_RETURNED:
+            print(f"{part.name}: too big to come back ({part.stat().st_size:,} bytes)", flush=True)
+
+
 def run_grid(args) -> int:
     deadline = Deadline(args.deadline)
     runs, out = Path(args.runs), Path(args.out)
@@ -128,25 +138,30 @@ def run_grid(args) -> int:
     extras = _extras(args.extra)
     flags = [f for f in args.run_flags if f != "--"]
     env = dict(os.environ, PYTHONUNBUFFERED="1", METAIRL_NO_BAR="1")
+    root = str(Path(__file__).resolve().parents[1])  # the runs import experiments from here
+    env["PYTHONPATH"] = os.pathsep.join(filter(None, [root, env.get("PYTHONPATH")]))
     env.setdefault("JAX_COMPILATION_CACHE_DIR", str((runs / "jax_cache").absolute()))
     py = [sys.executable, "-m", "experiments.run"]
     _unpack_state(runs, args.tag)
     t0 = time.monotonic()
-    query = ["nvidia-smi", "--query-gpu=name,memory.total", "--format=csv,noheader"]
-    try:
-        card = subprocess.run(query, capture_output=True, text=True, check=False).stdout
-    except FileNotFoundError:
-        card = "no nvidia-smi: a CPU machine\n"
-    (out / "card.txt").write_text(card)
+    install_wheels(args.wheels, args.imports, env, out / "pip.log")
+    (out / "card.txt").write_text(machine_card(env))
+    print((out / "card.txt").read_text().strip().replace("\n", " | "), flush=True)
+    pre = args.prefix
 
-    # experts, one process per env, a third of the card each at most
+    def experts_dir(e: str) -> Path:
+        return runs / f"{pre}_exp_{e}"
+
+    def grid_dir(e: str) -> Path:
+        return runs / f"{pre}_{args.tag}_{e}"
+
+    # experts, one process per env, the card's memory split between them
+    todo = [e for e in args.envs if RunDir(experts_dir(e)).state != FINISHED]
+    mem = {"XLA_PYTHON_CLIENT_MEM_FRACTION": f"{0.9 / max(len(todo), 1):.3f}"}
     procs = []
-    for e in args.envs:
-        exp = runs / f"pm_exp_{e}"
-        state = RunDir(exp).state
-        if state == FINISHED:
-            continue
-        if state == CUT:
+    for e in todo:
+        exp = experts_dir(e)
+        if RunDir(exp).state == CUT:
             cmd = py + ["--resume", str(exp), "--no-report"]
         else:  # the preset's test tasks, so that the algorithms' runs accept these experts
             n_test = preset(args.preset, e).n_test_tasks
@@ -155,10 +170,9 @@ def run_grid(args) -> int:
                 "--test-tasks", str(n_test), "--demos", "1", "--out", str(exp), "--no-report",
                 *shlex.split(args.expert_flags),
             ]  # fmt: skip
-        mem = {"XLA_PYTHON_CLIENT_MEM_FRACTION": "0.3"}
-        procs.append(_start(cmd, runs / f"pm_exp_{e}.log", {**env, **mem}))
-    _wait_all(procs, deadline.end - GRACE_S)
-    ready = [e for e in args.envs if RunDir(runs / f"pm_exp_{e}").state == FINISHED]
+        procs.append(start(cmd, runs / f"{exp.name}.log", {**env, **mem}))
+    wait_all(procs, deadline.end - GRACE_S)
+    ready = [e for e in args.envs if RunDir(experts_dir(e)).state == FINISHED]
     print(f"[{time.monotonic() - t0:.0f}s] experts ready: {' '.join(ready) or 'none'}", flush=True)
 
     # every algorithm of every env with experts, at once, the card's memory split between them
@@ -166,7 +180,7 @@ def run_grid(args) -> int:
     mem = env.get("XLA_PYTHON_CLIENT_MEM_FRACTION") or f"{0.9 / max(len(pairs), 1):.3f}"
     procs = []
     for e, a in pairs:
-        folder = runs / f"pm_{args.tag}_{e}" / a
+        folder = grid_dir(e) / a
         state = RunDir(folder).state
         if state == FINISHED:
             continue
@@ -175,18 +189,21 @@ def run_grid(args) -> int:
         else:
             cmd = py + [
                 "--algo", a, "--env", e, "--preset", args.preset, "--experts",
-                str(runs / f"pm_exp_{e}"), "--out", str(folder), "--no-report",
+                str(experts_dir(e)), "--out", str(folder), "--no-report",
                 *flags, *extras.get((e, a), []),
             ]  # fmt: skip
-        log = runs / f"pm_{args.tag}_{e}" / f"{a}.log"
-        procs.append(_start(cmd, log, {**env, "XLA_PYTHON_CLIENT_MEM_FRACTION": mem}))
-    _wait_all(procs, deadline.end - GRACE_S)
+        log = grid_dir(e) / f"{a}.log"
+        procs.append(start(cmd, log, {**env, "XLA_PYTHON_CLIENT_MEM_FRACTION": mem}))
+    wait_all(procs, deadline.end - GRACE_S)
     print(f"[{time.monotonic() - t0:.0f}s] algorithms done", flush=True)
+    for e, a in pairs:
+        print(f"--- {e} {a} ({RunDir(grid_dir(e) / a).state})", flush=True)
+        print(tail(grid_dir(e) / f"{a}.log"), flush=True)
 
     # merge what finished, pack results (no checkpoints, no demos) and the experts' records
     packed = []
     for e in args.envs:
-        top = runs / f"pm_{args.tag}_{e}"
+        top = grid_dir(e)
         parts = [str(top / a) for a in args.algos if RunDir(top / a).state == FINISHED]
         print(f"{e}: finished {' '.join(parts) or 'none'}", flush=True)
         if parts:
@@ -195,15 +212,14 @@ def run_grid(args) -> int:
                     [sys.executable, "-m", "experiments.hosts", str(top), "--algos", *parts],
                     stdout=f, stderr=subprocess.STDOUT, env=env, check=False,
                 )  # fmt: skip
-        packed += [top, runs / f"pm_exp_{e}", runs / f"pm_exp_{e}.log"]
+        packed += [top, experts_dir(e), runs / f"{experts_dir(e).name}.log"]
     if args.keep_state:
-        state = out / f"state_{args.tag}.tgz"
-        _pack(state, packed, base, skip=())
+        _pack_state(out, args.tag, packed, base)
         cache = out / f"state_{args.tag}_cache.tgz"
         _pack(cache, [runs / "jax_cache"], base, skip=())
         if cache.stat().st_size >= MAX_RETURNED:
             cache.unlink()
-    _pack(out / f"pm_{args.tag}.tgz", packed, base)
+    _pack(out / f"{pre}_{args.tag}.tgz", packed, base)
     for f in sorted(out.iterdir()):
         print(f"{f.name} {f.stat().st_size:,} bytes", flush=True)
     return 0

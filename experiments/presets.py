@@ -242,7 +242,7 @@ def _mjx_presets(name: str, env: str) -> ExperimentConfig:
             eval_every=10,
         )
         # chunk 1: a checkpoint (and a progress line) after every meta-iteration, so a run cut
-        # by the end of a device call resumes where it was (benchmarks/gpu_algos.sh)
+        # by the end of a device call resumes where it was (benchmarks/gpu_grid.py)
         return ExperimentConfig(**common, train_demos=20, meta=meta, reoptimize=False, chunk=1)
     # ≈ 10,000 timesteps per batch (64 × 150 = 9,600; 50 × 200 = 10,000), divisible into 8
     # minibatches; Meta-RNN's trials are 2 episodes.

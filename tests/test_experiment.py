@@ -169,7 +169,7 @@ def test_nan_loss_stops_with_one_line_and_keeps_outputs(tmp_path, capsys, tiny_c
 
 
 def test_expert_only_run_feeds_algorithms(tmp_path, capsys, tiny_cli_args):
-    """The GPU workflow (benchmarks/gpu_algos.sh): ``--algo expert --seeds 1`` with the
+    """The GPU workflow (benchmarks/gpu_grid.py): ``--algo expert --seeds 1`` with the
     algorithms' test tasks stores experts that ``--experts`` accepts; with other test tasks
     the mismatch is one line that says which flag to give."""
     experts = tmp_path / "experts"

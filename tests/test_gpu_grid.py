@@ -60,3 +60,33 @@ def test_a_tiny_grid_runs_merges_packs_and_keeps_what_finished(tmp_path):
     assert r.returncode == 0, r.stdout + r.stderr
     assert "unpacked" in r.stdout and (fresh / "runs" / "state_t.tgz.done").is_file()
     assert (fresh / "runs" / "pm_t_point_mass" / "airl" / "results.json").is_file()
+
+
+def test_a_state_too_big_for_one_archive_comes_back_in_parts_that_unpack(tmp_path, monkeypatch):
+    """MuJoCo checkpoints do not fit one returned file: the state splits into parts of whole
+    runs, each under the limit, and a fresh machine unpacks every part."""
+    import os
+
+    from benchmarks import gpu_grid
+
+    monkeypatch.setattr(gpu_grid, "MAX_RETURNED", 30_000)
+    runs = tmp_path / "runs"
+    top = runs / "mj_t_ant_vel"
+    for algo in ("airl", "meta_airl", "meta_rnn"):
+        (top / algo / "checkpoints").mkdir(parents=True)
+        (top / algo / "checkpoints" / "state.bin").write_bytes(os.urandom(12_000))
+        (top / algo / "results.json").write_text("{}")
+    out = tmp_path / "out"
+    out.mkdir()
+    gpu_grid._pack_state(out, "t", [top], tmp_path)
+    parts = sorted(p.name for p in out.iterdir())
+    assert "state_t.tgz" not in parts and len(parts) >= 2, parts
+    assert all((out / p).stat().st_size < 30_000 for p in parts)
+    fresh = tmp_path / "fresh" / "runs"
+    fresh.mkdir(parents=True)
+    for p in parts:
+        (out / p).rename(fresh / p)
+    gpu_grid._unpack_state(fresh, "t")
+    for algo in ("airl", "meta_airl", "meta_rnn"):
+        got = fresh / "mj_t_ant_vel" / algo / "checkpoints" / "state.bin"
+        assert got.read_bytes() == (top / algo / "checkpoints" / "state.bin").read_bytes()

@@ -1,0 +1,86 @@
+"""What the device-call launchers share (benchmarks/gpu_grid.py, benchmarks/gpu_compare.py): a
+deadline, child processes cut at it, the carried wheels, the machine record."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+KILL_AFTER_S = (
+    20  # SIGKILL this long after SIGINT, if a child is still compiling (it cannot stop mid-compile)
+)
+
+
+class Deadline:
+    def __init__(self, seconds: float):
+        self.end = time.monotonic() + seconds
+
+    def left(self) -> float:
+        return self.end - time.monotonic()
+
+
+def start(cmd: list[str], log: Path, env: dict) -> subprocess.Popen:
+    log.parent.mkdir(parents=True, exist_ok=True)
+    with open(log, "a") as f:
+        return subprocess.Popen(cmd, stdout=f, stderr=subprocess.STDOUT, env=env)
+
+
+def wait_all(procs: list[subprocess.Popen], stop_at: float) -> None:
+    """Waits for ``procs``; at ``stop_at`` (monotonic) SIGINT to the rest, SIGKILL later."""
+    while any(p.poll() is None for p in procs) and time.monotonic() < stop_at:
+        time.sleep(1.0)
+    alive = [p for p in procs if p.poll() is None]
+    for p in alive:
+        p.send_signal(signal.SIGINT)
+    kill_at = time.monotonic() + KILL_AFTER_S
+    while any(p.poll() is None for p in alive) and time.monotonic() < kill_at:
+        time.sleep(0.5)
+    for p in alive:
+        if p.poll() is None:
+            p.kill()
+            p.wait()
+
+
+def install_wheels(dirs: list[str], imports: str, env: dict, log: Path) -> None:
+    """Puts the wheels of ``dirs`` on the runs' PYTHONPATH unless ``imports`` already work."""
+    if not dirs:
+        return
+    probe = [sys.executable, "-c", f"import {imports}"]
+    if subprocess.run(probe, capture_output=True, env=env, check=False).returncode == 0:
+        return
+    wheels = [str(w) for d in dirs for w in sorted(Path(d).glob("*.whl"))]
+    if not wheels:
+        raise SystemExit(f"error: no wheels in {' '.join(dirs)} and `import {imports}` fails")
+    cmd = [sys.executable, "-m", "pip", "install", "-q", "--no-index", "--no-deps"]
+    cmd += ["--no-compile", "--no-cache-dir", "--upgrade", "--target", "/tmp/site", *wheels]
+    with open(log, "w") as f:
+        if subprocess.run(cmd, stdout=f, stderr=subprocess.STDOUT, check=False).returncode:
+            raise SystemExit(f"error: installing the wheels failed: {log}")
+    env["PYTHONPATH"] = os.pathsep.join(["/tmp/site", env.get("PYTHONPATH", "")]).rstrip(":")
+
+
+def machine_card(env: dict) -> str:
+    """The card, the core count and the versions, for card.txt."""
+    query = ["nvidia-smi", "--query-gpu=name,memory.total,driver_version", "--format=csv,noheader"]
+    try:
+        card = subprocess.run(query, capture_output=True, text=True, check=False).stdout
+    except FileNotFoundError:
+        card = "no nvidia-smi: a CPU machine\n"
+    probe = "import jax, mujoco; print('jax', jax.__version__, 'mujoco', mujoco.__version__)"
+    versions = subprocess.run(
+        [sys.executable, "-c", probe], capture_output=True, text=True, env=env, check=False
+    )
+    return f"{card}cores {os.cpu_count()}\n{versions.stdout or versions.stderr[-300:]}"
+
+
+def tail(log: Path, n: int = 3) -> str:
+    """The last ``n`` lines of a run's log without library warnings (for the call's output)."""
+    if not log.is_file():
+        return "(no log)"
+    lines = log.read_text(errors="replace").replace("\r", "\n").splitlines()
+    lines = [x for x in lines if x.strip() and "warning" not in x.lower()]
+    return "\n".join(lines[-n:])
