@@ -1,0 +1,151 @@
+"""Several processes (hosts) of one run: the seed split, process flags, waiting for the
+others, merging their folders (and the one-folder-per-algorithm merge's config check)."""
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from experiments.hosts import (
+    _config_differences,
+    from_args,
+    mark_done,
+    merge_timing,
+    seed_block,
+    wait_for,
+)
+from experiments.presets import ConfigError
+
+ROOT = Path(__file__).resolve().parents[1]
+BASE_ENV = {**os.environ, "METAIRL_NO_BAR": "1"}
+
+
+def test_seed_blocks_are_contiguous_and_differ_by_at_most_one():
+    assert [seed_block(5, 2, p) for p in (0, 1)] == [(0, 3), (3, 2)]
+    assert [seed_block(3, 3, p) for p in range(3)] == [(0, 1), (1, 1), (2, 1)]
+    for seeds, n in ((7, 3), (10, 4), (4, 4)):
+        blocks = [seed_block(seeds, n, p) for p in range(n)]
+        assert sum(c for _, c in blocks) == seeds
+        assert [f for f, _ in blocks] == [sum(c for _, c in blocks[:p]) for p in range(n)]
+        assert max(c for _, c in blocks) - min(c for _, c in blocks) <= 1
+    with pytest.raises(ConfigError, match="2 seeds cannot be split over 3 processes"):
+        seed_block(2, 3, 0)
+
+
+def test_process_flags_from_arguments_or_environment(monkeypatch):
+    args = SimpleNamespace(num_processes=None, process_id=None, coordinator=None)
+    assert not from_args(args).multi
+    monkeypatch.setenv("METAIRL_NUM_PROCESSES", "2")
+    monkeypatch.setenv("METAIRL_PROCESS_ID", "1")
+    monkeypatch.setenv("METAIRL_COORDINATOR", "host:1234")
+    h = from_args(args)
+    assert (h.num_processes, h.process_id, h.coordinator, h.multi) == (2, 1, "host:1234", True)
+    with pytest.raises(ConfigError, match="--process-id 2 must be in"):
+        from_args(SimpleNamespace(num_processes=2, process_id=2, coordinator="h:1"))
+    monkeypatch.delenv("METAIRL_COORDINATOR")
+    with pytest.raises(ConfigError, match="needs --coordinator"):
+        from_args(args)
+    monkeypatch.setenv("METAIRL_PROCESS_ID", "one")
+    with pytest.raises(ConfigError, match="METAIRL_PROCESS_ID='one' is not valid"):
+        from_args(args)
+
+
+def test_waiting_for_hosts_names_the_missing_ones_and_the_merge_command(tmp_path):
+    mark_done(tmp_path, 0)
+    mark_done(tmp_path, 2)
+    with pytest.raises(ConfigError) as e:
+        wait_for(tmp_path, 3, timeout_s=0.05, poll_s=0.01)
+    assert "hosts [1] have not finished" in str(e.value)
+    assert f"python -m experiments.hosts {tmp_path}" in str(e.value)
+    mark_done(tmp_path, 1)
+    wait_for(tmp_path, 3, timeout_s=0.05, poll_s=0.01)  # all done: returns
+
+
+def test_config_differences_are_dotted_fields_with_the_second_value():
+    a = {"seeds": 5, "meta": {"reward_step": 0.1, "airl": {"optimizer": "trpo"}}}
+    b = {"seeds": 5, "meta": {"reward_step": 0.5, "airl": {"optimizer": "trpo"}}, "extra": 1}
+    assert _config_differences(a, b) == {"meta.reward_step": 0.5, "extra": 1}
+    assert _config_differences(a, a) == {}
+
+
+def test_host_timings_merge_with_a_resumed_host():
+    """Hosts' timings merge as the longest time and the summed env steps; a host that was
+    resumed (its timing says after which meta-chunk and adaptation block) does not break the
+    merge, and the merged timing says which host it was."""
+    fresh = {"meta_train_s": 10.0, "adapt_s": 4.0, "wall_s": 14.0, "env_steps": 1000}
+    resumed = {"meta_train_s": 3.0, "adapt_s": 5.0, "wall_s": 8.0, "env_steps": 600}
+    resumed["resumed_after"] = {"meta_chunk": 2, "adapt_block": 0}
+    after = resumed["resumed_after"]
+    for parts, who in (([fresh, resumed], [None, after]), ([resumed, fresh], [after, None])):
+        m = merge_timing(parts)
+        assert (m["meta_train_s"], m["adapt_s"], m["wall_s"]) == (10.0, 5.0, 14.0)
+        assert m["env_steps"] == 1600 and m["resumed_after"] == who
+    assert "resumed_after" not in merge_timing([fresh, fresh])
+
+
+@pytest.mark.slow  # three CLI runs in subprocesses (~2 min on 2 cores); CI stays < 20 min
+def test_two_hosts_split_seeds_and_host_0_merges(tmp_path, tiny_cli_args):
+    """Two processes under jax.distributed on this machine (one device each) split 3 seeds
+    2 + 1; host 0 merges their results into the same rows as a one-process run."""
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("localhost", 0))
+        port = s.getsockname()[1]
+    args = ["--algo", "policy_meta_airl", *tiny_cli_args, "--seeds", "3"]
+    env1 = {**BASE_ENV, "XLA_FLAGS": "--xla_force_host_platform_device_count=1"}
+    multi = tmp_path / "multi"
+    procs = [
+        subprocess.Popen(
+            [
+                sys.executable,
+                "-m",
+                "experiments.run",
+                *args,
+                "--out",
+                str(multi),
+                "--num-processes",
+                "2",
+                "--process-id",
+                str(p),
+                "--coordinator",
+                f"localhost:{port}",
+            ],
+            cwd=ROOT,
+            env=env1,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
+        for p in (0, 1)
+    ]
+    outs = [p.communicate(timeout=600) for p in procs]
+    assert [p.returncode for p in procs] == [0, 0], outs
+    single = tmp_path / "single"
+    r = subprocess.run(
+        [sys.executable, "-m", "experiments.run", *args, "--out", str(single)],
+        cwd=ROOT,
+        env=env1,
+        capture_output=True,
+        text=True,
+    )
+    assert r.returncode == 0, r.stderr
+    shard = [json.loads((multi / f"host-{p}" / "results.json").read_text()) for p in (0, 1)]
+    assert {row["seed"] for row in shard[0]["rows"]} == {0, 1}
+    assert {row["seed"] for row in shard[1]["rows"]} == {2}
+    merged = json.loads((multi / "results.json").read_text())
+    ref = json.loads((single / "results.json").read_text())
+    assert merged["config"]["seeds"] == 3 and merged["hosts"] == 2
+    assert (multi / "results.csv").is_file()
+    assert len(merged["rows"]) == len(ref["rows"]) == 3 * 2 * 2
+    for a, b in zip(merged["rows"], ref["rows"], strict=True):
+        assert (a["seed"], a["test_task"], a["k"]) == (b["seed"], b["test_task"], b["k"])
+        # as in the 8-device test: equal meta-training, adaptation within rounding growth
+        np.testing.assert_allclose(a["zero_shot_loss"], b["zero_shot_loss"], rtol=1e-5)
+        np.testing.assert_allclose(a["loss"], b["loss"], rtol=0.1)
+    assert set(merged["summary"]) == {"policy_meta_airl"}

@@ -1,0 +1,88 @@
+"""The library pipeline's pieces (experiments/pipeline.py) below a whole run: task and key
+streams, config checks before anything compiles, what may differ from a reused meta-training."""
+
+import dataclasses
+
+import jax
+import numpy as np
+import pytest
+
+from experiments import pipeline
+from experiments.presets import ConfigError, preset
+
+
+@pytest.fixture(scope="module")
+def cfg():
+    return preset("quick", "point_mass")
+
+
+def test_validation_tasks_come_from_their_own_stream(cfg, point_mass):
+    """Adding validation tasks leaves the training and test tasks as they were, so a choice
+    made on validation tasks never changes the tasks the numbers are reported on."""
+    plain = pipeline.sample_all_tasks(cfg, point_mass)
+    with_val = pipeline.sample_all_tasks(dataclasses.replace(cfg, n_val_tasks=4), point_mass)
+    n = cfg.n_train_tasks + cfg.n_test_tasks
+    for a, b in zip(jax.tree.leaves(plain), jax.tree.leaves(with_val), strict=True):
+        assert b.shape[0] == n + 4
+        np.testing.assert_array_equal(a, b[:n])
+        if np.ptp(np.asarray(a)) > 0:  # a task parameter that varies: new values
+            flat_a, flat_v = np.asarray(a).reshape(n, -1), np.asarray(b[n:]).reshape(4, -1)
+            assert not np.any(np.all(np.isclose(flat_v[:, None], flat_a[None]), axis=-1))
+    other = pipeline.sample_all_tasks(dataclasses.replace(cfg, data_seed=1), point_mass)
+    assert not np.allclose(jax.tree.leaves(other)[0], jax.tree.leaves(plain)[0])
+
+
+def test_seed_keys_differ_per_seed_stream_and_algorithm_and_follow_first_seed(cfg):
+    keys = np.asarray(pipeline.seed_keys(cfg, stream=1))
+    assert keys.shape == (cfg.seeds, 2) and len({tuple(k) for k in keys}) == cfg.seeds
+    assert not np.array_equal(keys, pipeline.seed_keys(cfg, stream=2))
+    assert not np.array_equal(keys, pipeline.seed_keys(cfg, stream=1, algo_index=1))
+    # seeds 2.. of a run starting at seed 2 are seeds 2.. of a run starting at 0 (host split)
+    later = pipeline.seed_keys(dataclasses.replace(cfg, first_seed=2, seeds=3), stream=1)
+    np.testing.assert_array_equal(later, keys[2:5])
+
+
+def test_batches_not_divisible_into_minibatches_are_refused_by_name(cfg, point_mass):
+    ppo = dataclasses.replace(cfg.meta.airl.ppo, n_envs=3, num_minibatches=7)
+    bad = dataclasses.replace(
+        cfg, meta=dataclasses.replace(cfg.meta, airl=dataclasses.replace(cfg.meta.airl, ppo=ppo))
+    )
+    with pytest.raises(ConfigError, match=r"meta\.airl: a batch of \d+ steps \(3 envs"):
+        pipeline.check_budget_divisible(bad, point_mass)
+    pipeline.check_budget_divisible(cfg, point_mass)
+
+
+def test_an_adaptation_budget_below_one_block_fails_before_meta_training(cfg, point_mass):
+    tiny = dataclasses.replace(cfg, meta=dataclasses.replace(cfg.meta, adapt_timesteps=10))
+    with pytest.raises(ConfigError, match="below one evaluation block of airl"):
+        pipeline.check_adaptation_budget(tiny, point_mass, ("expert", "airl"))
+    per_iter = pipeline.algorithms.airl_config_for(
+        pipeline.algorithms.get("airl"), cfg.meta
+    ).steps_per_iteration(point_mass)
+    odd = cfg.meta.eval_every * per_iter * 3 + per_iter // 2  # 3 whole blocks and a bit
+    notes = pipeline.check_adaptation_budget(
+        dataclasses.replace(cfg, meta=dataclasses.replace(cfg.meta, adapt_timesteps=odd)),
+        point_mass,
+        ("airl",),
+    )
+    assert len(notes) == 1 and f"rounds down to {3 * cfg.meta.eval_every * per_iter:,}" in notes[0]
+
+
+def test_reusing_a_meta_training_allows_only_test_time_differences(cfg):
+    test_time = dataclasses.replace(
+        cfg, eval_split="validation", meta=dataclasses.replace(cfg.meta, adapt_timesteps=1)
+    )
+    assert pipeline.meta_training_differences(cfg, test_time) == []
+    training = dataclasses.replace(cfg, meta=dataclasses.replace(cfg.meta, reward_step=0.37))
+    assert pipeline.meta_training_differences(cfg, training) == ["meta.reward_step"]
+    assert pipeline.meta_training_differences(cfg, dataclasses.replace(cfg, seeds=2)) == ["seeds"]
+
+
+def test_friction_range_on_another_env_is_one_config_error(cfg):
+    with pytest.raises(ConfigError, match="applies to point_mass_friction only"):
+        pipeline.build_env(dataclasses.replace(cfg, friction_range=(0.5, 1.0)))
+    env = pipeline.build_env(
+        dataclasses.replace(cfg, env="point_mass_friction", friction_range=(0.5, 1.0))
+    )
+    kappa = np.asarray(jax.tree.leaves(env.sample_tasks(jax.random.PRNGKey(0), 64))[-1])
+    assert kappa.min() >= 0.5 and kappa.max() <= 1.0
