@@ -88,7 +88,7 @@ def test_host_timings_merge_with_a_resumed_host():
     assert "resumed_after" not in merge_timing([fresh, fresh])
 
 
-@pytest.mark.slow  # three CLI runs in subprocesses (~2 min on 2 cores); CI stays < 20 min
+@pytest.mark.slow  # three CLI runs in subprocesses, ~2 min on 2 cores (docs/testing.md)
 def test_two_hosts_split_seeds_and_host_0_merges(tmp_path, tiny_cli_args):
     """Two processes under jax.distributed on this machine (one device each) split 3 seeds
     2 + 1; host 0 merges their results into the same rows as a one-process run."""

@@ -72,8 +72,8 @@ def test_run_axis_is_sharded_over_8_devices():
     assert out.startswith("ok")
 
 
-# ~100 s on 2 cores; CI took 1,130 s of its 1,200 s budget at stop 12, so this one runs with
-# `-m slow`; the sharding test above keeps the 8-device path in CI.
+# slow (two CLI runs, ~100 s on 2 cores): the sharding test above keeps the 8-device path in CI
+# (test budgets: docs/testing.md)
 @pytest.mark.slow
 def test_8_devices_give_the_same_results_as_1(tmp_path, tiny_cli_args):
     rows = {}
