@@ -17,7 +17,7 @@ folders with their checkpoints and demos into ``$OUT/state_TAG.tgz`` (and the co
 into ``state_TAG_cache.tgz`` when it fits); carry them back as ``runs/state_TAG*.tgz`` and the
 next call continues from them. ``--extra ENV:ALGO='--set ...'`` adds flags to one run (a
 hyperparameter chosen on validation tasks for that pair only). On a CPU the same command runs
-the same programs, slower (tests/test_gpu_grid.py runs a tiny grid).
+the same programs, slower (tests/benchmarks/test_gpu_grid.py runs a tiny grid).
 """
 
 from __future__ import annotations

@@ -1,7 +1,7 @@
 """Wall time of one paper-preset meta-iteration (10 AIRL iterations on the TRPO generator,
 5 seeds vmapped) per variant of the TRPO implementation: Fisher-vector products by
 Gauss-Newton or by the KL's Hessian, and the GRU's BPTT scan unrolled 1…N steps. The
-variants compute the same numbers (tests/test_trpo.py); only their speed differs.
+variants compute the same numbers (tests/algorithms/test_trpo.py); only their speed differs.
 
     python benchmarks/trpo_speed.py --algo meta_rnn --variants gauss_newton:1 gauss_newton:10 \
         hessian:1

@@ -55,7 +55,7 @@ class TRPOConfig:
     # Fisher-vector products: "gauss_newton" = Jᵀ M J v of the policy's output Jacobian J and
     # the Gaussian's Fisher M (one linearised forward + one transposed pass per product);
     # "hessian" = jvp(grad(mean KL)) (rllab's, re-running the network twice per product).
-    # Equal at θ_old, where KL's gradient in the outputs vanishes (tests/test_trpo.py).
+    # Equal at θ_old, where KL's gradient in the outputs vanishes (tests/algorithms/test_trpo.py).
     fvp: str = "gauss_newton"
 
     def check(self, label: str) -> None:

@@ -192,14 +192,26 @@ def test_relative_links_resolve(page):
             assert anchor in _anchors(dest.read_text()), (page, target)
 
 
-def test_readme_python_quickstart_runs(capsys):
+def test_readme_python_quickstart_is_the_example_and_both_run(tmp_path, capsys, monkeypatch):
+    """The README's Python block is examples/quickstart.py's first part, verbatim; the example
+    runs (the README block, then single-task AIRL on the same demo and the plot)."""
+    import runpy
+
     readme = (ROOT / "README.md").read_text()
     body = readme[readme.index("## Python quickstart") :]
     code = body[body.index("```python\n") + 10 : body.index("\n```", body.index("```python"))]
-    exec(compile(code, "README.md", "exec"), {"__name__": "readme_quickstart"})
-    line = capsys.readouterr().out.strip().splitlines()[-1]
-    loss, score = (float(x) for x in re.findall(r"[-\d.]+(?=,|$)", line))
-    assert np.isfinite(loss) and score > 0.3, line  # 3 meta-iterations: better than nothing
+    example = ROOT / "examples" / "quickstart.py"
+    assert code.strip() in example.read_text(), "README block differs from examples/quickstart.py"
+    plot = tmp_path / "q.png"
+    monkeypatch.setattr("sys.argv", [str(example), "--out", str(plot)])
+    runpy.run_path(str(example), run_name="__main__")
+    lines = capsys.readouterr().out.strip().splitlines()
+    first = next(x for x in lines if x.startswith("1-shot loss"))
+    loss, score = (float(x) for x in re.findall(r"[-\d.]+(?=,|$)", first))
+    assert np.isfinite(loss) and score > 0.3, first  # 3 meta-iterations: better than nothing
+    airl = next(x for x in lines if x.startswith("AIRL from scratch"))
+    assert np.isfinite(float(re.findall(r"loss ([-\d.]+)", airl)[0]))
+    assert plot.is_file() and plot.stat().st_size > 10_000
 
 
 def test_fidelity_value_clip_table_is_the_stored_runs():

@@ -1,7 +1,7 @@
 """gymnasium versions of our envs with the same dynamics, rewards and task parameters.
 
 ``PointMassGym`` mirrors ``envs.point_mass.PointMass``/``PointMassFriction`` step for step
-(``tests/test_torch_reference.py`` compares every observation and reward);
+(``tests/benchmarks/test_torch_reference.py`` compares every observation and reward);
 ``HalfCheetahVelGym`` wraps gymnasium's MuJoCo HalfCheetah-v4 with our HalfCheetahVel reward.
 """
 

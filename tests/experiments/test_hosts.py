@@ -21,7 +21,7 @@ from experiments.hosts import (
 )
 from experiments.presets import ConfigError
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 BASE_ENV = {**os.environ, "METAIRL_NO_BAR": "1"}
 
 

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 ENV8 = {
     **os.environ,
     "XLA_FLAGS": "--xla_force_host_platform_device_count=8",

@@ -20,7 +20,7 @@ pytest.importorskip("gymnasium")
 
 from benchmarks.torch_reference.envs import PointMassGym  # noqa: E402
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 @pytest.mark.parametrize("name", ["point_mass", "point_mass_friction"])

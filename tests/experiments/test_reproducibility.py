@@ -15,7 +15,7 @@ import numpy as np
 from experiments.run import main
 from metairl_jax.checkpoint import Checkpointer
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def _results(path: Path) -> dict:

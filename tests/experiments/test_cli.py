@@ -268,7 +268,7 @@ def test_the_metairl_console_script_dispatches(tiny_pma_run, capsys):
 
     from experiments import cli
 
-    root = Path(__file__).resolve().parents[1]
+    root = Path(__file__).resolve().parents[2]
     scripts = tomllib.loads((root / "pyproject.toml").read_text())["project"]["scripts"]
     assert scripts == {"metairl": "experiments.cli:main"}
     assert cli.main(["state", str(tiny_pma_run)]) == 0

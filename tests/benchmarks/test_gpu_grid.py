@@ -18,7 +18,7 @@ ALGO_ONLY += ["--set", "reoptimize=false"]
 
 
 def _grid(tmp_path: Path, tag: str, *more: str) -> subprocess.CompletedProcess:
-    root = Path(__file__).resolve().parents[1]
+    root = Path(__file__).resolve().parents[2]
     cmd = [sys.executable, str(root / "benchmarks" / "gpu_grid.py"), "--deadline", "600"]
     cmd += ["--tag", tag, "--envs", "point_mass", "--algos", "airl", "policy_meta_airl"]
     cmd += ["--preset", "quick", "--runs", str(tmp_path / "runs"), "--out", str(tmp_path / "out")]

@@ -90,7 +90,7 @@ def test_mjx_matches_mujoco_for_20_steps(env, jitted):
 
 
 # Slow on 2 CPU cores (~40 s per env, MJX compiles of the vmapped and the single step); the
-# vmap-over-tasks property runs in CI on the PointMass envs (tests/test_envs.py).
+# vmap-over-tasks property runs in CI on the PointMass envs (tests/envs/test_envs.py).
 @pytest.mark.slow
 def test_vmapped_tasks_equal_looped(env, jitted):
     reset, step = jitted
