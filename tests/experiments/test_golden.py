@@ -1,8 +1,8 @@
 """The numbers of a fixed-seed tiny PolicyMetaAIRL run are those recorded in
 ``tests/experiments/data/golden_tiny_pma.json``: a change meant to alter structure only (a
 refactor, a speed-up of an exact computation) must leave them as they were. Bit for bit on the
-machine and
-jax version that wrote the file, to 1e-4 elsewhere (XLA's CPU code differs by instruction set).
+machine and jax version that wrote the file, to 1e-4 elsewhere (XLA's CPU code differs by
+instruction set).
 
 Rewrite the file, after a change that is *meant* to change the numbers, with
 ``METAIRL_WRITE_GOLDEN=1 python -m pytest tests/experiments/test_golden.py`` and say why in
