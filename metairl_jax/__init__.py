@@ -41,6 +41,14 @@ _API = {
     "collect_demos": ("metairl_jax.demos", "collect_demos"),
     "save_demos": ("metairl_jax.demos", "save_demos"),
     "load_demos": ("metairl_jax.demos", "load_demos"),
+    # interop: episode dicts, imitation trajectories, Minari datasets, gymnasium envs
+    "demos_to_episodes": ("metairl_jax.interop", "demos_to_episodes"),
+    "episodes_to_demos": ("metairl_jax.interop", "episodes_to_demos"),
+    "to_imitation": ("metairl_jax.interop", "to_imitation"),
+    "from_imitation": ("metairl_jax.interop", "from_imitation"),
+    "to_minari": ("metairl_jax.interop", "to_minari"),
+    "from_minari": ("metairl_jax.interop", "from_minari"),
+    "GymnasiumEnv": ("envs.gym_adapter", "GymnasiumEnv"),
     # evaluation
     "policy_loss": ("metairl_jax.evaluate", "policy_loss"),
     "normalized_score": ("metairl_jax.evaluate", "normalized_score"),

@@ -1,9 +1,12 @@
 """Expert demonstrations: roll out trained experts, save/load as ``.npz`` + JSON, validated.
 
-File format (version 1), two files side by side:
+File format (version 2), two files side by side:
   * ``NAME.npz`` — arrays ``obs [n_tasks, K, T, obs]``, ``action [n_tasks, K, T, act]``,
-    ``next_obs [n_tasks, K, T, obs]``, ``terminated [n_tasks, K, T]`` (float32 / bool),
-    loaded with ``allow_pickle=False`` (object arrays are refused, never unpickled);
+    ``next_obs [n_tasks, K, T, obs]``, ``terminated [n_tasks, K, T]``, ``reward [n_tasks, K,
+    T]`` and ``truncated [n_tasks, K, T]`` (float32 / bool), loaded with ``allow_pickle=False``
+    (object arrays are refused, never unpickled). Version 1 files (without ``reward`` and
+    ``truncated``) still load: their rewards are NaN (``meta["has_rewards"]`` is false) and
+    ``truncated`` is derived (the last step of a row that did not terminate);
   * ``NAME.json`` — ``format_version``, ``env``, ``observation_size``, ``action_size``,
     ``episode_length``, ``n_tasks``, ``n_demos``, ``seed``, ``tasks`` (task parameters as
     lists), ``expert_loss``, ``optimal_loss``, ``zero_action_loss`` (lists, one per task).
@@ -26,8 +29,10 @@ from metairl_jax.policy import PolicyVars
 from metairl_jax.rollout import rollout
 from metairl_jax.types import Demos
 
-FORMAT_VERSION = 1
-_ARRAYS = ("obs", "action", "next_obs", "terminated")
+FORMAT_VERSION = 2
+READS = (1, 2)  # format versions load_demos accepts
+_ARRAYS = ("obs", "action", "next_obs", "terminated")  # every version
+_OPTIONAL = ("reward", "truncated")  # version 2
 
 
 class DemoFileError(ValueError):
@@ -42,19 +47,28 @@ def optimal_demos(env, task, key: jax.Array, n_demos: int) -> Demos:
     def episode(k):
         def step(s, _):
             s2 = env.step(s, a_star, task)
-            return s2, (s.obs, a_star, s2.obs, s2.terminated)
+            return s2, Demos(s.obs, a_star, s2.obs, s2.terminated, s2.reward, s2.truncated)
 
         _, out = jax.lax.scan(step, env.reset(k, task), None, length=env.episode_length)
         return out
 
-    return Demos(*jax.vmap(episode)(jax.random.split(key, n_demos)))
+    return jax.vmap(episode)(jax.random.split(key, n_demos))
 
 
 def collect_demos(policy, pvars: PolicyVars, env, task, key, n_demos: int, deterministic=True):
     """``n_demos`` expert episodes of one task: ``Demos`` with leaves ``[n_demos, T, ...]``."""
     traj = rollout(policy, pvars, env, task, key, n_demos, 1, deterministic)
     sw = lambda x: jnp.swapaxes(x, 0, 1)  # noqa: E731
-    return Demos(sw(traj.obs), sw(traj.action), sw(traj.next_obs), sw(traj.terminated))
+    fields = (traj.obs, traj.action, traj.next_obs, traj.terminated, traj.reward, traj.truncated)
+    return Demos(*map(sw, fields))
+
+
+def derived_truncation(terminated: np.ndarray) -> np.ndarray:
+    """``truncated`` for rows of fixed-length episodes that lack it: the last step of a row
+    that did not terminate there (the time limit)."""
+    out = np.zeros(terminated.shape, bool)
+    out[..., -1] = ~np.asarray(terminated, bool)[..., -1]
+    return out
 
 
 def _tolist(x) -> Any:
@@ -64,8 +78,13 @@ def _tolist(x) -> Any:
 def save_demos(path: str | os.PathLike, demos: Demos, meta: dict) -> tuple[Path, Path]:
     """Writes ``path.npz`` and ``path.json`` atomically (leaves ``[n_tasks, K, T, ...]``)."""
     base = Path(path).with_suffix("")
-    arrays = {k: np.asarray(getattr(demos, k)) for k in _ARRAYS}
+    arrays = {k: np.asarray(getattr(demos, k)) for k in _ARRAYS + _OPTIONAL}
     arrays["terminated"] = arrays["terminated"].astype(bool)
+    if demos.reward is None:  # a source without rewards: stored as NaN, said in the metadata
+        arrays["reward"] = np.full(arrays["terminated"].shape, np.nan, np.float32)
+    if demos.truncated is None:
+        arrays["truncated"] = derived_truncation(arrays["terminated"])
+    arrays["truncated"] = arrays["truncated"].astype(bool)
     n_tasks, k, t = arrays["obs"].shape[:3]
     meta = {
         "format_version": FORMAT_VERSION,
@@ -74,6 +93,7 @@ def save_demos(path: str | os.PathLike, demos: Demos, meta: dict) -> tuple[Path,
         "episode_length": t,
         "observation_size": arrays["obs"].shape[-1],
         "action_size": arrays["action"].shape[-1],
+        "has_rewards": bool(np.all(np.isfinite(arrays["reward"]))),
         **{key: _tolist(v) if hasattr(v, "shape") else v for key, v in meta.items()},
     }
     npz, js = base.with_suffix(".npz"), base.with_suffix(".json")
@@ -112,11 +132,12 @@ def load_demos(path: str | os.PathLike, env=None) -> tuple[Demos, dict]:
     missing = [k for k in need if k not in meta]
     if missing:
         raise DemoFileError(f"demo metadata {js} lacks keys: {', '.join(missing)}")
-    if meta["format_version"] != FORMAT_VERSION:
+    if meta["format_version"] not in READS:
         raise DemoFileError(
             f"demo file {npz} has format version {meta['format_version']}, "
-            f"this version reads {FORMAT_VERSION}"
+            f"this version reads {', '.join(map(str, READS))}"
         )
+    stored = _ARRAYS + (_OPTIONAL if meta["format_version"] >= 2 else ())
     if env is not None:
         if meta["env"] != env.name:
             raise DemoFileError(f"demo file {npz} is for env {meta['env']!r}, not {env.name!r}")
@@ -132,7 +153,7 @@ def load_demos(path: str | os.PathLike, env=None) -> tuple[Demos, dict]:
     try:
         with np.load(npz, allow_pickle=False) as data:
             arrays = {}
-            for k in _ARRAYS:
+            for k in stored:
                 if k not in data.files:
                     raise DemoFileError(f"demo file {npz} lacks array {k!r}")
                 arrays[k] = data[k]
@@ -148,24 +169,34 @@ def load_demos(path: str | os.PathLike, env=None) -> tuple[Demos, dict]:
         "action": (n, k, t, meta["action_size"]),
         "next_obs": (n, k, t, meta["observation_size"]),
         "terminated": (n, k, t),
+        "reward": (n, k, t),
+        "truncated": (n, k, t),
     }
-    for name, shape in shapes.items():
-        a = arrays[name]
+    for name in stored:
+        a, shape = arrays[name], shapes[name]
         if a.shape != shape:
             raise DemoFileError(f"demo file {npz}: {name} has shape {a.shape}, expected {shape}")
-        if name == "terminated":
+        if name in ("terminated", "truncated"):
             if a.dtype != bool:
-                raise DemoFileError(f"demo file {npz}: terminated must be bool, not {a.dtype}")
+                raise DemoFileError(f"demo file {npz}: {name} must be bool, not {a.dtype}")
             continue
         if not np.issubdtype(a.dtype, np.floating):
             raise DemoFileError(f"demo file {npz}: {name} must be floating point, not {a.dtype}")
+        if name == "reward" and not meta.get("has_rewards", True):
+            continue  # NaN by design: a source without rewards
         if not np.all(np.isfinite(a)):
             raise DemoFileError(f"demo file {npz}: {name} has NaN or inf values")
+    if "reward" not in arrays:  # version 1
+        arrays["reward"] = np.full((n, k, t), np.nan, np.float32)
+        arrays["truncated"] = derived_truncation(arrays["terminated"])
+        meta = {**meta, "has_rewards": False}
     demos = Demos(
         jnp.asarray(arrays["obs"], jnp.float32),
         jnp.asarray(arrays["action"], jnp.float32),
         jnp.asarray(arrays["next_obs"], jnp.float32),
         jnp.asarray(arrays["terminated"]),
+        jnp.asarray(arrays["reward"], jnp.float32),
+        jnp.asarray(arrays["truncated"]),
     )
     return demos, meta
 

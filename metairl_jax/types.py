@@ -33,13 +33,17 @@ class Transition(NamedTuple):
 class Demos(NamedTuple):
     """Expert demonstrations of one task: leaves ``[K, T, ...]`` (K trajectories of T steps).
 
-    Stacked over tasks, leaves become ``[n_tasks, K, T, ...]``.
+    Stacked over tasks, leaves become ``[n_tasks, K, T, ...]``. ``reward`` (the env's
+    ground-truth reward) and ``truncated`` (the time limit ended the episode) are for analysis
+    and interop (imitation, Minari); no learner reads them. ``None`` where a source lacks them.
     """
 
     obs: jax.Array
     action: jax.Array
     next_obs: jax.Array
     terminated: jax.Array
+    reward: jax.Array | None = None
+    truncated: jax.Array | None = None
 
 
 @struct.dataclass

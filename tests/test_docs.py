@@ -229,3 +229,27 @@ def test_fidelity_value_clip_table_is_the_stored_runs():
             assert cell == k1.replace("best ", ""), (cells, clip)
         seen += 1
     assert seen == 4
+
+
+def test_the_readme_test_command_is_what_ci_runs_and_constraints_cover_it():
+    """The README's test command is `.ci/run`'s install and pytest lines; constraints.txt
+    names every package the test extra needs, directly or not (`python .ci/freeze.py`)."""
+    import importlib.util
+
+    readme = (ROOT / "README.md").read_text()
+    body = readme[readme.index("Install and run the tests") :]
+    cmd = body[body.index("```bash\n") + 8 : body.index("\n```", body.index("```bash"))]
+    install, test = (c.strip() for c in cmd.split("&&"))
+    ci = (ROOT / ".ci" / "run").read_text()
+    assert f"python -m {install} " in ci.replace("-q ", "")
+    assert test in ci
+    spec = importlib.util.spec_from_file_location("freeze", ROOT / ".ci" / "freeze.py")
+    freeze = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(freeze)
+    pinned = {
+        line.split("==")[0]
+        for line in (ROOT / "constraints.txt").read_text().splitlines()
+        if "==" in line
+    }
+    needed = set(freeze.closure("metairl-jax", {"test"})) - {"metairl-jax"}
+    assert needed <= pinned, f"not in constraints.txt (run python .ci/freeze.py): {needed - pinned}"

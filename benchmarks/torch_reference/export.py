@@ -2,27 +2,16 @@
 
 from __future__ import annotations
 
-import numpy as np
 from imitation.data.types import Trajectory
+
+from metairl_jax.interop import to_imitation
 
 
 def demos_to_trajectories(demos, task_index: int | None = None) -> list[Trajectory]:
     """``Demos`` of one task (leaves ``[K, T, ...]``), or of many (``[n, K, T, ...]``) with
-    ``task_index``, as K imitation ``Trajectory`` objects (obs ``[T+1]``, acts ``[T]``)."""
-    obs, act, nxt = (np.asarray(x) for x in (demos.obs, demos.action, demos.next_obs))
-    if task_index is not None:
-        obs, act, nxt = obs[task_index], act[task_index], nxt[task_index]
-    if obs.ndim != 3:
-        raise ValueError(f"expected demos of one task [K, T, obs], got obs of shape {obs.shape}")
-    return [
-        Trajectory(
-            obs=np.concatenate([obs[i], nxt[i, -1:]], 0).astype(np.float32),
-            acts=act[i].astype(np.float32),
-            infos=None,
-            terminal=True,
-        )
-        for i in range(obs.shape[0])
-    ]
+    ``task_index``, as imitation ``Trajectory`` objects (obs ``[T+1]``, acts ``[T]``), one per
+    episode (``metairl_jax.interop.to_imitation`` without rewards: AIRL must not see them)."""
+    return to_imitation(demos, task_index, with_rewards=False)
 
 
 def load_trajectories(path: str, env, task_index: int) -> list[Trajectory]:

@@ -1,7 +1,7 @@
 """The torch reference's gymnasium PointMass equals ours step for step; the comparison runs.
 
-Needs the ``bench`` extra (gymnasium, torch, imitation, stable-baselines3); without it these
-tests are skipped. The end-to-end comparison is slow-marked (out of CI).
+The gymnasium ports run with the test extra; what needs the ``bench`` extra (imitation, torch,
+stable-baselines3, gymnasium's MuJoCo envs) is skipped without it. The end-to-end comparison is slow-marked (out of CI).
 """
 
 import subprocess
@@ -53,6 +53,7 @@ def test_gym_reset_distribution_matches():
 
 
 def test_demo_export_round_trip():
+    pytest.importorskip("imitation")
     from benchmarks.torch_reference.export import demos_to_trajectories
     from metairl_jax.demos import optimal_demos
 
@@ -62,7 +63,9 @@ def test_demo_export_round_trip():
     trajs = demos_to_trajectories(demos)
     assert len(trajs) == 3
     for i, tr in enumerate(trajs):
-        assert tr.obs.shape == (101, 2) and tr.acts.shape == (100, 2) and tr.terminal
+        # PointMass episodes end by the time limit: not terminal (imitation's AIRL then keeps
+        # the shaping potential of the last state, as ours does)
+        assert tr.obs.shape == (101, 2) and tr.acts.shape == (100, 2) and not tr.terminal
         np.testing.assert_array_equal(tr.obs[:-1], np.asarray(demos.obs[i]))
         np.testing.assert_array_equal(tr.obs[1:], np.asarray(demos.next_obs[i]))
     with pytest.raises(ValueError, match="one task"):
@@ -130,7 +133,7 @@ def test_compare_picks_a_task_of_a_saved_demo_set(tmp_path):
 
 
 def test_half_cheetah_gym_twin_reward_and_observation():
-    pytest.importorskip("mujoco")
+    pytest.importorskip("imageio")  # gymnasium[mujoco], in the bench extra
     from benchmarks.torch_reference.envs import HalfCheetahVelGym
 
     env = HalfCheetahVelGym(1.2)

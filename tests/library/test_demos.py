@@ -30,9 +30,37 @@ def test_round_trip(saved, point_mass, pm_tasks):
     loaded, meta = load_demos(path, point_mass)
     for a, b in zip(loaded, demos, strict=True):
         np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
-    assert meta["n_tasks"] == 4 and meta["n_demos"] == 3 and meta["format_version"] == 1
+    assert meta["n_tasks"] == 4 and meta["n_demos"] == 3 and meta["format_version"] == 2
     tasks = tasks_from_meta(point_mass, meta)
     np.testing.assert_allclose(tasks.goal_velocity, pm_tasks.goal_velocity, rtol=1e-6)
+
+
+def test_demos_carry_the_ground_truth_reward_and_the_time_limit(saved, point_mass, pm_tasks):
+    """The stored rewards are the env's: an optimal demo's return is minus the analytic
+    optimal loss; PointMass episodes end by the time limit only."""
+    path, demos = saved
+    loaded, meta = load_demos(path, point_mass)
+    returns = np.asarray(loaded.reward).sum(-1)  # [tasks, K]
+    want = -np.asarray(point_mass.optimal_loss(pm_tasks))[:, None]
+    np.testing.assert_allclose(returns, np.broadcast_to(want, returns.shape), rtol=1e-5)
+    trunc = np.asarray(loaded.truncated)
+    assert trunc[..., -1].all() and not trunc[..., :-1].any() and meta["has_rewards"]
+
+
+def test_a_version_1_file_loads_without_rewards_and_with_derived_truncation(saved, point_mass):
+    path, demos = saved
+    npz, js = path.with_suffix(".npz"), path.with_suffix(".json")
+    with np.load(npz, allow_pickle=False) as d:
+        old = {k: d[k] for k in ("obs", "action", "next_obs", "terminated")}
+    np.savez(npz, **old)
+    meta = json.loads(js.read_text())
+    meta["format_version"] = 1
+    del meta["has_rewards"]
+    js.write_text(json.dumps(meta))
+    loaded, meta = load_demos(path, point_mass)
+    assert np.isnan(np.asarray(loaded.reward)).all() and meta["has_rewards"] is False
+    np.testing.assert_array_equal(loaded.truncated, demos.truncated)  # last step, no termination
+    np.testing.assert_array_equal(loaded.obs, demos.obs)
 
 
 def _rewrite(path, **arrays):
