@@ -1,7 +1,8 @@
 """The torch reference's gymnasium PointMass equals ours step for step; the comparison runs.
 
 The gymnasium ports run with the test extra; what needs the ``bench`` extra (imitation, torch,
-stable-baselines3, gymnasium's MuJoCo envs) is skipped without it. The end-to-end comparison is slow-marked (out of CI).
+stable-baselines3, gymnasium's MuJoCo envs) is skipped without it. The end-to-end comparison is
+slow-marked (out of CI).
 """
 
 import subprocess
