@@ -36,6 +36,7 @@ from experiments.results import (
 )
 from experiments.rundir import RunDir
 from experiments.stage import Stage, Stop
+from experiments.stats import sample_std
 from metairl_jax import algorithms
 from metairl_jax.checkpoint import Checkpointer
 from metairl_jax.demos import save_demos, task_dict
@@ -269,14 +270,14 @@ def ground_truth_reopt(ctx: Context, data) -> None:
         {
             "loss": loss.tolist(),
             "mean": float(per_seed.mean()),
-            "std": float(per_seed.std()),
+            "std": sample_std(per_seed),
             "best": float(per_seed.min()),
             "iterations": cfg.reopt.iterations,
         },
     )
     ctx.log(
         f"ground truth: fresh PPO on the true reward ({cfg.reopt.iterations} iterations) loss "
-        f"{per_seed.mean():.2f} ± {per_seed.std():.2f} in {time.perf_counter() - t0:.1f}s"
+        f"{per_seed.mean():.2f} ± {sample_std(per_seed):.2f} in {time.perf_counter() - t0:.1f}s"
     )
 
 

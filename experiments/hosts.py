@@ -99,11 +99,12 @@ def wait_for(out: Path, n: int, timeout_s: float, poll_s: float = 2.0) -> None:
         )
 
 
-def _write_csv_and_report(out: Path, rows: list, algos_t: dict, report: bool) -> None:
-    """The merged folder's results.csv and, if ``report``, its figure and tables."""
-    from experiments.results import write_results_csv
+def _write_csv_and_report(out: Path, merged: dict, algos_t: dict, report: bool) -> None:
+    """The merged folder's results.csv, curves.csv and, if ``report``, its figure and tables."""
+    from experiments.results import write_curves_csv, write_results_csv
 
-    write_results_csv(out, rows, algos_t)
+    write_results_csv(out, merged["rows"], algos_t)
+    write_curves_csv(out, merged["rows"], merged["curves"])
     if report:
         from experiments import report as rep
 
@@ -179,7 +180,7 @@ def merge(out: Path, report: bool = True) -> dict:
             "hosts": [t["machine"] for t in timings],
         },
     )
-    _write_csv_and_report(out, rows, algos_t, report)
+    _write_csv_and_report(out, merged, algos_t, report)
     return merged
 
 
@@ -267,7 +268,7 @@ def merge_algos(out: Path, parts: list[Path], report: bool = True) -> dict:
             "data_s": max(t.get("data_s", 0.0) for t in timings),
         },
     )
-    _write_csv_and_report(out, rows, algos_t, report)
+    _write_csv_and_report(out, merged, algos_t, report)
     return merged
 
 

@@ -75,6 +75,20 @@ def score_table(res: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
+def iqm_table(res: dict) -> str:
+    """Markdown: the normalised score's IQM over every seed × task run with its 95 %
+    stratified-bootstrap interval (rliable's estimate; empty for results without it)."""
+    shots = res["config"]["shots"]
+    if not any("score_iqm" in e for a in res["algos"] for e in res["summary"][a].values()):
+        return ""
+    lines = [
+        "| algorithm | " + " | ".join(f"k={k}" for k in shots) + " |",
+        "|---|" + "---|" * len(shots),
+    ]
+    lines += _algo_rows(res, shots, "score_iqm", "{iqm:.3f} [{low:.3f}, {high:.3f}]")
+    return "\n".join(lines) + "\n"
+
+
 def _eval_slice(res: dict, per_task: list) -> list:
     """The adaptation tasks' entries of a per-task list (test, or validation tasks)."""
     e = res["experts"]
@@ -357,7 +371,8 @@ def report_md(res: dict, timing: dict | None) -> str:
         f"{cfg['n_train_tasks']} training tasks, results on {n_eval} {where}, "
         f"{cfg['seeds']} seeds, test-task interaction {cfg['meta']['adapt_timesteps']:,} "
         f"steps; IRL generator {cfg['meta']['airl'].get('optimizer', 'ppo').upper()}; demos "
-        f"from the {res['experts'].get('demo_policy', 'deterministic')} expert.",
+        f"from the {res['experts'].get('demo_policy', 'deterministic')} expert. Mean ± std: "
+        "over seeds of each seed's mean over tasks (sample std).",
         "",
         *_overrides_lines(res),
         "![Figure 3](figure3.png)",
@@ -368,6 +383,16 @@ def report_md(res: dict, timing: dict | None) -> str:
         "## Normalised score (1 = reference, 0 = zero action)",
         "",
         score_table(res),
+        *(
+            [
+                "Interquartile mean over all seed × task runs, [95 % stratified-bootstrap "
+                "interval] (rliable's estimate; experiments/stats.py):",
+                "",
+                iqm_table(res),
+            ]
+            if iqm_table(res)
+            else []
+        ),
         "## Table 1: reoptimisation",
         "",
         table1(res),

@@ -98,6 +98,9 @@ def build_rows(algo, cfg, env, data, res, reopt, meta_steps: int, adapt_steps: i
                     "reopt_loss": None,
                     "reopt_score": None,
                     "env_steps": meta_steps + adapt_steps,
+                    # the adaptation curve of this run (loss at each evaluation point, the
+                    # first before any adaptation): curves.csv, interval estimates over runs
+                    "curve": [float(x) for x in res["curve"][s, p, i]],
                 }
                 if reopt is not None and k in cfg.reoptimize_shots:
                     r = float(reopt[s, p, cfg.reoptimize_shots.index(k)])
@@ -108,8 +111,12 @@ def build_rows(algo, cfg, env, data, res, reopt, meta_steps: int, adapt_steps: i
 
 
 def summarize(rows: list, cfg) -> dict:
-    """Per algo × k: over seeds of the test-task mean — mean, std, best (lowest loss)."""
+    """Per algo × k: over seeds of the test-task mean — mean, sample std (ddof 1; 0 for one
+    seed), best (lowest loss); and the normalised score's IQM over all seed × task runs with
+    its stratified-bootstrap 95 % interval (``score_iqm``: experiments/stats.py)."""
     import numpy as np
+
+    from experiments.stats import sample_std, seed_task_matrix, stratified_bootstrap_ci
 
     out: dict = {}
     for algo in sorted({r["algo"] for r in rows}):
@@ -137,9 +144,13 @@ def summarize(rows: list, cfg) -> dict:
                 best = per_seed.max() if "score" in field else per_seed.min()
                 entry[field] = {
                     "mean": float(per_seed.mean()),
-                    "std": float(per_seed.std()),
+                    "std": sample_std(per_seed),
                     "best": float(best),
                 }
+            m = seed_task_matrix(sel, "score")
+            if m is not None:
+                est, lo, hi = stratified_bootstrap_ci(m)
+                entry["score_iqm"] = {"iqm": est, "low": lo, "high": hi, "runs": int(m.size)}
             out[algo][str(k)] = entry
     return out
 
@@ -179,15 +190,39 @@ def write_results(out: Path, cfg, algos, data, rows, extras, timing_extra=None) 
     )
     if rows:
         write_results_csv(out, rows, timing)
+        write_curves_csv(out, rows, results["curves"])
 
 
 def write_results_csv(out: Path, rows: list, timing: dict) -> None:
-    """``out/results.csv``: one line per row, with its algorithm's wall time."""
+    """``out/results.csv``: one line per row, with its algorithm's wall time (the curves are
+    in curves.csv)."""
     from metairl_jax.fileio import atomic_write
 
     buf = io.StringIO()
-    w = csv.DictWriter(buf, fieldnames=[*rows[0], "wall_s"])
+    fields = [f for f in rows[0] if f != "curve"]
+    w = csv.DictWriter(buf, fieldnames=[*fields, "wall_s"], extrasaction="ignore")
     w.writeheader()
     for r in rows:
         w.writerow({**r, "wall_s": round(timing[r["algo"]]["wall_s"], 3)})
     atomic_write(out / "results.csv", lambda f: f.write(buf.getvalue().encode()))
+
+
+CURVE_FIELDS = ("env", "algo", "seed", "test_task", "k", "test_env_steps", "loss", "score")
+
+
+def write_curves_csv(out: Path, rows: list, curves: dict) -> None:
+    """``out/curves.csv``, tidy: one line per run (algorithm, seed, task, k) and evaluation
+    point — the test-task env steps so far, the loss and the normalised score. Rows written
+    before runs kept their curves contribute nothing."""
+    from metairl_jax.fileio import atomic_write
+
+    buf = io.StringIO()
+    w = csv.writer(buf)
+    w.writerow(CURVE_FIELDS)
+    for r in rows:
+        steps = curves.get(r["algo"], {}).get("steps", [])
+        span = max(r["zero_action_loss"] - r["reference_loss"], 1e-8)
+        for n, loss in zip(steps, r.get("curve") or [], strict=False):
+            score = (r["zero_action_loss"] - loss) / span
+            w.writerow([r["env"], r["algo"], r["seed"], r["test_task"], r["k"], n, loss, score])
+    atomic_write(out / "curves.csv", lambda f: f.write(buf.getvalue().encode()))

@@ -2,6 +2,8 @@
 
 import json
 
+import numpy as np
+
 
 def test_report_curve_table_reads_the_curves():
     """The report's adaptation-speed table: the curves' values at 0, ~10 %, ~30 % and 100 % of
@@ -76,3 +78,43 @@ def test_table1_without_reoptimisation_says_so():
 
     res = {"config": {"reoptimize": False, "reoptimize_shots": [1]}, "env": "point_mass"}
     assert table1(res).startswith("No reoptimisation in this run") and "|" not in table1(res)
+
+
+def test_curves_csv_is_tidy_and_agrees_with_the_rows(tiny_pma_run):
+    """curves.csv: one line per (algorithm, seed, task, k, evaluation point); each run's
+    first point is its zero-shot loss, its last its final loss, the score the row's formula."""
+    import csv
+
+    res = json.loads((tiny_pma_run / "results.json").read_text())
+    with open(tiny_pma_run / "curves.csv") as f:
+        lines = list(csv.DictReader(f))
+    steps = res["curves"]["policy_meta_airl"]["steps"]
+    assert len(lines) == len(res["rows"]) * len(steps)
+    for row in res["rows"]:
+        run = [
+            x
+            for x in lines
+            if (int(x["seed"]), int(x["test_task"]), int(x["k"]))
+            == (row["seed"], row["test_task"], row["k"])
+        ]
+        assert [int(x["test_env_steps"]) for x in run] == steps
+        assert float(run[0]["loss"]) == row["zero_shot_loss"]
+        assert float(run[-1]["loss"]) == row["loss"]
+        np.testing.assert_allclose(float(run[-1]["score"]), row["score"], rtol=1e-5)
+    # the mean of the runs' curves is the results' mean curve
+    k = str(res["config"]["shots"][0])
+    mean = np.mean([r["curve"] for r in res["rows"] if str(r["k"]) == k], axis=0)
+    np.testing.assert_allclose(mean, res["curves"]["policy_meta_airl"]["loss"][k], rtol=1e-5)
+
+
+def test_report_gives_the_iqm_with_its_interval(tiny_pma_run):
+    res = json.loads((tiny_pma_run / "results.json").read_text())
+    entry = res["summary"]["policy_meta_airl"][str(res["config"]["shots"][0])]
+    iqm = entry["score_iqm"]
+    assert iqm["low"] <= iqm["iqm"] <= iqm["high"]
+    assert iqm["runs"] == res["config"]["seeds"] * res["config"]["n_test_tasks"]
+    from experiments.report import report_md
+
+    text = report_md(res, json.loads((tiny_pma_run / "timing.json").read_text()))
+    assert "Interquartile mean over all seed × task runs" in text
+    assert f"{iqm['iqm']:.3f} [{iqm['low']:.3f}, {iqm['high']:.3f}]" in text
