@@ -24,7 +24,7 @@ import numpy as np
 from experiments import hosts as hosts_mod
 from experiments import pipeline, report
 from experiments.presets import ConfigError, ExperimentConfig, from_dict, to_dict
-from experiments.progress import Log, Scalars, bar, expert_progress
+from experiments.progress import Log, Scalars, bar, check_sinks, expert_progress
 from experiments.results import (
     RESULTS_VERSION,
     build_rows,
@@ -375,6 +375,13 @@ def run_expert_only(ctx: Context) -> None:
     )
 
 
+def wandb_run_id(folder: Path) -> str:
+    """A W&B run id that a resume of the same run folder finds again."""
+    import hashlib
+
+    return hashlib.sha1(str(Path(folder).resolve()).encode()).hexdigest()[:16]
+
+
 def _check_sources(cfg, algos, sources: Sources) -> Sources:
     if sources.experts is not None and sources.demos is not None:
         raise ConfigError("--experts and --demos PATH exclude each other (both give demos)")
@@ -421,6 +428,7 @@ def run_experiment(
     overwrite: bool = False,
     make_report: bool = True,
     tensorboard: bool = False,
+    wandb_project: str | None = None,
     devices: int | None = None,
     hosts: hosts_mod.Hosts = hosts_mod.Hosts(),
     merge_timeout: float = 7 * 24 * 3600,
@@ -443,6 +451,7 @@ def run_experiment(
         # before anything touches a jax backend (building an MJX env does)
         hosts_mod.initialize(hosts)
     pipeline.validate(cfg, algos)
+    check_sinks(tensorboard, wandb_project)
     try:
         env = pipeline.build_env(cfg)
     except ValueError as e:
@@ -470,9 +479,14 @@ def run_experiment(
             meta_from=sources.meta_from,
             provenance={"git": git_revision(), "packages": package_versions()},
         )
-    log = Log(
-        run_dir.path / "run.log", Scalars(run_dir.path / "tensorboard" if tensorboard else None)
+    scalars = Scalars(
+        run_dir.path / "tensorboard" if tensorboard else None,
+        wandb_project,
+        run_name=run_dir.path.name,
+        config={"algos": list(algos), **to_dict(cfg)},
+        run_id=wandb_run_id(run_dir.path),
     )
+    log = Log(run_dir.path / "run.log", scalars)
     ctx = Context(cfg, env, run_dir.path, log, mesh)
     try:
         _run_in(

@@ -1,6 +1,6 @@
-"""What a run shows while it works: lines in ``run.log`` (and stderr), TensorBoard scalars,
-tqdm bars (off with ``METAIRL_NO_BAR=1``, tqdm's own ``TQDM_DISABLE``, or a non-terminal
-stderr such as a batch log, where bar frames would fill the file)."""
+"""What a run shows while it works: lines in ``run.log`` (and stderr), scalars for TensorBoard
+and Weights & Biases, tqdm bars (off with ``METAIRL_NO_BAR=1``, tqdm's own ``TQDM_DISABLE``, or
+a non-terminal stderr such as a batch log, where bar frames would fill the file)."""
 
 from __future__ import annotations
 
@@ -14,24 +14,65 @@ from tqdm import tqdm
 from experiments.presets import ConfigError
 
 
-class Scalars:
-    """TensorBoard scalars (tensorboardX), or nothing when no folder is given."""
+def _optional(module: str, flag: str, extra: str):
+    import importlib
 
-    def __init__(self, path: Path | None = None):
-        self.writer = None
+    try:
+        return importlib.import_module(module)
+    except ImportError:
+        raise ConfigError(f"{flag} needs {extra}: pip install {extra}") from None
+
+
+def check_sinks(tensorboard: bool = False, wandb_project: str | None = None) -> None:
+    """Fails with one line, before a run folder is written, when a requested logger is
+    missing."""
+    if tensorboard:
+        _optional("tensorboardX", "--tensorboard", "tensorboardX")
+    if wandb_project is not None:
+        _optional("wandb", "--wandb", "wandb")
+
+
+class Scalars:
+    """Scalars to TensorBoard (tensorboardX, into ``path``) and/or Weights & Biases (project
+    ``wandb_project``; ``WANDB_ENTITY``, ``WANDB_MODE=offline`` etc. as wandb reads them), or
+    nowhere. Each tag keeps its own step axis (meta-iteration, test-task env steps): W&B gets
+    it as the tag's ``/step`` metric, since its own step must only grow across all tags."""
+
+    def __init__(
+        self,
+        path: Path | None = None,
+        wandb_project: str | None = None,
+        run_name: str | None = None,
+        config: dict | None = None,
+        run_id: str | None = None,
+    ):
+        self.writer = self.wandb = None
+        self._defined: set[str] = set()
         if path is not None:
-            try:
-                from tensorboardX import SummaryWriter  # optional: only with --tensorboard
-            except ImportError:
-                raise ConfigError(
-                    "--tensorboard needs tensorboardX: pip install tensorboardX"
-                ) from None
-            self.writer = SummaryWriter(str(path))
+            tbx = _optional("tensorboardX", "--tensorboard", "tensorboardX")
+            self.writer = tbx.SummaryWriter(str(path))
+        if wandb_project is not None:
+            wandb = _optional("wandb", "--wandb", "wandb")
+            # a resumed run continues the same W&B run (the id comes from the run folder)
+            self.wandb = wandb.init(
+                project=wandb_project, name=run_name, id=run_id, config=config, resume="allow"
+            )
 
     def __call__(self, tag: str, value: float, step: int) -> None:
         if self.writer is not None:
             self.writer.add_scalar(tag, float(value), int(step))
             self.writer.flush()
+        if self.wandb is not None:
+            if tag not in self._defined:
+                self.wandb.define_metric(tag, step_metric=f"{tag}/step")
+                self._defined.add(tag)
+            self.wandb.log({tag: float(value), f"{tag}/step": int(step)})
+
+    def close(self) -> None:
+        if self.writer is not None:
+            self.writer.close()
+        if self.wandb is not None:
+            self.wandb.finish()
 
 
 class Log:
@@ -50,6 +91,7 @@ class Log:
 
     def close(self) -> None:
         self.f.close()
+        self.scalars.close()
 
 
 def bars_enabled() -> bool:

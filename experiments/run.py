@@ -158,6 +158,13 @@ def _run_args(g) -> None:
         help="also write TensorBoard scalars (losses, env steps/s) to RUN/tensorboard "
         "(needs tensorboardX)",
     )
+    g.add_argument(
+        "--wandb",
+        metavar="PROJECT",
+        default=None,
+        help="also log the scalars to Weights & Biases project PROJECT (needs wandb; "
+        "WANDB_MODE=offline works without an account)",
+    )
     g.add_argument("--no-report", action="store_true", help="skip the figure and tables")
     g.add_argument(
         "--print-config",
@@ -281,6 +288,7 @@ def run(args) -> int:
     common = dict(
         make_report=not args.no_report,
         tensorboard=args.tensorboard,
+        wandb_project=args.wandb,
         devices=args.devices,
         merge_timeout=args.merge_timeout,
     )

@@ -1,5 +1,6 @@
 """CLI behaviour: bad input → one clear line and exit 2; tiny runs write their outputs."""
 
+import importlib.util
 import json
 import subprocess
 import sys
@@ -49,6 +50,8 @@ BAD = [
         "meta.adapt_timesteps=100 is below one evaluation block of airl on point_mass_friction",
     ),
 ]
+if importlib.util.find_spec("wandb") is None:  # wandb is not in the test extra
+    BAD.append((["--wandb", "proj"], "--wandb needs wandb: pip install wandb"))
 
 
 @pytest.mark.parametrize("args, message", BAD)
@@ -183,20 +186,49 @@ def _tensorboard_scalars(folder) -> dict:
     return out
 
 
+class FakeWandb:
+    """What the run asks of wandb (not installed in CI): init, per-tag step metrics, logs."""
+
+    def __init__(self):
+        self.inits, self.metrics, self.logs, self.finished = [], {}, [], 0
+
+    def init(self, **kw):
+        self.inits.append(kw)
+        return self
+
+    def define_metric(self, name, step_metric):
+        self.metrics[name] = step_metric
+
+    def log(self, d):
+        self.logs.append(d)
+
+    def finish(self):
+        self.finished += 1
+
+
 @pytest.mark.parametrize("algo", ["policy_meta_airl", "meta_rnn"])
-def test_tiny_pipeline_run(tmp_path, capsys, tiny_cli_args, algo, request):
+def test_tiny_pipeline_run(tmp_path, capsys, tiny_cli_args, algo, request, monkeypatch):
+    wandb = FakeWandb()
     if algo == "policy_meta_airl":  # shared with test_reproducibility (one run fewer in CI)
         out = request.getfixturevalue("tiny_pma_run")
     else:
+        monkeypatch.setitem(sys.modules, "wandb", wandb)
         out = tmp_path / algo
-        code, err = _run_cli(
-            ["--algo", algo, "--out", str(out), *tiny_cli_args, "--tensorboard"], capsys
-        )
+        args = ["--algo", algo, "--out", str(out), *tiny_cli_args, "--tensorboard"]
+        code, err = _run_cli([*args, "--wandb", "proj"], capsys)
         assert code == 0, err
     res = json.loads((out / "results.json").read_text())
     scalars = _tensorboard_scalars(out / "tensorboard")
     assert {f"{algo}/meta_train/loss", f"{algo}/adapt/loss", "experts/loss"} <= set(scalars)
     assert [step for step, _ in scalars[f"{algo}/meta_train/loss"]] == [1, 2]  # per chunk
+    if algo == "meta_rnn":  # W&B got the same scalars, each tag on its own step axis
+        (init,) = wandb.inits
+        assert init["project"] == "proj" and init["config"]["algos"] == ["meta_rnn"]
+        assert init["resume"] == "allow" and init["id"]  # a resume continues the run
+        tag = f"{algo}/meta_train/loss"
+        assert wandb.metrics[tag] == f"{tag}/step" and wandb.finished == 1
+        logged = [(d[f"{tag}/step"], d[tag]) for d in wandb.logs if tag in d]
+        assert logged == scalars[tag]
     assert len(res["rows"]) == 2 * 2 * 2  # seeds × test tasks × k
     row = res["rows"][0]
     for key in ("loss", "score", "reopt_loss", "env_steps", "first_episode_loss"):
