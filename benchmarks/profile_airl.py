@@ -1,4 +1,5 @@
-"""Where one AIRL iteration's time goes on this machine: rollout, PPO update, whole iteration.
+"""Where one AIRL iteration's time goes on this machine: rollout, PPO update, one epoch's
+minibatch shuffle (jax's permutation and ours, which gives the same indices), whole iteration.
 
     python benchmarks/profile_airl.py [--env point_mass]
 
@@ -31,6 +32,7 @@ from metairl_jax.airl import (  # noqa: E402
 from metairl_jax.demos import optimal_demos  # noqa: E402
 from metairl_jax.ppo import ppo_update  # noqa: E402
 from metairl_jax.rollout import rollout  # noqa: E402
+from metairl_jax.shuffle import permutation  # noqa: E402
 
 
 def main() -> None:
@@ -57,6 +59,12 @@ def main() -> None:
         "PPO update (4 epochs × 20 minibatches)": ppo(acfg.ppo),
         "PPO update (4 epochs × 4 minibatches)": ppo(
             dataclasses.replace(acfg.ppo, num_minibatches=4)
+        ),
+        f"shuffle of {n * env.episode_length:,} steps, jax.random.permutation": jax.jit(
+            lambda k: jax.random.permutation(k, n * env.episode_length)
+        ),
+        f"shuffle of {n * env.episode_length:,} steps, metairl_jax.shuffle": jax.jit(
+            lambda k: permutation(k, n * env.episode_length)
         ),
         "whole AIRL iteration": jax.jit(
             lambda k: airl_iteration(acfg, pol, env, st, task, demos, 10, k, True)[0]

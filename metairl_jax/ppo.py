@@ -18,6 +18,7 @@ from flax import struct
 from metairl_jax.checks import positive
 from metairl_jax.policy import PolicyVars
 from metairl_jax.rollout import segment_ends
+from metairl_jax.shuffle import permutation
 from metairl_jax.types import Transition
 
 
@@ -126,7 +127,7 @@ def _minibatches(policy, key, data: dict, n: int) -> dict:
     keeping time intact for back-propagation through time.
     """
     if policy.recurrent:
-        perm = jax.random.permutation(key, data["obs"].shape[1])
+        perm = permutation(key, data["obs"].shape[1])
 
         def split(x):
             x = jnp.take(x, perm, axis=1)
@@ -135,7 +136,7 @@ def _minibatches(policy, key, data: dict, n: int) -> dict:
 
         return jax.tree.map(split, data)
     flat = jax.tree.map(lambda x: x.reshape(-1, *x.shape[2:]), data)
-    perm = jax.random.permutation(key, flat["obs"].shape[0])
+    perm = permutation(key, flat["obs"].shape[0])  # = jax.random.permutation, faster
     return jax.tree.map(lambda x: jnp.take(x, perm, axis=0).reshape(n, 1, -1, *x.shape[1:]), flat)
 
 
