@@ -90,6 +90,14 @@ class PointMass:
             velocity=velocity,
         )
 
+    def reward_model(self, obs: jax.Array, action: jax.Array, task: PointMassTask):
+        """``(r, s')`` of taking ``action`` in ``obs`` (``[..., 2]``): the observation is the
+        whole state, so the true reward is a function of (s, a) through the dynamics — the
+        form AIRL's g(s, a) has (EPIC's ground truth, ``metairl_jax.epic``)."""
+        a = jnp.clip(action, -self.action_bound, self.action_bound)
+        velocity = task.friction[..., None] * a
+        return self.reward(velocity, a, task), obs + velocity
+
     def optimal_action(self, task: PointMassTask) -> jax.Array:
         """The analytic per-step optimum (constant: the reward ignores position)."""
         g = jnp.linalg.norm(task.goal_velocity, axis=-1, keepdims=True)

@@ -193,9 +193,13 @@ def run_algo(ctx: Context, algo: str, data, meta_from: str | None = None):
         reopt = pipeline.reoptimize_all(algo, cfg, env, data, states, ctx.mesh)
         reopt_s = time.perf_counter() - t0
         ctx.log(f"{algo}: reoptimised PPO on learned rewards in {reopt_s:.1f}s")
+    t0 = time.perf_counter()
+    epic = pipeline.epic_all(algo, cfg, env, data, states, ctx.mesh)
+    if epic is not None:
+        ctx.log(f"{algo}: EPIC distances to the true reward in {time.perf_counter() - t0:.1f}s")
     meta_steps = pipeline.meta_train_steps(spec, cfg, env)
     rows = build_rows(
-        algo, cfg, env, data, res, reopt, meta_steps=meta_steps, adapt_steps=adapt_steps
+        algo, cfg, env, data, res, reopt, meta_steps=meta_steps, adapt_steps=adapt_steps, epic=epic
     )
     n_chunks = meta_chunks(spec, cfg)
     # the times and env steps of this process: a resumed run does not count what it restored

@@ -9,7 +9,9 @@ RNG scheme (documented so results can be reproduced by hand):
     training under ``--algo expert``, ``fold_in(·, 11)`` meta-training init, ``fold_in(·, 12)``
     meta-training iterations (split into one key per chunk), ``fold_in(·, 13)`` adaptation,
     ``fold_in(·, 14)`` reoptimisation, ``fold_in(·, 15)`` its ground-truth PPO reference.
-    Each algorithm folds in its index in ``ALL_ALGOS`` too.
+    Each algorithm folds in its index in ``ALL_ALGOS`` too;
+  * data key ``fold_in(·, 4)``, then the adaptation task's index: EPIC's coverage samples
+    (the same for every algorithm, seed and k).
 """
 
 from __future__ import annotations
@@ -27,15 +29,15 @@ import numpy as np
 from envs import make as make_env
 from experiments.presets import ALL_ALGOS, ConfigError, ExperimentConfig, flat_fields, to_dict
 from experiments.stage import Stage
-from metairl_jax import algorithms
-from metairl_jax.airl import base_reward
+from metairl_jax import algorithms, epic
+from metairl_jax.airl import base_reward, shaped_reward
 from metairl_jax.demos import collect_demos, load_demos, save_demos, task_dict, tasks_from_meta
 from metairl_jax.evaluate import normalized_score
 from metairl_jax.expert import expert_policy, make_expert
 from metairl_jax.parallel import sharded
 from metairl_jax.types import Demos
 
-ALGO_CHOICES = ("expert", *ALL_ALGOS, "all")
+ALGO_CHOICES = ("expert", *ALL_ALGOS, "all", "extended")
 
 
 def data_key(cfg: ExperimentConfig, stream: int) -> jax.Array:
@@ -696,3 +698,28 @@ def reoptimize_all(algo: str, cfg: ExperimentConfig, env, data: Data, airl_state
     keys = _run_keys(cfg, 14, algo, R)
     out = sharded(jax.vmap(one), 3, mesh)(keys, _take(data.test_tasks, p_i), rvars)
     return np.asarray(_unflat(cfg, R, out))
+
+
+def epic_all(algo: str, cfg: ExperimentConfig, env, data: Data, airl_states, mesh=None):
+    """EPIC distance of every adapted reward (its base reward g) to the true reward, on each
+    adaptation task's coverage distribution (``metairl_jax.epic.coverage``, from all of the
+    task's demos): ``[S, P, n_shots]``, or ``None`` where the env has no ``reward_model``."""
+    if not epic.has_ground_truth(env):
+        return None
+    acfg = algorithms.airl_config_for(algorithms.get(algo), cfg.meta)
+    s_i, p_i, k_i = _runs_index(cfg, len(cfg.shots))
+    rvars = jax.tree.map(lambda x: x[s_i, p_i, k_i], airl_states.reward)
+    base = data_key(cfg, 4)
+    keys = jax.vmap(lambda p: jax.random.fold_in(base, p))(jnp.asarray(p_i))
+
+    def one(key, task, demos, rv):
+        def g(obs, action, next_obs):
+            term = jnp.zeros(obs.shape[:-1])
+            return shaped_reward(acfg, rv.params, rv.obs_stats, obs, action, next_obs, term)[1]
+
+        return epic.ground_truth_distance(env, task, demos, g, acfg.ppo.gamma, key)
+
+    out = sharded(jax.vmap(one), 4, mesh)(
+        keys, _take(data.test_tasks, p_i), _take(data.test_demos, p_i), rvars
+    )
+    return np.asarray(_unflat(cfg, len(cfg.shots), out))

@@ -20,7 +20,12 @@ from metairl_jax.checks import positive
 from metairl_jax.expert import ExpertConfig
 from metairl_jax.ppo import PPOConfig
 
-ALL_ALGOS = ("airl", "meta_airl", "policy_meta_airl", "meta_rnn")
+# The paper's four (``--algo all``), then its two future-work ideas (``--algo extended`` runs
+# all six). Appended, never reordered: an algorithm's seeds fold in its index here.
+PAPER_ALGOS = ("airl", "meta_airl", "policy_meta_airl", "meta_rnn")
+ALL_ALGOS = (*PAPER_ALGOS, "meta_rnn_reward", "meta_attention")
+# Contextual policies evaluated on a trial's last episode (GRU or attention).
+TRIAL_ALGOS = ("meta_rnn", "meta_rnn_reward", "meta_attention")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -91,7 +96,7 @@ class ExperimentConfig:
                 )
         self.expert.check("expert")
         self.reopt.check("reopt")
-        self.meta.check(recurrent="meta_rnn" in algos)
+        self.meta.check(recurrent=any(a in TRIAL_ALGOS for a in algos))
         if self.n_val_tasks < 0:
             raise ValueError(f"validation tasks must be >= 0, got {self.n_val_tasks}")
         if self.eval_split not in ("test", "validation"):

@@ -20,7 +20,10 @@ LABELS = {
     "meta_airl": "Meta-AIRL",
     "policy_meta_airl": "PolicyMetaAIRL",
     "meta_rnn": "Meta-RNN",
+    "meta_rnn_reward": "Meta-RNN-reward",
+    "meta_attention": "Meta-Attention",
 }
+TRIAL_ALGOS = ("meta_rnn", "meta_rnn_reward", "meta_attention")  # = presets.TRIAL_ALGOS
 ENV_LABELS = {
     "point_mass": "PointMass",
     "point_mass_friction": "PointMassFriction",
@@ -124,6 +127,62 @@ def table1(res: dict) -> str:
         gt_row,
     ]
     lines += _algo_rows(res, shots, "reopt_loss", "{mean:.2f} ± {std:.2f} ({best:.2f})")
+    return "\n".join(lines) + "\n"
+
+
+def _spearman(x, y) -> float:
+    """Spearman's rank correlation (average ranks for ties); NaN for fewer than 3 pairs or a
+    constant side."""
+    from scipy.stats import spearmanr
+
+    if len(x) < 3 or np.ptp(x) == 0 or np.ptp(y) == 0:
+        return float("nan")
+    return float(spearmanr(x, y).statistic)
+
+
+def epic_correlations(rows: list) -> dict:
+    """Spearman ρ of EPIC with the reoptimised score and with the adaptation score over every
+    run that has both (all algorithms, seeds, tasks, k): a good reward metric is *negatively*
+    correlated with the scores."""
+    out = {}
+    for other in ("reopt_score", "score"):
+        pairs = [
+            (r["epic"], r[other])
+            for r in rows
+            if r.get("epic") is not None and r.get(other) is not None
+        ]
+        x, y = (
+            (np.array(v, float) for v in zip(*pairs, strict=True))
+            if pairs
+            else (np.zeros(0), np.zeros(0))
+        )
+        out[other] = {"rho": _spearman(x, y), "runs": len(pairs)}
+    return out
+
+
+def epic_table(res: dict) -> str:
+    """EPIC distance of each algorithm's adapted reward to the true reward, per k, and how
+    well it ranks the runs the way reoptimisation does."""
+    if not any(r.get("epic") is not None for r in res.get("rows", [])):
+        return ""
+    shots = list(res["config"]["shots"])
+    env = ENV_LABELS.get(res["env"], res["env"])
+    lines = [
+        f"EPIC distance of the learned reward g to the true reward on {env} (0 = the same "
+        "reward up to potential shaping and positive scale, 1 = its negation; mean ± std over "
+        "seeds, best in brackets; coverage distribution in docs/epic.md)",
+        "",
+        "| algorithm | " + " | ".join(f"k={k}" for k in shots) + " |",
+        "|---|" + "---|" * len(shots),
+    ]
+    lines += _algo_rows(res, shots, "epic", "{mean:.3f} ± {std:.3f} ({best:.3f})")
+    c = epic_correlations(res["rows"])
+    lines += [
+        "",
+        f"Spearman ρ over runs: EPIC vs reoptimised score {c['reopt_score']['rho']:+.2f} "
+        f"({c['reopt_score']['runs']} runs), EPIC vs adaptation score {c['score']['rho']:+.2f} "
+        f"({c['score']['runs']} runs); negative = the closer reward gives the better policy.",
+    ]
     return "\n".join(lines) + "\n"
 
 
@@ -396,39 +455,56 @@ def report_md(res: dict, timing: dict | None) -> str:
         "## Table 1: reoptimisation",
         "",
         table1(res),
+        *(["## EPIC: learned vs true reward", "", epic_table(res)] if epic_table(res) else []),
         "![Adaptation curves](curves.png)",
         "",
         "## Adaptation speed",
         "",
         curve_table(res),
     ]
-    if "meta_rnn" in res["algos"]:
-        s = res["summary"]["meta_rnn"]
+    contextual = [a for a in TRIAL_ALGOS if a in res["algos"]]
+    if contextual:
         parts += [
-            "## Meta-RNN: first vs last episode of the evaluation trial",
+            "## Contextual policies: first vs last episode of the evaluation trial",
             "",
-            *_k_table(
-                cfg["shots"],
-                s,
-                ("first-episode loss", "last-episode loss"),
-                lambda e: f"{_m(e, 'first_episode_loss')} | {_m(e, 'last_episode_loss')}",
-            ),
+            "Does the policy infer the task within a trial? Its last episode should then beat "
+            "its first.",
             "",
-            "## Meta-RNN: RL²-style (θ fixed) vs fine-tuned",
+        ]
+        for a in contextual:
+            parts += [
+                f"**{LABELS[a]}**",
+                "",
+                *_k_table(
+                    cfg["shots"],
+                    res["summary"][a],
+                    ("first-episode loss", "last-episode loss"),
+                    lambda e: f"{_m(e, 'first_episode_loss')} | {_m(e, 'last_episode_loss')}",
+                ),
+                "",
+            ]
+        parts += [
+            "## Contextual policies: RL²-style (θ fixed) vs fine-tuned",
             "",
-            "RL²-style: the meta-trained GRU adapts through its hidden state alone (the "
+            "RL²-style: the meta-trained policy adapts through its context alone (the "
             "zero-shot evaluation, last episode of the trial, no gradient step on the test "
             "task). Fine-tuned: after the AIRL adaptation on the k demos. The headline is the "
             "fine-tuned loss, as for the other algorithms: the paper's protocol fine-tunes every "
             "method within the same test-task budget.",
             "",
-            *_k_table(
-                cfg["shots"],
-                s,
-                ("RL²-style loss", "fine-tuned loss"),
-                lambda e: f"{_ms(e, 'zero_shot_loss')} | {_ms(e, 'loss')}",
-            ),
         ]
+        for a in contextual:
+            parts += [
+                f"**{LABELS[a]}**",
+                "",
+                *_k_table(
+                    cfg["shots"],
+                    res["summary"][a],
+                    ("RL²-style loss", "fine-tuned loss"),
+                    lambda e: f"{_ms(e, 'zero_shot_loss')} | {_ms(e, 'loss')}",
+                ),
+                "",
+            ]
         parts.append("")
     return "\n".join(parts)
 

@@ -71,7 +71,9 @@ def machine_info() -> dict:
     }
 
 
-def build_rows(algo, cfg, env, data, res, reopt, meta_steps: int, adapt_steps: int) -> list:
+def build_rows(
+    algo, cfg, env, data, res, reopt, meta_steps: int, adapt_steps: int, epic=None
+) -> list:
 
     from metairl_jax.evaluate import normalized_score
 
@@ -97,6 +99,9 @@ def build_rows(algo, cfg, env, data, res, reopt, meta_steps: int, adapt_steps: i
                     "zero_action_loss": float(zero[p]),
                     "reopt_loss": None,
                     "reopt_score": None,
+                    # EPIC distance of the learned reward g to the true one (None: not defined
+                    # for this env): metairl_jax/epic.py, docs/epic.md
+                    "epic": None if epic is None else float(epic[s, p, i]),
                     "env_steps": meta_steps + adapt_steps,
                     # the adaptation curve of this run (loss at each evaluation point, the
                     # first before any adaptation): curves.csv, interval estimates over runs
@@ -131,11 +136,12 @@ def summarize(rows: list, cfg) -> dict:
                 "score",
                 "reopt_loss",
                 "reopt_score",
+                "epic",
                 "first_episode_loss",
                 "last_episode_loss",
                 "zero_shot_loss",
             ):
-                if any(r[field] is None for r in sel):
+                if any(r.get(field) is None for r in sel):
                     continue
                 seeds = sorted({r["seed"] for r in sel})
                 per_seed = np.array(

@@ -1,8 +1,10 @@
 """Command line: ``python -m experiments.run --algo {expert,airl,meta_airl,policy_meta_airl,
-meta_rnn,all} [--env ...] [--preset quick|paper] [--out runs/NAME]``.
+meta_rnn,meta_rnn_reward,meta_attention,all,extended} [--env ...] [--preset quick|paper]
+[--out runs/NAME]``.
 
 With no flags but ``--algo meta_rnn`` it runs PointMassFriction on the quick preset (the env
-where a contextual policy can infer the task); other algorithms default to PointMass. This
+where a contextual policy can infer the task; also the default of the other two contextual
+algorithms); the others default to PointMass. This
 file only parses: the run itself is ``experiments.experiment.run_experiment``.
 """
 
@@ -33,15 +35,17 @@ def _what_args(p, algo_choices) -> None:
     p.add_argument(
         "--algo",
         default="meta_rnn",
-        help=f"what to run: {', '.join(algo_choices)} (all = the four meta-IRL "
-        "algorithms; expert = PPO experts and demos only), or a comma-separated subset of "
-        "the four, e.g. airl,meta_rnn. Default: meta_rnn",
+        help=f"what to run: {', '.join(algo_choices)} (all = the paper's four meta-IRL "
+        "algorithms; extended = those and its two future-work ideas, meta_rnn_reward and "
+        "meta_attention; expert = PPO experts and demos only), or a comma-separated list, "
+        "e.g. airl,meta_rnn. Default: meta_rnn",
     )
     p.add_argument(
         "--env",
         default=None,
         help="environment (point_mass, point_mass_friction, half_cheetah_vel, "
-        "ant_vel). Default: point_mass_friction for meta_rnn, else point_mass",
+        "ant_vel). Default: point_mass_friction for meta_rnn, meta_rnn_reward and "
+        "meta_attention, else point_mass",
     )
     p.add_argument(
         "--preset",
@@ -215,19 +219,30 @@ def _int_list(text: str, name: str) -> tuple[int, ...]:
 def config_from_args(args):
     """Preset + flags + ``--set`` overrides → (ExperimentConfig, algos, demo path or None)."""
     from experiments.pipeline import ALGO_CHOICES
-    from experiments.presets import ALL_ALGOS, ConfigError, apply_sets, preset
+    from experiments.presets import (
+        ALL_ALGOS,
+        PAPER_ALGOS,
+        TRIAL_ALGOS,
+        ConfigError,
+        apply_sets,
+        preset,
+    )
 
     names_given = tuple(a.strip() for a in args.algo.split(","))
     for a in names_given:
         if a not in ALGO_CHOICES:
             raise ConfigError(f"unknown algo {a!r}; valid: {', '.join(ALGO_CHOICES)}")
-    if len(names_given) > 1 and ("all" in names_given or "expert" in names_given):
-        raise ConfigError("--algo: 'all' and 'expert' cannot be combined with other algorithms")
+    if len(names_given) > 1 and {"all", "extended", "expert"} & set(names_given):
+        raise ConfigError(
+            "--algo: 'all', 'extended' and 'expert' cannot be combined with other algorithms"
+        )
     if names_given == ("all",):
+        algos = PAPER_ALGOS
+    elif names_given == ("extended",):
         algos = ALL_ALGOS
     else:  # in ALL_ALGOS order, so a subset shares the full run's seeds and report order
         algos = tuple(a for a in (*ALL_ALGOS, "expert") if a in names_given)
-    env = args.env or ("point_mass_friction" if args.algo == "meta_rnn" else "point_mass")
+    env = args.env or ("point_mass_friction" if args.algo in TRIAL_ALGOS else "point_mass")
     from envs import names
 
     if env not in names():

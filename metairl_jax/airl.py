@@ -58,6 +58,10 @@ class AIRLConfig:
     entropy_in_reward: bool = False
     policy_kind: str = "mlp"
     episodes_per_trial: int = 1
+    # What a contextual policy reads as r̂_{t−1} besides (s, a, d): "none" (the paper's
+    # Meta-RNN), "f" (the current shaped reward) or "g" (its base reward), from the reward
+    # vars the iteration starts with (Meta-RNN-reward, the paper's "Utilizing Past Rewards").
+    context_reward: str = "none"
     init_log_std: float = -0.5
     # lax.scan unrolling of a GRU policy's back-propagation through time: the same numbers,
     # fewer sequential loop steps. 0 picks by backend: 8 on a GPU (Meta-RNN 2.0× faster on an
@@ -78,6 +82,7 @@ class AIRLConfig:
             choice(f"{label}.trpo.fvp", self.trpo.fvp, FVP_KINDS)
         if self.bptt_unroll < 0:
             raise ValueError(f"{label}.bptt_unroll={self.bptt_unroll} must be >= 0 (0: by backend)")
+        choice(f"{label}.context_reward", self.context_reward, CONTEXT_REWARDS)
         positive(f"{label}.disc_updates", self.disc_updates)
         positive(f"{label}.disc_batch", self.disc_batch)
 
@@ -99,10 +104,19 @@ def reward_net(cfg: AIRLConfig) -> RewardNet:
     return RewardNet(cfg.reward_hidden, cfg.use_state, cfg.use_action, cfg.use_next_state)
 
 
+CONTEXT_REWARDS = ("none", "f", "g")
+
+
 def make_airl_policy(cfg: AIRLConfig, env):
     unroll = cfg.bptt_unroll or (8 if jax.default_backend() == "gpu" else 1)
     return make_policy(
-        cfg.policy_kind, env.observation_size, env.action_size, cfg.init_log_std, unroll
+        cfg.policy_kind,
+        env.observation_size,
+        env.action_size,
+        cfg.init_log_std,
+        unroll,
+        reward_input=cfg.context_reward != "none",
+        context_length=cfg.episodes_per_trial * env.episode_length,
     )
 
 
@@ -196,12 +210,35 @@ def base_reward(cfg: AIRLConfig, rvars: RewardVars, traj: Transition) -> jax.Arr
     return _batch_rewards(cfg, rvars, traj)[1]
 
 
-def demo_log_probs(policy, pvars: PolicyVars, demos: Demos) -> jax.Array:
-    """log π(a_E | context) for ``[K, T]`` demos; each demo is the first episode of a trial."""
+def context_reward_fn(cfg: AIRLConfig, rvars: RewardVars):
+    """``(obs, action, next_obs, terminated) -> r̂`` for a reward-conditioned policy's rollout,
+    or ``None`` (``cfg.context_reward``)."""
+    if cfg.context_reward == "none":
+        return None
+    pick = 0 if cfg.context_reward == "f" else 1
+
+    def reward(obs, action, next_obs, terminated):
+        return shaped_reward(cfg, rvars.params, rvars.obs_stats, obs, action, next_obs, terminated)[
+            pick
+        ]
+
+    return reward
+
+
+def demo_log_probs(policy, pvars: PolicyVars, demos: Demos, context_reward=None) -> jax.Array:
+    """log π(a_E | context) for ``[K, T]`` demos; each demo is the first episode of a trial
+    (a reward-conditioned policy reads ``context_reward`` of the demo's previous step)."""
     obs, act = jnp.swapaxes(demos.obs, 0, 1), jnp.swapaxes(demos.action, 0, 1)
     prev_a = jnp.concatenate([jnp.zeros_like(act[:1]), act[:-1]], 0)
     prev_d = jnp.zeros(obs.shape[:2]).at[0].set(1.0)
-    log_prob, _, _ = policy.evaluate(pvars.params, pvars.obs_stats, obs, act, prev_a, prev_d)
+    prev_r = None
+    if context_reward is not None:
+        nxt, term = jnp.swapaxes(demos.next_obs, 0, 1), jnp.swapaxes(demos.terminated, 0, 1)
+        r = jax.lax.stop_gradient(context_reward(obs, act, nxt, term))
+        prev_r = jnp.concatenate([jnp.zeros_like(r[:1]), r[:-1]], 0)
+    log_prob, _, _ = policy.evaluate(
+        pvars.params, pvars.obs_stats, obs, act, prev_a, prev_d, prev_r
+    )
     return jnp.swapaxes(log_prob, 0, 1)
 
 
@@ -230,7 +267,17 @@ def airl_iteration(
     """
     k_roll, k_disc, k_ppo = jax.random.split(key, 3)
     pvars = state.policy.policy
-    traj = rollout(policy, pvars, env, task, k_roll, cfg.ppo.n_envs, cfg.episodes_per_trial)
+    ctx_reward = context_reward_fn(cfg, state.reward)
+    traj = rollout(
+        policy,
+        pvars,
+        env,
+        task,
+        k_roll,
+        cfg.ppo.n_envs,
+        cfg.episodes_per_trial,
+        context_reward=ctx_reward,
+    )
 
     pol = {
         "obs": _flat(traj.obs),
@@ -244,7 +291,7 @@ def airl_iteration(
         "action": _flat(demos.action),
         "next_obs": _flat(demos.next_obs),
         "terminated": _flat(demos.terminated),
-        "log_pi": _flat(demo_log_probs(policy, pvars, demos)),
+        "log_pi": _flat(demo_log_probs(policy, pvars, demos, ctx_reward)),
     }
     n_pol = pol["obs"].shape[0]
     n_ex = n_demos * demos.obs.shape[1]  # demos are [K, T]: the first n_demos rows, flattened
@@ -324,6 +371,7 @@ __all__ = [
     "airl_iteration",
     "airl_iterations",
     "base_reward",
+    "context_reward_fn",
     "discriminator_logits",
     "discriminator_loss",
     "generator_update",

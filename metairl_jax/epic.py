@@ -81,3 +81,48 @@ def epic_distance(
     ca = canonicalize(reward_a, obs, action, next_obs, state_samples, action_samples, gamma, key)
     cb = canonicalize(reward_b, obs, action, next_obs, state_samples, action_samples, gamma, key)
     return pearson_distance(ca, cb)
+
+
+# The coverage distribution of ``ground_truth_distance`` (docs/epic.md says why).
+COVERAGE_TRANSITIONS = 512
+COVERAGE_SAMPLES = 128
+ACTION_BOX_SCALE = 2.0
+
+
+def coverage(
+    env, task, demos, key: jax.Array, n: int = COVERAGE_TRANSITIONS, m: int = COVERAGE_SAMPLES
+):
+    """EPIC's distributions for one task, from its demos ``[K, T]``: D_S the demos' states;
+    D_A uniform on the box ``ACTION_BOX_SCALE`` × the demos' largest |action| per dimension;
+    the evaluated transitions D: ``n`` demo states, half with their expert action and half
+    with a D_A action, s' from the env's dynamics (``env.reward_model``). Returns
+    ``(obs, action, next_obs, state_samples, action_samples)``."""
+    states = demos.obs.reshape(-1, demos.obs.shape[-1])
+    actions = demos.action.reshape(-1, demos.action.shape[-1])
+    box = ACTION_BOX_SCALE * jnp.max(jnp.abs(actions), axis=0) + 1e-6
+    k_s, k_a, k_d, k_u = jax.random.split(key, 4)
+    state_samples = states[jax.random.randint(k_s, (m,), 0, states.shape[0])]
+    action_samples = jax.random.uniform(k_a, (m, box.shape[0]), minval=-box, maxval=box)
+    idx = jax.random.randint(k_d, (n,), 0, states.shape[0])
+    uniform = jax.random.uniform(k_u, (n, box.shape[0]), minval=-box, maxval=box)
+    action = jnp.where((jnp.arange(n) < n // 2)[:, None], actions[idx], uniform)
+    obs = states[idx]
+    _, next_obs = env.reward_model(obs, action, task)
+    return obs, action, next_obs, state_samples, action_samples
+
+
+def ground_truth_distance(env, task, demos, reward: Reward, gamma: float, key: jax.Array):
+    """EPIC distance of a learned ``reward(obs, action, next_obs)`` to ``env``'s true reward on
+    ``task``, over ``coverage(env, task, demos)``; needs ``env.reward_model``."""
+    k_cov, k_perm = jax.random.split(key)
+    cov = coverage(env, task, demos, k_cov)
+
+    def truth(obs, action, next_obs):
+        return env.reward_model(obs, action, task)[0]
+
+    return epic_distance(truth, reward, *cov, gamma, k_perm)
+
+
+def has_ground_truth(env) -> bool:
+    """Whether EPIC to the true reward is defined for ``env`` (its state is its observation)."""
+    return hasattr(env, "reward_model")

@@ -20,16 +20,20 @@ def policy_loss(
     n_episodes: int = 8,
     episodes_per_trial: int = 1,
     deterministic: bool = True,
+    context_reward=None,
 ) -> jax.Array:
     """Ground-truth loss (minus the episode return) of each episode of a trial.
 
     Runs ``n_episodes`` trials of ``episodes_per_trial`` episodes with the mean action
-    (``deterministic``) and averages over trials.
+    (``deterministic``) and averages over trials. ``context_reward``: what a reward-conditioned
+    policy reads (``rollout``).
 
     Returns:
       ``[episodes_per_trial]`` losses; for feed-forward policies use element ``-1`` (= the only).
     """
-    traj = rollout(policy, pvars, env, task, key, n_episodes, episodes_per_trial, deterministic)
+    traj = rollout(
+        policy, pvars, env, task, key, n_episodes, episodes_per_trial, deterministic, context_reward
+    )
     return -episode_returns(traj, env.episode_length).mean(axis=1)
 
 

@@ -1,4 +1,5 @@
-"""Networks: Gaussian MLP actor-critic, GRU actor-critic (RL²-style), AIRL reward net.
+"""Networks: Gaussian MLP actor-critic, GRU actor-critic (RL²-style), a causal-attention
+actor-critic (SNAIL-style), AIRL reward net.
 
 All take *normalised* observations; normalisation statistics live beside the parameters
 (``metairl_jax.policy.PolicyVars``) so they are saved and transferred with them.
@@ -56,11 +57,20 @@ class ActorCritic(nn.Module):
         return mean, log_std, value
 
 
-class GRUActorCritic(nn.Module):
-    """The paper's Meta-RNN policy: embed (s_t, a_{t−1}, d_{t−1}) with an MLP (32, 16), a GRU
-    cell (16), then a Gaussian head and a value head on the hidden state.
+def context_input(obs, prev_action, prev_done, prev_reward=None) -> jax.Array:
+    """One step's input of a contextual policy: (s_t, a_{t−1}, d_{t−1}[, r̂_{t−1}])."""
+    parts = [obs, prev_action, prev_done[..., None].astype(obs.dtype)]
+    if prev_reward is not None:
+        parts.append(prev_reward[..., None].astype(obs.dtype))
+    return jnp.concatenate(parts, -1)
 
-    ``__call__(h [..., H], obs, prev_action, prev_done) -> (h', mean, log_std, value)``.
+
+class GRUActorCritic(nn.Module):
+    """The paper's Meta-RNN policy: embed (s_t, a_{t−1}, d_{t−1}[, r̂_{t−1}]) with an MLP
+    (32, 16), a GRU cell (16), then a Gaussian head and a value head on the hidden state.
+
+    ``__call__(h [..., H], obs, prev_action, prev_done[, prev_reward]) -> (h', mean, log_std,
+    value)``.
     """
 
     action_size: int
@@ -69,8 +79,8 @@ class GRUActorCritic(nn.Module):
     init_log_std: float = 0.0
 
     @nn.compact
-    def __call__(self, h, obs, prev_action, prev_done):
-        x = jnp.concatenate([obs, prev_action, prev_done[..., None].astype(obs.dtype)], -1)
+    def __call__(self, h, obs, prev_action, prev_done, prev_reward=None):
+        x = context_input(obs, prev_action, prev_done, prev_reward)
         for f in self.embed:
             x = nn.tanh(_dense(f, jnp.sqrt(2.0))(x))
         h, y = nn.GRUCell(self.hidden_size, name="gru")(h, x)
@@ -80,6 +90,67 @@ class GRUActorCritic(nn.Module):
         )
         value = MLP((32,), 1, 1.0, name="v")(jnp.concatenate([y, x], -1))[..., 0]
         return h, mean, log_std, value
+
+
+class AttentionActorCritic(nn.Module):
+    """A SNAIL-style contextual policy (Mishra et al. 2018) over the trial so far: each step's
+    input (s_t, a_{t−1}, d_{t−1}[, r̂_{t−1}]) embedded (tanh, ``embed``), a causal convolution
+    of kernel 2 ([e_{t−1}, e_t]: pairs s_{t−1} with s_t, which attention alone, having no
+    positions, could not), one causal single-head softmax attention over steps ≤ t, then the
+    Gaussian and value heads on [c_t, attention_t].
+
+    ``sequence(obs, prev_action, prev_done, prev_reward) [T, N, ...]`` runs whole trials at
+    once (each column starts one); ``step(cache, ...) [N, ...]`` one step against a cache of
+    the earlier steps' keys and values (``AttentionPolicy.initial_carry``): the same
+    function, O(T) per step.
+    """
+
+    action_size: int
+    embed: int = 32
+    key_size: int = 16
+    init_log_std: float = 0.0
+
+    def setup(self):
+        self.inp = _dense(self.embed, jnp.sqrt(2.0))
+        self.conv = _dense(self.embed, jnp.sqrt(2.0))
+        self.q = _dense(self.key_size)
+        self.k = _dense(self.key_size)
+        self.v = _dense(self.embed)
+        self.pi_hidden = _dense(32, jnp.sqrt(2.0))
+        self.pi_out = _dense(self.action_size, 0.01)
+        self.value_net = MLP((32,), 1, 1.0)
+        self.log_std = self.param(
+            "log_std", nn.initializers.constant(self.init_log_std), (self.action_size,)
+        )
+
+    def _heads(self, c, attended):
+        z = jnp.concatenate([c, attended], -1)
+        mean = self.pi_out(nn.tanh(self.pi_hidden(z)))
+        return mean, self.log_std, self.value_net(z)[..., 0]
+
+    def sequence(self, obs, prev_action, prev_done, prev_reward=None):
+        e = nn.tanh(self.inp(context_input(obs, prev_action, prev_done, prev_reward)))
+        e_prev = jnp.concatenate([jnp.zeros_like(e[:1]), e[:-1]], 0)
+        c = nn.tanh(self.conv(jnp.concatenate([e_prev, e], -1)))
+        q, k, v = self.q(c), self.k(c), self.v(c)
+        scores = jnp.einsum("tnd,snd->nts", q, k) / jnp.sqrt(self.key_size)
+        T = obs.shape[0]
+        causal = jnp.tril(jnp.ones((T, T), bool))
+        w = jax.nn.softmax(jnp.where(causal, scores, -jnp.inf), axis=-1)
+        return self._heads(c, jnp.einsum("nts,snd->tnd", w, v))
+
+    def step(self, cache, obs, prev_action, prev_done, prev_reward=None):
+        keys, values, e_prev, t = cache
+        e = nn.tanh(self.inp(context_input(obs, prev_action, prev_done, prev_reward)))
+        c = nn.tanh(self.conv(jnp.concatenate([e_prev, e], -1)))
+        rows = jnp.arange(obs.shape[0])
+        keys = keys.at[rows, t].set(self.k(c))
+        values = values.at[rows, t].set(self.v(c))
+        scores = jnp.einsum("nd,nsd->ns", self.q(c), keys) / jnp.sqrt(self.key_size)
+        seen = jnp.arange(keys.shape[1])[None] <= t[:, None]
+        w = jax.nn.softmax(jnp.where(seen, scores, -jnp.inf), axis=-1)
+        mean, log_std, value = self._heads(c, jnp.einsum("ns,nsd->nd", w, values))
+        return (keys, values, e, t + 1), mean, log_std, value
 
 
 class RewardNet(nn.Module):

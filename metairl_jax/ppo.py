@@ -103,7 +103,13 @@ def gae(
 def ppo_loss(params, obs_stats, policy, mb: dict, cfg: PPOConfig):
     """Clipped-surrogate loss of one minibatch (leaves ``[T, M, ...]``)."""
     log_prob, entropy, value = policy.evaluate(
-        params, obs_stats, mb["obs"], mb["action"], mb["prev_action"], mb["prev_done"]
+        params,
+        obs_stats,
+        mb["obs"],
+        mb["action"],
+        mb["prev_action"],
+        mb["prev_done"],
+        mb.get("prev_reward"),
     )
     adv = mb["adv"]
     adv = (adv - adv.mean()) / (adv.std() + 1e-8)
@@ -169,6 +175,7 @@ def ppo_update(
         "action": traj.action,
         "prev_action": traj.prev_action,
         "prev_done": traj.prev_done,
+        "prev_reward": traj.prev_reward,  # None unless the policy reads rewards
         "log_prob": traj.log_prob,
         "value": traj.value,
         "adv": adv,

@@ -21,11 +21,15 @@ def rollout(
     n_envs: int,
     n_episodes: int = 1,
     deterministic: bool = False,
+    context_reward=None,
 ) -> Transition:
     """Runs ``n_envs`` copies of one task for ``n_episodes`` consecutive episodes each.
 
     Every column starts a trial with a fresh recurrent state; episodes inside it follow one
     another through the auto-reset, the recurrent state carried across their boundaries.
+    ``context_reward(obs, action, next_obs, terminated) -> [n_envs]``: the reward estimate a
+    reward-conditioned policy (``policy.reward_input``) reads for the previous transition
+    (0 at the trial's start), stored as ``prev_reward``.
 
     Returns:
       Transition with leaves ``[n_episodes·episode_length, n_envs, ...]``.
@@ -36,15 +40,24 @@ def rollout(
     carry0 = policy.initial_carry(n_envs)
     prev_a0 = jnp.zeros((n_envs, env.action_size))
     prev_d0 = jnp.ones((n_envs,))  # every episode start, the trial's first too, sees d = 1
+    reads_reward = getattr(policy, "reward_input", False)
+    if reads_reward and context_reward is None:
+        raise ValueError("a reward-conditioned policy's rollout needs context_reward")
+    prev_r0 = jnp.zeros((n_envs,)) if reads_reward else None
     step_env = jax.vmap(auto_reset_step, in_axes=(None, 0, 0, 0, None))
 
     def one_step(c, k):
-        states, carry, prev_a, prev_d = c
+        states, carry, prev_a, prev_d, prev_r = c
         k_act, k_env = jax.random.split(k)
         carry, action, log_prob, value = policy.step(
-            pvars, carry, states.obs, prev_a, prev_d, k_act, deterministic
+            pvars, carry, states.obs, prev_a, prev_d, k_act, deterministic, prev_r
         )
         after, states_next = step_env(env, jax.random.split(k_env, n_envs), states, action, task)
+        r_hat = None
+        if reads_reward:
+            r_hat = jax.lax.stop_gradient(
+                context_reward(states.obs, action, after.obs, after.terminated)
+            )
         tr = Transition(
             obs=states.obs,
             action=action,
@@ -57,17 +70,18 @@ def rollout(
             truncated=after.truncated,
             prev_action=prev_a,
             prev_done=prev_d,
+            prev_reward=prev_r,
         )
         done = after.done.astype(jnp.float32)
-        return (states_next, carry, action, done), (tr, after.obs)
+        return (states_next, carry, action, done, r_hat), (tr, after.obs)
 
-    (_, carry, last_a, last_d), (traj, next_obs) = jax.lax.scan(
-        one_step, (states, carry0, prev_a0, prev_d0), jax.random.split(k_steps, length)
+    (_, carry, last_a, last_d, last_r), (traj, next_obs) = jax.lax.scan(
+        one_step, (states, carry0, prev_a0, prev_d0, prev_r0), jax.random.split(k_steps, length)
     )
     if policy.recurrent:
         # Returns run across the trial's episodes: V(s_{t+1}) is the next step's value, and the
         # trial's end is bootstrapped with one more step from the carried hidden state.
-        _, _, _, v_last = policy.step(pvars, carry, next_obs[-1], last_a, last_d, key, True)
+        _, _, _, v_last = policy.step(pvars, carry, next_obs[-1], last_a, last_d, key, True, last_r)
         next_value = jnp.concatenate([traj.value[1:], v_last[None]], 0)
     else:
         next_value = jax.vmap(policy.value, in_axes=(None, 0))(pvars, next_obs)

@@ -207,7 +207,7 @@ def trpo_update(
     obs_stats = state.policy.obs_stats
     pol_part, value_part = split_value_params(state.policy.params)
     x0, unravel = ravel_pytree(pol_part)
-    inputs = (traj.obs, traj.prev_action, traj.prev_done)
+    inputs = (traj.obs, traj.prev_action, traj.prev_done, traj.prev_reward)
 
     def dist(x):
         params = merge_value_params(unravel(x), value_part)
@@ -251,6 +251,7 @@ def trpo_update(
         "obs": traj.obs,
         "prev_action": traj.prev_action,
         "prev_done": traj.prev_done,
+        "prev_reward": traj.prev_reward,
         "target": target,
     }
     opt = value_optimizer(cfg)
@@ -258,7 +259,7 @@ def trpo_update(
     def v_loss(vp, mb):
         params = merge_value_params(new_pol_part, vp)
         _, _, value = policy.distribution(
-            params, obs_stats, mb["obs"], mb["prev_action"], mb["prev_done"]
+            params, obs_stats, mb["obs"], mb["prev_action"], mb["prev_done"], mb["prev_reward"]
         )
         return 0.5 * ((value - mb["target"]) ** 2).mean()
 

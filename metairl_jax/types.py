@@ -14,7 +14,9 @@ class Transition(NamedTuple):
 
     ``value`` and ``log_prob`` are the behaviour policy's at collection time; ``next_value`` is
     V of the following step within the same rollout (bootstrapped at the rollout's end).
-    ``prev_action``/``prev_done`` are the contextual policy's inputs (a_{t−1}, d_{t−1}).
+    ``prev_action``/``prev_done`` are the contextual policy's inputs (a_{t−1}, d_{t−1});
+    ``prev_reward`` the reward estimate r̂_{t−1} of a reward-conditioned one (``None`` for the
+    others), stored as the policy saw it so PPO/TRPO re-evaluate the same inputs.
     """
 
     obs: jax.Array
@@ -28,6 +30,7 @@ class Transition(NamedTuple):
     truncated: jax.Array
     prev_action: jax.Array
     prev_done: jax.Array
+    prev_reward: jax.Array | None = None
 
 
 class Demos(NamedTuple):

@@ -1,6 +1,13 @@
 """The meta-IRL algorithms, by name."""
 
-from metairl_jax.algorithms import airl, meta_airl, meta_rnn, policy_meta_airl
+from metairl_jax.algorithms import (
+    airl,
+    meta_airl,
+    meta_attention,
+    meta_rnn,
+    meta_rnn_reward,
+    policy_meta_airl,
+)
 from metairl_jax.algorithms.base import (
     Adapter,
     AlgorithmSpec,
@@ -22,7 +29,8 @@ from metairl_jax.algorithms.base import (
 )
 
 ALGORITHMS: dict[str, AlgorithmSpec] = {
-    m.SPEC.name: m.SPEC for m in (airl, meta_airl, policy_meta_airl, meta_rnn)
+    m.SPEC.name: m.SPEC
+    for m in (airl, meta_airl, policy_meta_airl, meta_rnn, meta_rnn_reward, meta_attention)
 }
 
 

@@ -9,6 +9,12 @@ folder; the policy's hooks are a ``PolicyTransfer``):
 | meta_airl        | MLP    | TaskSpecificPolicy (or Fresh)| Reptile | φ_G, fresh θ (¼ φ frozen) |
 | policy_meta_airl | MLP    | GlobalPolicy (Reptile β)     | Reptile | φ_G, θ_G                  |
 | meta_rnn         | GRU    | GlobalPolicy(continuous): β=1| Reptile | φ_G, θ                    |
+| meta_rnn_reward  | GRU+r̂  | GlobalPolicy(continuous): β=1| Reptile | φ_G, θ                    |
+| meta_attention   | attn.  | GlobalPolicy(continuous): β=1| Reptile | φ_G, θ                    |
+
+The last two are the paper's future-work ideas (its "Utilizing Past Rewards" and "Meta IRL
+with Attention"): the contextual policy also reads r̂_{t−1}, the current learned reward of
+the previous transition; or a causal attention over the trial replaces the GRU.
 
 A meta-iteration samples a meta-batch of B training tasks, runs M AIRL iterations on each as
 one ``vmap`` (from the transferred starting points, fresh optimiser states), then takes the
@@ -31,13 +37,14 @@ from metairl_jax.airl import (
     AIRLState,
     RewardVars,
     airl_iterations,
+    context_reward_fn,
     init_airl_state,
     init_reward,
     make_airl_policy,
 )
 from metairl_jax.checks import positive
 from metairl_jax.evaluate import policy_loss
-from metairl_jax.policy import PolicyVars
+from metairl_jax.policy import RECURRENT_KINDS, PolicyVars
 from metairl_jax.reptile import interpolate, meta_batch_mean, transfer_stats
 from metairl_jax.types import Demos
 
@@ -63,8 +70,9 @@ class MetaConfig:
     # iterations in which the reward learns (after Meta-AIRL's frozen phase); meta-training
     # keeps airl.disc_anneal_iterations. Overrides that field for the adaptation.
     adapt_disc_anneal: bool = False
-    # Meta-RNN's batches are trials: rnn_trials trials of episodes_per_trial episodes each,
-    # minibatched over whole trials for back-propagation through time.
+    # The contextual (GRU, attention) policies' batches are trials: rnn_trials trials of
+    # episodes_per_trial episodes each, minibatched over whole trials for back-propagation
+    # through time.
     episodes_per_trial: int = 2
     rnn_trials: int = 16
     rnn_minibatches: int = 1  # BPTT cost on the CPU is per minibatch: one scan per epoch
@@ -72,6 +80,10 @@ class MetaConfig:
     # this many AIRL batches of samples (its count is capped, not interpolated), so the task's
     # own data outweighs it after a few iterations (metairl_jax/reptile.py:transfer_stats).
     transfer_stats_batches: float = 1.0
+    # The reward-conditioned algorithms' r̂_{t−1}: "f" (shaped, what the generator optimises)
+    # or "g" (the base reward); ``attention_reward`` gives it to Meta-Attention too.
+    context_reward: str = "f"
+    attention_reward: bool = False
 
     def check(self, recurrent: bool = False, label: str = "meta") -> None:
         """``recurrent``: a GRU algorithm runs (its trials are minibatched whole)."""
@@ -96,6 +108,8 @@ class MetaConfig:
             v = getattr(self, name)
             if not 0 < v <= 1:
                 raise ValueError(f"{label}.{name}={v} must be in (0, 1]")
+        if self.context_reward not in ("f", "g"):
+            raise ValueError(f"{label}.context_reward={self.context_reward!r}: choose f or g")
         if self.meta_airl_policy not in ("task_specific", "random"):
             raise ValueError(f"{label}.meta_airl_policy must be task_specific or random")
         if not 0.0 <= self.meta_airl_frozen_fraction < 1.0:
@@ -201,6 +215,7 @@ class AlgorithmSpec:
     policy: PolicyTransfer = FreshPolicy()
     transfer_reward: bool = True
     frozen_reward_fraction: float = 0.0  # test time: a policy-only phase first (Meta-AIRL)
+    context_reward: bool = False  # its contextual policy reads r̂_{t−1} (MetaConfig's f or g)
     configure: Callable[[AlgorithmSpec, MetaConfig], AlgorithmSpec] | None = None
 
     @property
@@ -214,9 +229,16 @@ def resolve_spec(spec: AlgorithmSpec, cfg: MetaConfig) -> AlgorithmSpec:
 
 
 def airl_config_for(spec: AlgorithmSpec, cfg: MetaConfig) -> AIRLConfig:
-    """Meta-RNN runs trials (``cfg.episodes_per_trial`` episodes each); the others episodes."""
-    a = dataclasses.replace(cfg.airl, policy_kind=spec.policy_kind, episodes_per_trial=1)
-    if spec.policy_kind == "gru":
+    """Contextual policies run trials (``cfg.episodes_per_trial`` episodes each); the others
+    episodes."""
+    spec = resolve_spec(spec, cfg)
+    a = dataclasses.replace(
+        cfg.airl,
+        policy_kind=spec.policy_kind,
+        episodes_per_trial=1,
+        context_reward=cfg.context_reward if spec.context_reward else "none",
+    )
+    if spec.policy_kind in RECURRENT_KINDS:
         ppo = dataclasses.replace(a.ppo, n_envs=cfg.rnn_trials, num_minibatches=cfg.rnn_minibatches)
         a = dataclasses.replace(a, ppo=ppo, episodes_per_trial=cfg.episodes_per_trial)
     return a
@@ -326,7 +348,14 @@ def make_adapter(spec: AlgorithmSpec, cfg: MetaConfig, env) -> Adapter:
     def evaluate(state: AIRLState, task, key, j):
         k = jax.random.fold_in(jax.random.fold_in(key, 1), j)
         return policy_loss(
-            policy, state.policy.policy, env, task, k, cfg.eval_episodes, acfg.episodes_per_trial
+            policy,
+            state.policy.policy,
+            env,
+            task,
+            k,
+            cfg.eval_episodes,
+            acfg.episodes_per_trial,
+            context_reward=context_reward_fn(acfg, state.reward),
         )
 
     def init(ms: MetaState, task, key):

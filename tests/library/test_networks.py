@@ -1,6 +1,7 @@
 import jax
 import jax.numpy as jnp
 import numpy as np
+import pytest
 
 from conftest import take
 from metairl_jax.networks import gaussian_entropy, gaussian_log_prob
@@ -67,3 +68,100 @@ def test_gru_hidden_carried_within_trial_reset_between(friction):
         tr.prev_done[:, perm],
     )
     np.testing.assert_allclose(lp_p, lp[:, perm], rtol=1e-5, atol=1e-5)
+
+
+def _trial_inputs(key, T=12, N=3, obs=2, act=2):
+    k1, k2, k3 = jax.random.split(key, 3)
+    o = jax.random.normal(k1, (T, N, obs))
+    pa = jax.random.normal(k2, (T, N, act))
+    pd = jnp.zeros((T, N)).at[0].set(1.0).at[T // 2].set(1.0)
+    pr = jax.random.normal(k3, (T, N))
+    return o, pa, pd, pr
+
+
+@pytest.mark.parametrize("reward_input", [False, True])
+def test_attention_policy_is_causal(reward_input):
+    """An action (mean) and value at step t never depend on inputs of a later step: their
+    Jacobian with respect to every later step's inputs is exactly 0, and not 0 for earlier
+    steps (the policy does read its history)."""
+    from metairl_jax.policy import AttentionPolicy
+
+    T = 12
+    p = AttentionPolicy(2, 2, context_length=T, reward_input=reward_input)
+    pv = p.init(jax.random.PRNGKey(0))
+    o, pa, pd, pr = _trial_inputs(jax.random.PRNGKey(1), T)
+
+    def out(o, pa, pr, t):
+        mean, _, value = p.distribution(pv.params, pv.obs_stats, o, pa, pd, pr)
+        return jnp.concatenate([mean[t].ravel(), value[t].ravel()])
+
+    for t in (0, 5, T - 2):
+        jac = jax.jacobian(out, argnums=(0, 1, 2))(o, pa, pr, t)
+        for j in jac:  # [outputs, T, N, ...]
+            later = np.abs(np.asarray(j)[:, t + 1 :]).max()
+            assert later == 0.0, (t, later)
+        if t > 0:
+            assert np.abs(np.asarray(jac[0])[:, :t]).max() > 0  # reads earlier observations
+    if reward_input:
+        jr = np.asarray(jax.jacobian(out, argnums=2)(o, pa, pr, T - 2))
+        assert np.abs(jr[:, : T - 1]).max() > 0  # and the reward inputs
+
+
+@pytest.mark.parametrize("reward_input", [False, True])
+def test_attention_steps_equal_the_whole_trial(reward_input):
+    """Stepping with the key/value cache (rollouts) gives the same means and values as the
+    whole-trial attention (PPO/TRPO's re-evaluation), to float tolerance."""
+    from metairl_jax.policy import AttentionPolicy
+
+    T, N = 10, 3
+    p = AttentionPolicy(2, 2, context_length=T, reward_input=reward_input)
+    pv = p.init(jax.random.PRNGKey(2))
+    o, pa, pd, pr = _trial_inputs(jax.random.PRNGKey(3), T, N)
+    mean, log_std, value = p.distribution(
+        pv.params, pv.obs_stats, o, pa, pd, pr if reward_input else None
+    )
+    carry = p.initial_carry(N)
+    means, values = [], []
+    for t in range(T):
+        carry, m, _, v = p.net.apply(
+            pv.params, carry, o[t], pa[t], pd[t], pr[t] if reward_input else None, method="step"
+        )
+        means.append(m)
+        values.append(v)
+    np.testing.assert_allclose(np.stack(means), mean, atol=1e-5)
+    np.testing.assert_allclose(np.stack(values), value, atol=1e-5)
+
+
+@pytest.mark.parametrize("kind", ["gru", "attention"])
+def test_reward_conditioned_policy_reads_the_reward(kind):
+    """With ``reward_input`` a different r̂ history changes the later actions; a rollout
+    without a reward function is refused."""
+    from envs import make
+    from metairl_jax.policy import make_policy
+
+    T = 8
+    p = make_policy(kind, 2, 2, reward_input=True, context_length=T)
+    pv = p.init(jax.random.PRNGKey(4))
+    o, pa, pd, pr = _trial_inputs(jax.random.PRNGKey(5), T)
+    m1 = p.distribution(pv.params, pv.obs_stats, o, pa, pd, pr)[0]
+    m2 = p.distribution(pv.params, pv.obs_stats, o, pa, pd, pr + 1.0)[0]
+    assert np.abs(np.asarray(m1 - m2)).max() > 1e-6
+    with pytest.raises(ValueError, match="prev_reward"):
+        p.distribution(pv.params, pv.obs_stats, o, pa, pd, None)
+    env = make("point_mass")
+    task = take(env.sample_tasks(jax.random.PRNGKey(0), 1), 0)
+    with pytest.raises(ValueError, match="context_reward"):
+        rollout(p, pv, env, task, jax.random.PRNGKey(0), 2)
+    # with one, r̂ of step t is the previous transition's reward (0 at the trial's start)
+    traj = rollout(
+        p,
+        pv,
+        env,
+        task,
+        jax.random.PRNGKey(0),
+        2,
+        context_reward=lambda s, a, s2, d: -jnp.sum((s2 - s) ** 2, -1),
+    )
+    np.testing.assert_allclose(traj.prev_reward[0], 0.0)
+    expect = -jnp.sum((traj.next_obs[:-1] - traj.obs[:-1]) ** 2, -1)
+    np.testing.assert_allclose(traj.prev_reward[1:], expect, rtol=1e-5, atol=1e-6)
