@@ -53,9 +53,10 @@ def test_tiny_run_lowers_loss(setup, algo):
     assert float(res["loss"]) < 0.8 * zero, (res["curve"], zero)
 
 
-def test_meta_rnn_evaluates_trials(setup):
+@pytest.mark.parametrize("algo", ["meta_rnn", "meta_rnn_reward", "meta_attention"])
+def test_contextual_policies_evaluate_trials(setup, algo):
     env, tr_t, tr_d, te_t, te_d = setup
-    spec = algorithms.get("meta_rnn")
+    spec = algorithms.get(algo)
     ms = algorithms.init_meta_state(spec, SMALL, env, jax.random.PRNGKey(0), 4)
     _, res = jax.jit(algorithms.make_adapt(spec, SMALL, env))(
         ms, te_t, te_d, 1, jax.random.PRNGKey(1)
@@ -83,7 +84,7 @@ def test_task_specific_policies_indexed_by_task(setup):
     assert sum(changed) == 1  # B = 1: exactly the sampled task's policy was trained
 
 
-@pytest.mark.parametrize("algo", ["policy_meta_airl", "meta_rnn"])
+@pytest.mark.parametrize("algo", ["policy_meta_airl", "meta_rnn", "meta_attention"])
 def test_no_retrace_across_meta_iterations(setup, algo):
     env, tr_t, tr_d, *_ = setup
     spec = algorithms.get(algo)

@@ -78,3 +78,36 @@ def test_epic_vmaps_over_reward_parameters():
         )
     )(goals)
     assert d.shape == (3,) and float(d[0]) < 1e-3 < float(d[2])
+
+
+def test_ground_truth_distance_on_point_mass_coverage():
+    """``ground_truth_distance`` on the documented coverage (the task's demos): ~0 for the true
+    reward shaped and rescaled, ~1 for its negation, in between for a wrong goal; the coverage
+    transitions follow the env's dynamics."""
+    from conftest import take
+    from envs import make
+    from metairl_jax.demos import optimal_demos
+    from metairl_jax.epic import coverage, ground_truth_distance
+
+    env = make("point_mass")
+    tasks = env.sample_tasks(jax.random.PRNGKey(0), 2)
+    task, other = take(tasks, 0), take(tasks, 1)
+    demos = optimal_demos(env, task, jax.random.PRNGKey(1), 3)
+    key = jax.random.PRNGKey(2)
+    obs, action, next_obs, s_samples, a_samples = coverage(env, task, demos, key)
+    np.testing.assert_allclose(next_obs, obs + jnp.clip(action, -10, 10), rtol=1e-6)
+    assert s_samples.shape[1] == obs.shape[1] and a_samples.shape[1] == action.shape[1]
+
+    def truth_of(t, scale=1.0, sign=1.0):
+        def r(s, a, s2):
+            base = env.reward_model(s, a, t)[0]
+            return sign * scale * base + GAMMA * jnp.sin(s2).sum(-1) - jnp.sin(s).sum(-1)
+
+        return r
+
+    same = ground_truth_distance(env, task, demos, truth_of(task, 3.0), GAMMA, key)
+    neg = ground_truth_distance(env, task, demos, truth_of(task, sign=-1.0), GAMMA, key)
+    wrong = ground_truth_distance(env, task, demos, truth_of(other), GAMMA, key)
+    assert float(same) < 1e-2, same
+    assert float(neg) > 0.99, neg
+    assert 0.05 < float(wrong) < 0.95, wrong
