@@ -11,7 +11,8 @@ from cli_helpers import run_cli as _run_cli
 BAD = [
     (["--algo", "nope"], "unknown algo 'nope'; valid: expert, airl"),
     (["--algo", "airl,nope"], "unknown algo 'nope'"),
-    (["--algo", "airl,all"], "'all' and 'expert' cannot be combined"),
+    (["--algo", "airl,all"], "'all', 'extended' and 'expert' cannot be combined"),
+    (["--algo", "extended,meta_rnn"], "'all', 'extended' and 'expert' cannot be combined"),
     (["--env", "moon"], "unknown env 'moon'; valid envs: point_mass"),
     (["--preset", "gpu"], "preset 'gpu' has no config for env 'point_mass_friction'"),
     (["--preset", "huge"], "unknown preset 'huge'; valid presets: quick, paper"),
@@ -37,6 +38,18 @@ BAD = [
         "not divisible by meta.rnn_minibatches",
     ),
     (["--set", "meta.reward_step=0"], "meta.reward_step=0.0 must be in (0, 1]"),
+    (["--set", "meta.context_reward=h"], "meta.context_reward='h': choose f or g"),
+    (
+        [
+            "--algo",
+            "meta_attention",
+            "--set",
+            "meta.rnn_trials=5",
+            "--set",
+            "meta.rnn_minibatches=2",
+        ],
+        "not divisible by meta.rnn_minibatches",
+    ),
     (["--set", "meta.airl.trpo.fvp=exact"], "meta.airl.trpo.fvp='exact': choose gauss_newton"),
     (["--set", "meta.airl.bptt_unroll=-1"], "meta.airl.bptt_unroll=-1 must be >= 0"),
     (["--set", "expert.restarts=0"], "expert.restarts must be a positive integer"),
@@ -314,3 +327,21 @@ def test_the_metairl_console_script_dispatches(tiny_pma_run, capsys):
         cwd=root,
     )
     assert p.returncode == 0 and "--print-config" in p.stdout
+
+
+def test_algo_sets_and_contextual_defaults():
+    """``all`` is the paper's four, ``extended`` all six in one order (their seeds fold in the
+    index); the contextual algorithms default to PointMassFriction."""
+    from experiments.presets import ALL_ALGOS, PAPER_ALGOS
+    from experiments.run import build_parser, config_from_args
+
+    def parsed(*a):
+        cfg, algos, _ = config_from_args(build_parser().parse_args(list(a)))
+        return cfg.env, algos
+
+    assert parsed("--algo", "all") == ("point_mass", PAPER_ALGOS)
+    assert parsed("--algo", "extended") == ("point_mass", ALL_ALGOS)
+    assert ALL_ALGOS[:4] == PAPER_ALGOS  # appended: the paper algorithms' seeds unchanged
+    for a in ("meta_rnn", "meta_rnn_reward", "meta_attention"):
+        assert parsed("--algo", a) == ("point_mass_friction", (a,))
+    assert parsed("--algo", "meta_attention,airl")[1] == ("airl", "meta_attention")
