@@ -89,7 +89,7 @@ def trace(args) -> list[dict]:
 
     from experiments import pipeline
     from metairl_jax import algorithms
-    from metairl_jax.airl import make_airl_policy, shaped_reward
+    from metairl_jax.airl import context_reward_fn, make_airl_policy, shaped_reward
     from metairl_jax.checkpoint import Checkpointer
     from metairl_jax.rollout import rollout
 
@@ -121,6 +121,7 @@ def trace(args) -> list[dict]:
         traj = rollout(
             policy, state.policy.policy, env, task, jax.random.PRNGKey(0),
             cfg.meta.eval_episodes, acfg.episodes_per_trial, True,
+            context_reward_fn(acfg, state.reward),
         )  # fmt: skip
         rv = state.reward
 

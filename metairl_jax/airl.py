@@ -60,7 +60,8 @@ class AIRLConfig:
     episodes_per_trial: int = 1
     # What a contextual policy reads as r̂_{t−1} besides (s, a, d): "none" (the paper's
     # Meta-RNN), "f" (the current shaped reward) or "g" (its base reward), from the reward
-    # vars the iteration starts with (Meta-RNN-reward, the paper's "Utilizing Past Rewards").
+    # vars the iteration starts with. Set per algorithm by algorithms.airl_config_for (from
+    # MetaConfig.context_reward for the reward-conditioned ones), not from the CLI.
     context_reward: str = "none"
     init_log_std: float = -0.5
     # lax.scan unrolling of a GRU policy's back-propagation through time: the same numbers,

@@ -118,3 +118,38 @@ def test_report_gives_the_iqm_with_its_interval(tiny_pma_run):
     text = report_md(res, json.loads((tiny_pma_run / "timing.json").read_text()))
     assert "Interquartile mean over all seed × task runs" in text
     assert f"{iqm['iqm']:.3f} [{iqm['low']:.3f}, {iqm['high']:.3f}]" in text
+
+
+def test_runs_record_epic_and_the_report_tables_it(tiny_pma_run):
+    """Every PointMass row has an EPIC distance in [0, 1], the summary aggregates them over
+    seeds like the losses, and the report shows them per k with the rank correlations."""
+    res = json.loads((tiny_pma_run / "results.json").read_text())
+    eps = [r["epic"] for r in res["rows"]]
+    assert all(0.0 <= e <= 1.0 for e in eps), eps
+    assert len(set(eps)) > 1  # one per run, not one constant
+    k = str(res["config"]["shots"][0])
+    per_seed = [
+        np.mean([r["epic"] for r in res["rows"] if str(r["k"]) == k and r["seed"] == s])
+        for s in sorted({r["seed"] for r in res["rows"]})
+    ]
+    entry = res["summary"]["policy_meta_airl"][k]["epic"]
+    np.testing.assert_allclose(entry["mean"], np.mean(per_seed), rtol=1e-6)
+    assert entry["best"] == min(per_seed)
+    from experiments.report import epic_correlations, report_md
+
+    text = report_md(res, None)
+    assert "## EPIC: learned vs true reward" in text
+    c = epic_correlations(res["rows"])
+    n_reopt = sum(r["reopt_score"] is not None for r in res["rows"])
+    assert c["reopt_score"]["runs"] == n_reopt and c["score"]["runs"] == len(eps)
+    assert f"{c['reopt_score']['rho']:+.2f} ({n_reopt} runs)" in text
+
+
+def test_spearman_matches_a_hand_ranking():
+    from experiments.report import _spearman
+
+    assert _spearman([1, 2, 3, 4], [10, 20, 30, 40]) == 1.0
+    np.testing.assert_allclose(_spearman([1, 2, 3, 4], [40, 30, 20, 10]), -1.0)
+    # ranks (1, 2, 3, 4) vs (2, 1, 4, 3): 1 − 6·4 / (4·15) = 0.6
+    np.testing.assert_allclose(_spearman([1, 2, 3, 4], [2, 1, 4, 3]), 0.6)
+    assert np.isnan(_spearman([1, 1, 1], [1, 2, 3]))
