@@ -552,7 +552,14 @@ def _run_in(
                 )
             )
         if make_report:
-            report.build(out)
+            try:
+                report.build(out)
+            except Exception as e:  # a report bug must not hide the results written above
+                raise RunError(
+                    f"the report failed ({type(e).__name__}: {e}); the results are in "
+                    f"{out / 'results.json'}, rebuild it with python -m experiments.report "
+                    f"{out} (--debug shows the traceback)"
+                ) from e
             log(f"report: {out / 'report.md'}, {out / 'figure3.png'}, {out / 'table1.md'}")
         log(f"done: {out / 'results.json'}")
     finally:

@@ -268,26 +268,31 @@ def curves_figure(res: dict, path: Path) -> None:
 
 def curve_table(res: dict, fractions=(0.0, 0.1, 0.3, 1.0)) -> str:
     """Mean loss after a fraction of the test-task budget (the adaptation curves at a few
-    points: 0 = zero-shot), smallest and largest k: how fast each start adapts."""
+    points: 0 = zero-shot), smallest and largest k: how fast each start adapts. Algorithms
+    whose evaluation points fall elsewhere (a trial-based batch is another size) show their
+    point nearest each column's step count."""
     shots = res["config"]["shots"]
-    steps = next(iter(res["curves"].values()))["steps"]
-    idx = sorted(
-        {min(range(len(steps)), key=lambda i: abs(steps[i] - f * steps[-1])) for f in fractions}
-    )
-    head = " | ".join(f"{steps[i]:,}" for i in idx)
+    budget = max(c["steps"][-1] for c in res["curves"].values())
+    targets = sorted({round(f * budget) for f in fractions})
+
+    def nearest(steps, t):
+        return min(range(len(steps)), key=lambda i: abs(steps[i] - t))
+
+    head = " | ".join(f"{t:,}" for t in targets)
     lines = []
     for k in sorted({min(shots), max(shots)}):  # --shots keeps the order it was given
         lines += [
-            f"k = {k}, mean loss after N test-task env steps:",
+            f"k = {k}, mean loss after N test-task env steps (each algorithm's nearest "
+            "evaluation point):",
             "",
             f"| algorithm | {head} |",
-            "|---|" + "---|" * len(idx),
+            "|---|" + "---|" * len(targets),
         ]
         for algo in res["algos"]:
-            c = res["curves"][algo]["loss"][str(k)]
-            lines.append(
-                f"| {LABELS.get(algo, algo)} | " + " | ".join(f"{c[i]:.2f}" for i in idx) + " |"
-            )
+            c = res["curves"][algo]
+            loss = c["loss"][str(k)]
+            cells = (f"{loss[nearest(c['steps'], t)]:.2f}" for t in targets)
+            lines.append(f"| {LABELS.get(algo, algo)} | " + " | ".join(cells) + " |")
         lines.append("")
     return "\n".join(lines)
 

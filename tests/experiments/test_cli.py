@@ -345,3 +345,26 @@ def test_algo_sets_and_contextual_defaults():
     for a in ("meta_rnn", "meta_rnn_reward", "meta_attention"):
         assert parsed("--algo", a) == ("point_mass_friction", (a,))
     assert parsed("--algo", "meta_attention,airl")[1] == ("airl", "meta_attention")
+
+
+def test_a_failing_report_is_one_line_and_keeps_the_results(
+    tiny_pma_run, tmp_path, capsys, monkeypatch
+):
+    import shutil
+
+    from experiments import report
+
+    run = tmp_path / "run"
+    shutil.copytree(tiny_pma_run, run)
+    before = (run / "results.json").read_text()
+
+    def broken(out):
+        raise IndexError("list index out of range")
+
+    monkeypatch.setattr(report, "build", broken)
+    code, err = _run_cli(["--resume", str(run)], capsys)
+    errors = [ln for ln in err.splitlines() if ln.startswith("error: ")]
+    tracebacks = [ln for ln in err.splitlines() if ln.startswith("Traceback")]
+    assert code == 2 and len(errors) == 1 and not tracebacks, err
+    assert "the report failed (IndexError" in errors[0] and "experiments.report" in errors[0]
+    assert (run / "results.json").read_text() == before

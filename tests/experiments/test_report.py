@@ -27,6 +27,14 @@ def test_report_curve_table_reads_the_curves():
     assert "| AIRL (single task) | 1.00 | 2.00 | 4.00 | 11.00 |" in text
     assert "| Meta-RNN | 16.50 | 17.50 | 19.50 | 26.50 |" in text  # k = 16 block
     assert "k = 4" not in text
+    # a trial-based algorithm's evaluation points fall elsewhere (quick preset: 32,000 vs
+    # 20,000 steps a block): its nearest point per column, never an index past its curve
+    res["curves"]["meta_rnn"] = {
+        "steps": [0, 160, 320, 480, 640, 800, 960],
+        "loss": {str(k): [k + 0.5 + i for i in range(7)] for k in (1, 4, 16)},
+    }
+    text = curve_table(res)
+    assert "| Meta-RNN | 1.50 | 2.50 | 3.50 | 7.50 |" in text  # at 0, 160, 320, 960
 
 
 def test_expert_only_report_tables_and_plots_the_experts(tmp_path):
