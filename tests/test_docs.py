@@ -253,3 +253,36 @@ def test_the_readme_test_command_is_what_ci_runs_and_constraints_cover_it():
     }
     needed = set(freeze.closure("metairl-jax", {"test"})) - {"metairl-jax"}
     assert needed <= pinned, f"not in constraints.txt (run python .ci/freeze.py): {needed - pinned}"
+
+
+def test_beyond_the_paper_tables_are_the_stored_reports():
+    """docs/beyond-the-paper.md's score and EPIC tables are the stored quick runs' report rows
+    (k = 1 and k = 8 columns of each env)."""
+    doc = (ROOT / "docs" / "beyond-the-paper.md").read_text()
+    reports = {
+        env: (ROOT / f"benchmarks/results/cpu/quick_extended_{env}/report.md").read_text()
+        for env in ("point_mass", "point_mass_friction")
+    }
+
+    def report_cells(report, section, name):
+        body = report[report.index(section) :]
+        line = next(x for x in body.splitlines() if x.startswith(f"| {name} |"))
+        cells = [c.strip() for c in line[len(f"| {name} |") :].strip().strip("|").split("|")]
+        return [cells[0], cells[3]]  # k = 1 and k = 8 (shots 1, 2, 4, 8)
+
+    checked = 0
+    for heading, section in (
+        ("## Quick-preset results", "## Normalised score"),
+        ("## EPIC beside Table 1", "## EPIC"),
+    ):
+        body = doc[doc.index(heading) :]
+        body = body[: body.index("\n## ", 3)]
+        for line in body.splitlines():
+            cells = [c.strip() for c in line.strip().strip("|").split("|")]
+            if len(cells) != 5 or cells[0] in ("algorithm", "---"):
+                continue
+            want = report_cells(reports["point_mass"], section, cells[0])
+            want += report_cells(reports["point_mass_friction"], section, cells[0])
+            assert cells[1:] == want, (heading, cells)
+            checked += 1
+    assert checked == 12
