@@ -385,6 +385,15 @@ def _k_table(shots, summary: dict, columns, cells) -> list[str]:
     return head + [f"| {k} | {cells(summary[str(k)])} |" for k in shots]
 
 
+def _per_algo_k_tables(res: dict, algos, columns, cells) -> list[str]:
+    """One bold-titled ``_k_table`` per algorithm."""
+    out: list[str] = []
+    for a in algos:
+        table = _k_table(res["config"]["shots"], res["summary"][a], columns, cells)
+        out += [f"**{LABELS[a]}**", "", *table, ""]
+    return out
+
+
 def _overrides_lines(res: dict) -> list[str]:
     """The per-algorithm settings of a merged folder (``hosts.merge_algos``), if any."""
     if not res.get("algo_overrides"):
@@ -476,18 +485,12 @@ def report_md(res: dict, timing: dict | None) -> str:
             "its first.",
             "",
         ]
-        for a in contextual:
-            parts += [
-                f"**{LABELS[a]}**",
-                "",
-                *_k_table(
-                    cfg["shots"],
-                    res["summary"][a],
-                    ("first-episode loss", "last-episode loss"),
-                    lambda e: f"{_m(e, 'first_episode_loss')} | {_m(e, 'last_episode_loss')}",
-                ),
-                "",
-            ]
+        parts += _per_algo_k_tables(
+            res,
+            contextual,
+            ("first-episode loss", "last-episode loss"),
+            lambda e: f"{_m(e, 'first_episode_loss')} | {_m(e, 'last_episode_loss')}",
+        )
         parts += [
             "## Contextual policies: RL²-style (θ fixed) vs fine-tuned",
             "",
@@ -498,18 +501,12 @@ def report_md(res: dict, timing: dict | None) -> str:
             "method within the same test-task budget.",
             "",
         ]
-        for a in contextual:
-            parts += [
-                f"**{LABELS[a]}**",
-                "",
-                *_k_table(
-                    cfg["shots"],
-                    res["summary"][a],
-                    ("RL²-style loss", "fine-tuned loss"),
-                    lambda e: f"{_ms(e, 'zero_shot_loss')} | {_ms(e, 'loss')}",
-                ),
-                "",
-            ]
+        parts += _per_algo_k_tables(
+            res,
+            contextual,
+            ("RL²-style loss", "fine-tuned loss"),
+            lambda e: f"{_ms(e, 'zero_shot_loss')} | {_ms(e, 'loss')}",
+        )
         parts.append("")
     return "\n".join(parts)
 

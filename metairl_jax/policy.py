@@ -55,8 +55,17 @@ def _sample(key, mean, log_std, deterministic: bool):
     return action, gaussian_log_prob(mean, log_std, action)
 
 
+class _Policy:
+    """What every policy shares: ``evaluate`` from its ``distribution``."""
+
+    def evaluate(self, params, obs_stats, obs, action, prev_action, prev_done, prev_reward=None):
+        return _log_prob_entropy_value(
+            self.distribution(params, obs_stats, obs, prev_action, prev_done, prev_reward), action
+        )
+
+
 @dataclasses.dataclass(frozen=True)
-class MLPPolicy:
+class MLPPolicy(_Policy):
     """Feed-forward Gaussian policy, 2×32 tanh, state-independent log std, 2×32 value net."""
 
     obs_size: int
@@ -90,14 +99,32 @@ class MLPPolicy:
     def distribution(self, params, obs_stats, obs, prev_action, prev_done, prev_reward=None):
         return self.net.apply(params, obs_stats.normalize(obs))
 
-    def evaluate(self, params, obs_stats, obs, action, prev_action, prev_done, prev_reward=None):
-        return _log_prob_entropy_value(
-            self.distribution(params, obs_stats, obs, prev_action, prev_done, prev_reward), action
+
+class _ContextualPolicy(_Policy):
+    """A trial-based policy: ``step`` applies its net's ``STEP_METHOD`` to the carried context
+    (a GRU state, an attention cache) and samples."""
+
+    STEP_METHOD: str | None = None  # the net's method for one step (None: __call__)
+
+    def step(
+        self, pvars, carry, obs, prev_action, prev_done, key, deterministic=False, prev_reward=None
+    ):
+        method = {} if self.STEP_METHOD is None else {"method": self.STEP_METHOD}
+        carry, mean, log_std, value = self.net.apply(
+            pvars.params,
+            carry,
+            pvars.obs_stats.normalize(obs),
+            prev_action,
+            prev_done,
+            _checked_reward(self, prev_reward),
+            **method,
         )
+        action, log_prob = _sample(key, mean, log_std, deterministic)
+        return carry, action, log_prob, value
 
 
 @dataclasses.dataclass(frozen=True)
-class GRUPolicy:
+class GRUPolicy(_ContextualPolicy):
     """RL²-style contextual policy: input (s_t, a_{t−1}, d_{t−1}), no rewards (the paper's
     Meta-RNN) unless ``reward_input``: then also r̂_{t−1}, a learned reward's estimate for the
     previous transition (the paper's "Utilizing Past Rewards").
@@ -133,20 +160,6 @@ class GRUPolicy:
     def initial_carry(self, n: int) -> jax.Array:
         return jnp.zeros((n, self.hidden_size))
 
-    def step(
-        self, pvars, carry, obs, prev_action, prev_done, key, deterministic=False, prev_reward=None
-    ):
-        h, mean, log_std, value = self.net.apply(
-            pvars.params,
-            carry,
-            pvars.obs_stats.normalize(obs),
-            prev_action,
-            prev_done,
-            _checked_reward(self, prev_reward),
-        )
-        action, log_prob = _sample(key, mean, log_std, deterministic)
-        return h, action, log_prob, value
-
     def distribution(self, params, obs_stats, obs, prev_action, prev_done, prev_reward=None):
         """Back-propagation through time over whole ``[T, N]`` trials from a zero hidden state."""
         prev_reward = _checked_reward(self, prev_reward)
@@ -162,14 +175,9 @@ class GRUPolicy:
         )
         return mean, params["params"]["log_std"], value
 
-    def evaluate(self, params, obs_stats, obs, action, prev_action, prev_done, prev_reward=None):
-        return _log_prob_entropy_value(
-            self.distribution(params, obs_stats, obs, prev_action, prev_done, prev_reward), action
-        )
-
 
 @dataclasses.dataclass(frozen=True)
-class AttentionPolicy:
+class AttentionPolicy(_ContextualPolicy):
     """SNAIL-style contextual policy (``networks.AttentionActorCritic``): causal attention over
     the trial's steps so far instead of a GRU's hidden state; the same inputs as ``GRUPolicy``.
 
@@ -186,6 +194,8 @@ class AttentionPolicy:
     init_log_std: float = 0.0
     recurrent: bool = True
     reward_input: bool = False
+
+    STEP_METHOD = "step"
 
     @property
     def net(self) -> AttentionActorCritic:
@@ -211,21 +221,6 @@ class AttentionPolicy:
             jnp.zeros((n,), jnp.int32),
         )
 
-    def step(
-        self, pvars, carry, obs, prev_action, prev_done, key, deterministic=False, prev_reward=None
-    ):
-        carry, mean, log_std, value = self.net.apply(
-            pvars.params,
-            carry,
-            pvars.obs_stats.normalize(obs),
-            prev_action,
-            prev_done,
-            _checked_reward(self, prev_reward),
-            method="step",
-        )
-        action, log_prob = _sample(key, mean, log_std, deterministic)
-        return carry, action, log_prob, value
-
     def distribution(self, params, obs_stats, obs, prev_action, prev_done, prev_reward=None):
         return self.net.apply(
             params,
@@ -234,11 +229,6 @@ class AttentionPolicy:
             prev_done,
             _checked_reward(self, prev_reward),
             method="sequence",
-        )
-
-    def evaluate(self, params, obs_stats, obs, action, prev_action, prev_done, prev_reward=None):
-        return _log_prob_entropy_value(
-            self.distribution(params, obs_stats, obs, prev_action, prev_done, prev_reward), action
         )
 
 
