@@ -286,3 +286,20 @@ def test_beyond_the_paper_tables_are_the_stored_reports():
             assert cells[1:] == want, (heading, cells)
             checked += 1
     assert checked == 12
+
+
+def test_beyond_the_paper_variant_table_is_the_stored_runs():
+    doc = (ROOT / "docs" / "beyond-the-paper.md").read_text()
+    body = doc[doc.index("## Which r̂, and r̂ for attention") :]
+    body = body[: body.index("\n## ")]
+    checked = 0
+    for line in body.splitlines():
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        if len(cells) != 4 or not cells[1].startswith("quick_"):
+            continue
+        name = "Meta-Attention" if cells[0].startswith("Meta-Attention") else "Meta-RNN-reward"
+        report = (ROOT / f"benchmarks/results/cpu/{cells[1]}/report.md").read_text()
+        row = [c.strip() for c in _score_row(report, name).strip("|").split("|")]
+        assert cells[2:] == [row[0], row[3]], cells
+        checked += 1
+    assert checked == 4
