@@ -16,16 +16,18 @@ from typing import Any
 from experiments.errors import ConfigError
 from metairl_jax.airl import AIRLConfig
 from metairl_jax.algorithms import MetaConfig
+from metairl_jax.algorithms import get as get_algorithm
 from metairl_jax.checks import positive
 from metairl_jax.expert import ExpertConfig
+from metairl_jax.policy import RECURRENT_KINDS
 from metairl_jax.ppo import PPOConfig
 
 # The paper's four (``--algo all``), then its two future-work ideas (``--algo extended`` runs
 # all six). Appended, never reordered: an algorithm's seeds fold in its index here.
 PAPER_ALGOS = ("airl", "meta_airl", "policy_meta_airl", "meta_rnn")
 ALL_ALGOS = (*PAPER_ALGOS, "meta_rnn_reward", "meta_attention")
-# Contextual policies evaluated on a trial's last episode (GRU or attention).
-TRIAL_ALGOS = ("meta_rnn", "meta_rnn_reward", "meta_attention")
+# Contextual policies evaluated on a trial's last episode (GRU or attention), from the specs.
+TRIAL_ALGOS = tuple(a for a in ALL_ALGOS if get_algorithm(a).policy_kind in RECURRENT_KINDS)
 
 
 @dataclasses.dataclass(frozen=True)

@@ -23,7 +23,6 @@ LABELS = {
     "meta_rnn_reward": "Meta-RNN-reward",
     "meta_attention": "Meta-Attention",
 }
-TRIAL_ALGOS = ("meta_rnn", "meta_rnn_reward", "meta_attention")  # = presets.TRIAL_ALGOS
 ENV_LABELS = {
     "point_mass": "PointMass",
     "point_mass_friction": "PointMassFriction",
@@ -408,6 +407,7 @@ def _overrides_lines(res: dict) -> list[str]:
 def report_md(res: dict, timing: dict | None) -> str:
     env = ENV_LABELS.get(res["env"], res["env"])
     cfg = res["config"]
+    epic = epic_table(res)
     parts = [f"# {env}: meta-IRL results ({res['preset']} preset)", ""]
     if timing:
         mach = timing.get("machine", {})
@@ -469,13 +469,15 @@ def report_md(res: dict, timing: dict | None) -> str:
         "## Table 1: reoptimisation",
         "",
         table1(res),
-        *(["## EPIC: learned vs true reward", "", epic_table(res)] if epic_table(res) else []),
+        *(["## EPIC: learned vs true reward", "", epic] if epic else []),
         "![Adaptation curves](curves.png)",
         "",
         "## Adaptation speed",
         "",
         curve_table(res),
     ]
+    from experiments.presets import TRIAL_ALGOS
+
     contextual = [a for a in TRIAL_ALGOS if a in res["algos"]]
     if contextual:
         parts += [
