@@ -325,9 +325,10 @@ def run(args) -> int:
 
 def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
-    from experiments.runtime import quiet, use_all_cpu_cores
+    from experiments.runtime import quiet, use_all_cpu_cores, use_compile_cache
 
     use_all_cpu_cores()  # before any jax operation (building an env runs some)
+    use_compile_cache()
     from experiments.experiment import RunError
     from experiments.presets import ConfigError
     from experiments.stage import Stop

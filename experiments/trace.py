@@ -168,7 +168,9 @@ def trace(args) -> list[dict]:
 def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
     from experiments.runtime import quiet as _quiet
+    from experiments.runtime import use_compile_cache
 
+    use_compile_cache()  # a trace recompiles the run's adaptation program
     _quiet()
     try:
         rows = trace(args)
