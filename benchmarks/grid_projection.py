@@ -53,15 +53,13 @@ def project(cold: Path, warm: Path) -> dict:
     algos = {}
     for name, w in t_w["algos"].items():
         c = t_c["algos"][name]
-        compile_s = max(0.0, c["wall_s"] - w["wall_s"])
-        rest = w["wall_s"] - w["meta_train_s"] - w["adapt_s"]
-        algos[name] = {
+        parts = {
             "meta_train_s": w["meta_train_s"] * m_scale,
             "adapt_s": w["adapt_s"] * a_scale,
-            "rest_s": rest,
-            "compile_s": compile_s,
-            "total_s": w["meta_train_s"] * m_scale + w["adapt_s"] * a_scale + rest + compile_s,
+            "rest_s": w["wall_s"] - w["meta_train_s"] - w["adapt_s"],
+            "compile_s": max(0.0, c["wall_s"] - w["wall_s"]),
         }
+        algos[name] = {**parts, "total_s": sum(parts.values())}
     total = t_c["data_s"] + sum(a["total_s"] for a in algos.values())
     return {
         "env": cfg_c["env"],
