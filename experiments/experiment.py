@@ -86,13 +86,22 @@ def meta_train(ctx: Context, algo: str, data, meta_from: str | None = None):
     """
     cfg, env, out, log = ctx.cfg, ctx.env, ctx.out, ctx.log
     trainer = pipeline.MetaTrainer(algo, cfg, env, data, ctx.mesh)
-    ms = trainer.init()
     spec, m = trainer.spec, cfg.meta
     n_chunks = meta_chunks(spec, cfg)
     if meta_from is not None and spec.meta_trains:
         log(f"{algo}: meta-training restored from {meta_from}")
-        return _restore_meta(Path(meta_from), algo, ms, n_chunks), n_chunks, 0.0
+        return _restore_meta(Path(meta_from), algo, trainer.like(), n_chunks), n_chunks, 0.0
     ckpt_dir = out / "checkpoints" / algo  # a new run folder has none: resume is implied
+    if _has_checkpoint(ckpt_dir):
+        ms = trainer.like()  # restored below: the initial state (maybe costly) is not needed
+    else:
+        if algorithms.uses_airl_context(spec, m):
+            steps = algorithms.context_airl_steps(spec, m, env)
+            log(
+                f"{algo}: single-task AIRL on each of {cfg.n_train_tasks} training tasks "
+                f"({steps:,} steps each, {cfg.seeds} seeds) for the frozen r̂"
+            )
+        ms = trainer.init()
     steps_per_it = pipeline.meta_train_steps(spec, cfg, env) / max(m.meta_iterations, 1)
     shown = bar(m.meta_iterations, f"{algo} meta-train")
 
@@ -149,7 +158,9 @@ def adapt(ctx: Context, algo: str, data, ms):
     cfg, env, log = ctx.cfg, ctx.env, ctx.log
     spec, m = algorithms.get(algo), cfg.meta
     n_adapt = algorithms.adapt_iterations(spec, m, env)
-    adapt_steps = n_adapt * algorithms.airl_config_for(spec, m).steps_per_iteration(env)
+    block_steps = n_adapt * algorithms.airl_config_for(spec, m).steps_per_iteration(env)
+    before = algorithms.context_airl_steps(spec, m, env)  # run again on a resume too
+    adapt_steps = before + block_steps
     n_runs = cfg.seeds * cfg.n_eval_tasks * len(cfg.shots)
     log(f"{algo}: adapting {n_runs} runs (seeds × test tasks × k) × {adapt_steps:,} steps")
     t0 = time.perf_counter()
@@ -175,7 +186,8 @@ def adapt(ctx: Context, algo: str, data, ms):
     res = jax.tree.map(np.asarray, res)
     adapt_s = time.perf_counter() - t0
     n_blocks = n_adapt // m.eval_every
-    timed = n_runs * adapt_steps * (n_blocks - restored[0]) / n_blocks  # this process's steps
+    # this process's steps: the blocks not restored, and the context AIRL that init reran
+    timed = n_runs * (before + block_steps * (n_blocks - restored[0]) / n_blocks)
     log(f"{algo}: adapted in {adapt_s:.1f}s ({timed / adapt_s:,.0f} env steps/s)")
     return states, res, restored[0], timed, adapt_s, adapt_steps
 
@@ -220,6 +232,16 @@ def run_algo(ctx: Context, algo: str, data, meta_from: str | None = None):
         },
     }
     return rows, {"timing": timing, "curves": curves}
+
+
+def _has_checkpoint(ckpt_dir: Path) -> bool:
+    if not ckpt_dir.is_dir():
+        return False
+    ckpt = Checkpointer(ckpt_dir)
+    try:
+        return ckpt.latest_step() is not None
+    finally:
+        ckpt.close()
 
 
 def _restore_meta(src: Path, algo: str, like, n_chunks: int):

@@ -509,12 +509,14 @@ def read_data(cfg: ExperimentConfig, env, path: str) -> Data:
 
 
 def meta_train_steps(spec, cfg: ExperimentConfig, env) -> int:
-    """Env steps one seed spends in meta-training."""
+    """Env steps one seed spends in meta-training (with the single-task AIRL runs behind
+    ``context_source="airl"``, one per training task)."""
     if not spec.meta_trains:
         return 0
     m = cfg.meta
     acfg = algorithms.airl_config_for(spec, m)
-    return m.meta_iterations * m.meta_batch * m.inner_iterations * acfg.steps_per_iteration(env)
+    inner = m.meta_iterations * m.meta_batch * m.inner_iterations * acfg.steps_per_iteration(env)
+    return inner + cfg.n_train_tasks * algorithms.context_airl_steps(spec, m, env)
 
 
 class MetaTrainer:
@@ -525,12 +527,24 @@ class MetaTrainer:
         self.spec = algorithms.get(algo)
         self.index = ALL_ALGOS.index(algo)
         n_tasks = cfg.n_train_tasks
-        init = jax.vmap(lambda k: algorithms.init_meta_state(self.spec, cfg.meta, env, k, n_tasks))
-        self._init = jax.jit(init)
+
+        def init(k, tasks, demos):
+            return algorithms.init_meta_state(self.spec, cfg.meta, env, k, n_tasks, tasks, demos)
+
+        self._init = jax.jit(jax.vmap(init, in_axes=(0, None, None)))
         self._chunks: dict[int, Any] = {}
 
+    def _init_args(self):
+        return seed_keys(self.cfg, 11, self.index), self.data.train_tasks, self.data.train_demos
+
     def init(self):
-        return self._init(seed_keys(self.cfg, 11, self.index))
+        """Every seed's meta-state before meta-training (with ``context_source="airl"`` this
+        runs the single-task AIRL of every training task)."""
+        return self._init(*self._init_args())
+
+    def like(self):
+        """``init()``'s structure, shapes and dtypes without computing it (a restore target)."""
+        return jax.eval_shape(self._init, *self._init_args())
 
     def chunk_fn(self, n: int):
         if n not in self._chunks:
@@ -612,11 +626,11 @@ def adapt_all(
     run_demos = _take(data.test_demos, p_i)
     run_shots = jnp.asarray(cfg.shots)[k_i]
     keys = adapt_keys(cfg, algo)
-    init = sharded(jax.vmap(adapter.init), 3, mesh)
+    init = sharded(jax.vmap(adapter.init), 5, mesh)
     block_in = (0, 0, 0, 0, 0, None)
     block = sharded(jax.vmap(adapter.block, in_axes=block_in), 5, mesh)
     evaluate = sharded(jax.vmap(adapter.evaluate, in_axes=(0, 0, 0, None)), 3, mesh)
-    states = init(run_ms, run_tasks, keys)
+    states = init(run_ms, run_tasks, run_demos, run_shots, keys)
     loss0 = evaluate(states, run_tasks, keys, jnp.asarray(0))
     n_runs = len(s_i)
     args = (states, run_tasks, run_demos, run_shots, keys, jnp.asarray(0))

@@ -95,14 +95,15 @@ def trace(args) -> list[dict]:
 
     run, cfg, env, data = _load(args)
     trainer = pipeline.MetaTrainer(args.algo, cfg, env, data)
-    ms = trainer.init()
     spec = trainer.spec
     if spec.meta_trains:
         ckpt = Checkpointer(run / "checkpoints" / args.algo)
         step = ckpt.latest_step()
         if step is None:
             raise ConfigError(f"{run}: no {args.algo} meta-training checkpoint")
-        ms = ckpt.restore(step, ms)
+        ms = ckpt.restore(step, trainer.like())
+    else:
+        ms = trainer.init()
     acfg = algorithms.airl_config_for(spec, cfg.meta)
     policy = make_airl_policy(acfg, env)
     adapter = algorithms.make_adapter(spec, cfg.meta, env)
@@ -121,7 +122,7 @@ def trace(args) -> list[dict]:
         traj = rollout(
             policy, state.policy.policy, env, task, jax.random.PRNGKey(0),
             cfg.meta.eval_episodes, acfg.episodes_per_trial, True,
-            context_reward_fn(acfg, state.reward),
+            context_reward_fn(acfg, state),
         )  # fmt: skip
         rv = state.reward
 
@@ -142,7 +143,7 @@ def trace(args) -> list[dict]:
         return "[" + ", ".join(f"{x:+.2f}" for x in np.ravel(v)) + "]"
 
     block = jax.jit(adapter.block)
-    state = jax.jit(adapter.init)(m, task, key)
+    state = jax.jit(adapter.init)(m, task, all_demos, args.k, key)
     rows = []
     for j in range(adapter.n_points + 1):
         if j > 0:

@@ -99,6 +99,9 @@ class AIRLState:
     policy: PPOState
     reward: RewardVars
     reward_opt: Any
+    # A frozen reward a contextual policy reads as r̂ instead of ``reward`` (a separate
+    # single-task AIRL run's, MetaConfig.context_source="airl"); None: r̂ is ``reward``'s.
+    context: RewardVars | None = None
 
 
 def reward_net(cfg: AIRLConfig) -> RewardNet:
@@ -142,11 +145,15 @@ def _check_optimizer(cfg: AIRLConfig) -> None:
         raise ValueError(f"unknown generator optimizer {cfg.optimizer!r}; valid: {valid}")
 
 
-def init_airl_state(cfg: AIRLConfig, pvars: PolicyVars, rvars: RewardVars) -> AIRLState:
-    """Fresh optimiser states around given policy and reward variables."""
+def init_airl_state(
+    cfg: AIRLConfig, pvars: PolicyVars, rvars: RewardVars, context: RewardVars | None = None
+) -> AIRLState:
+    """Fresh optimiser states around given policy and reward variables (``context``: the
+    frozen reward r̂ is read from, if not ``rvars``)."""
     _check_optimizer(cfg)
     init = init_trpo_state if cfg.optimizer == "trpo" else init_ppo_state
-    return AIRLState(init(cfg.ppo, pvars), rvars, disc_optimizer(cfg).init(rvars.params))
+    opt = disc_optimizer(cfg).init(rvars.params)
+    return AIRLState(init(cfg.ppo, pvars), rvars, opt, context)
 
 
 def generator_update(cfg: AIRLConfig, policy, state: PPOState, traj, rewards, key):
@@ -211,12 +218,14 @@ def base_reward(cfg: AIRLConfig, rvars: RewardVars, traj: Transition) -> jax.Arr
     return _batch_rewards(cfg, rvars, traj)[1]
 
 
-def context_reward_fn(cfg: AIRLConfig, rvars: RewardVars):
+def context_reward_fn(cfg: AIRLConfig, state: AIRLState):
     """``(obs, action, next_obs, terminated) -> r̂`` for a reward-conditioned policy's rollout,
-    or ``None`` (``cfg.context_reward``)."""
+    or ``None`` (``cfg.context_reward``): f or g of ``state.context`` when it holds a frozen
+    reward, else of the current ``state.reward``."""
     if cfg.context_reward == "none":
         return None
     pick = 0 if cfg.context_reward == "f" else 1
+    rvars = state.reward if state.context is None else state.context
 
     def reward(obs, action, next_obs, terminated):
         return shaped_reward(cfg, rvars.params, rvars.obs_stats, obs, action, next_obs, terminated)[
@@ -268,7 +277,7 @@ def airl_iteration(
     """
     k_roll, k_disc, k_ppo = jax.random.split(key, 3)
     pvars = state.policy.policy
-    ctx_reward = context_reward_fn(cfg, state.reward)
+    ctx_reward = context_reward_fn(cfg, state)
     traj = rollout(
         policy,
         pvars,
@@ -332,7 +341,7 @@ def airl_iteration(
         "learned_reward": rewards.mean(),
         **ppo_metrics,
     }
-    return AIRLState(ppo_state, rvars, r_opt), metrics
+    return AIRLState(ppo_state, rvars, r_opt, state.context), metrics
 
 
 def airl_iterations(

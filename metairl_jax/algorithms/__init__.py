@@ -20,12 +20,15 @@ from metairl_jax.algorithms.base import (
     adapt_iterations,
     adapt_results,
     airl_config_for,
+    context_airl_steps,
     init_meta_state,
     make_adapt,
     make_adapter,
+    make_context_airl,
     make_meta_chunk,
     meta_train,
     transfer_stats_count,
+    uses_airl_context,
 )
 
 ALGORITHMS: dict[str, AlgorithmSpec] = {
@@ -54,10 +57,13 @@ __all__ = [
     "make_adapter",
     "adapt_iterations",
     "airl_config_for",
+    "context_airl_steps",
     "get",
     "init_meta_state",
     "make_adapt",
+    "make_context_airl",
     "make_meta_chunk",
     "meta_train",
     "transfer_stats_count",
+    "uses_airl_context",
 ]

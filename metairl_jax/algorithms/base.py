@@ -14,7 +14,9 @@ folder; the policy's hooks are a ``PolicyTransfer``):
 
 The last two are the paper's future-work ideas (its "Utilizing Past Rewards" and "Meta IRL
 with Attention"): the contextual policy also reads r̂_{t−1}, the current learned reward of
-the previous transition; or a causal attention over the trial replaces the GRU.
+the previous transition (or, ``MetaConfig.context_source="airl"``, the reward of a separate
+single-task AIRL run on the task's demos, frozen); or a causal attention over the trial
+replaces the GRU.
 
 A meta-iteration samples a meta-batch of B training tasks, runs M AIRL iterations on each as
 one ``vmap`` (from the transferred starting points, fresh optimiser states), then takes the
@@ -47,6 +49,8 @@ from metairl_jax.evaluate import policy_loss
 from metairl_jax.policy import RECURRENT_KINDS, PolicyVars
 from metairl_jax.reptile import interpolate, meta_batch_mean, transfer_stats
 from metairl_jax.types import Demos
+
+CONTEXT_SOURCES = ("learned", "airl")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -84,6 +88,13 @@ class MetaConfig:
     # or "g" (the base reward); ``attention_reward`` gives it to Meta-Attention too.
     context_reward: str = "f"
     attention_reward: bool = False
+    # Whose reward r̂ is: "learned" (the one being meta-learned and adapted) or "airl" (a
+    # separate single-task AIRL run's on the task's demos, then frozen: one per training task
+    # before meta-training, one on the k demos before each adaptation). Its budget is
+    # ``context_airl_timesteps`` test-task steps (0: ``adapt_timesteps``, AIRL's own budget),
+    # counted in the adaptation's env steps.
+    context_source: str = "learned"
+    context_airl_timesteps: int = 0
 
     def check(self, recurrent: bool = False, label: str = "meta") -> None:
         """``recurrent``: a GRU algorithm runs (its trials are minibatched whole)."""
@@ -110,6 +121,15 @@ class MetaConfig:
                 raise ValueError(f"{label}.{name}={v} must be in (0, 1]")
         if self.context_reward not in ("f", "g"):
             raise ValueError(f"{label}.context_reward={self.context_reward!r}: choose f or g")
+        if self.context_source not in CONTEXT_SOURCES:
+            raise ValueError(
+                f"{label}.context_source={self.context_source!r}: choose learned or airl"
+            )
+        if self.context_airl_timesteps < 0:
+            raise ValueError(
+                f"{label}.context_airl_timesteps={self.context_airl_timesteps} must be >= 0 "
+                "(0: adapt_timesteps)"
+            )
         if self.meta_airl_policy not in ("task_specific", "random"):
             raise ValueError(f"{label}.meta_airl_policy must be task_specific or random")
         if not 0.0 <= self.meta_airl_frozen_fraction < 1.0:
@@ -124,12 +144,15 @@ class MetaState:
     """Meta-learned variables of one seed.
 
     ``policy`` is the global policy θ_G, or for Meta-AIRL's task-specific variant the stacked
-    per-training-task policies (leading axis n_tasks).
+    per-training-task policies (leading axis n_tasks). ``context``: with
+    ``MetaConfig.context_source="airl"`` the frozen single-task AIRL reward of every training
+    task (leading axis n_tasks), read as r̂ on that task; else None.
     """
 
     reward: RewardVars
     policy: PolicyVars
     iteration: jax.Array
+    context: RewardVars | None = None
 
 
 def _tree_take(tree, idx):
@@ -244,6 +267,46 @@ def airl_config_for(spec: AlgorithmSpec, cfg: MetaConfig) -> AIRLConfig:
     return a
 
 
+def uses_airl_context(spec: AlgorithmSpec, cfg: MetaConfig) -> bool:
+    """Whether the algorithm's r̂ comes from a separate single-task AIRL run."""
+    return resolve_spec(spec, cfg).context_reward and cfg.context_source == "airl"
+
+
+# The separate AIRL run behind context_source="airl": the AIRL algorithm's (MLP, fresh φ, θ).
+_SINGLE_TASK = AlgorithmSpec("context_airl")
+
+
+def _context_airl_iterations(cfg: MetaConfig, env) -> tuple[int, int]:
+    """(iterations, env steps per iteration) of one separate single-task AIRL run."""
+    per_iter = airl_config_for(_SINGLE_TASK, cfg).steps_per_iteration(env)
+    return max(1, (cfg.context_airl_timesteps or cfg.adapt_timesteps) // per_iter), per_iter
+
+
+def context_airl_steps(spec: AlgorithmSpec, cfg: MetaConfig, env) -> int:
+    """Env steps of one separate single-task AIRL run (0 unless ``uses_airl_context``)."""
+    if not uses_airl_context(spec, cfg):
+        return 0
+    n, per_iter = _context_airl_iterations(cfg, env)
+    return n * per_iter
+
+
+def make_context_airl(cfg: MetaConfig, env):
+    """``fit(task, demos [K, T], n_demos, key) -> RewardVars``: single-task AIRL from a fresh
+    reward and MLP policy on the first ``n_demos`` demos (``context_airl_timesteps``); its
+    reward is what a ``context_source="airl"`` policy reads as r̂."""
+    acfg = airl_config_for(_SINGLE_TASK, cfg)
+    policy = make_airl_policy(acfg, env)
+    n, _ = _context_airl_iterations(cfg, env)
+
+    def fit(task, demos: Demos, n_demos, key):
+        k_p, k_r, k_run = jax.random.split(key, 3)
+        state = init_airl_state(acfg, policy.init(k_p), init_reward(acfg, env, k_r))
+        state, _ = airl_iterations(acfg, policy, env, state, task, demos, n_demos, k_run, n)
+        return state.reward
+
+    return fit
+
+
 def transfer_stats_count(spec: AlgorithmSpec, cfg: MetaConfig, env) -> float:
     """The count a transferred normaliser is capped at (``MetaConfig.transfer_stats_batches``
     batches of this algorithm's AIRL iterations)."""
@@ -251,13 +314,27 @@ def transfer_stats_count(spec: AlgorithmSpec, cfg: MetaConfig, env) -> float:
     return float(cfg.transfer_stats_batches * per_iter)
 
 
-def init_meta_state(spec: AlgorithmSpec, cfg: MetaConfig, env, key, n_tasks: int) -> MetaState:
+def init_meta_state(
+    spec: AlgorithmSpec, cfg: MetaConfig, env, key, n_tasks: int, tasks=None, demos=None
+) -> MetaState:
+    """The meta-learned variables before meta-training. With ``uses_airl_context`` this runs
+    the separate single-task AIRL on every training task (``tasks``, ``demos [n_tasks, K, T]``,
+    all K demos; vmapped over tasks) for ``MetaState.context``."""
     spec = resolve_spec(spec, cfg)
     acfg = airl_config_for(spec, cfg)
     policy = make_airl_policy(acfg, env)
     k_r, k_p = jax.random.split(key)
     pvars = spec.policy.init(policy, k_p, n_tasks)
-    return MetaState(init_reward(acfg, env, k_r), pvars, jnp.zeros((), jnp.int32))
+    context = None
+    if uses_airl_context(spec, cfg):
+        if tasks is None or demos is None:
+            raise ValueError(
+                f"{spec.name} with context_source=airl needs the training tasks and demos"
+            )
+        fit = jax.vmap(make_context_airl(cfg, env), in_axes=(0, 0, None, 0))
+        keys = jax.random.split(jax.random.fold_in(key, 3), n_tasks)
+        context = fit(tasks, demos, demos.obs.shape[1], keys)
+    return MetaState(init_reward(acfg, env, k_r), pvars, jnp.zeros((), jnp.int32), context)
 
 
 def make_meta_chunk(spec: AlgorithmSpec, cfg: MetaConfig, env, n_iterations: int):
@@ -277,7 +354,10 @@ def make_meta_chunk(spec: AlgorithmSpec, cfg: MetaConfig, env, n_iterations: int
         k_task, k_init, k_inner = jax.random.split(key, 3)
         ids = jax.random.choice(k_task, n_tasks, (B,), replace=B > n_tasks)
         pvars = spec.policy.starts(ms.policy, policy, ids, k_init)
-        states = jax.vmap(lambda p, r: init_airl_state(acfg, p, r))(pvars, _broadcast(ms.reward, B))
+        context = None if ms.context is None else _tree_take(ms.context, ids)
+        states = jax.vmap(lambda p, r, c: init_airl_state(acfg, p, r, c))(
+            pvars, _broadcast(ms.reward, B), context
+        )
         n_demos = demos.obs.shape[1]
 
         def inner(state, task, task_demos, k):
@@ -294,7 +374,7 @@ def make_meta_chunk(spec: AlgorithmSpec, cfg: MetaConfig, env, n_iterations: int
         reward = transfer_stats(reward, prior)
         # Metrics of the last inner iteration, averaged over the meta-batch.
         metrics = jax.tree.map(lambda m: m[:, -1].mean(), metrics)
-        return MetaState(reward, pol, ms.iteration + 1), metrics
+        return MetaState(reward, pol, ms.iteration + 1, ms.context), metrics
 
     def chunk(ms: MetaState, key, tasks, demos):
         def body(m, k):
@@ -314,7 +394,9 @@ def adapt_iterations(spec: AlgorithmSpec, cfg: MetaConfig, env) -> int:
 class Adapter(NamedTuple):
     """Test-time adaptation in pieces, so a host loop can report progress between blocks.
 
-    ``init(meta_state, task, key) -> AIRLState`` builds the starting point;
+    ``init(meta_state, task, demos, n_demos, key) -> AIRLState`` builds the starting point
+    (with ``context_source="airl"`` it first runs the separate single-task AIRL on the first
+    ``n_demos`` demos: ``steps_before`` test-task steps, counted in ``curve_steps``);
     ``block(state, task, demos, n_demos, key, j) -> (state, train_losses [eval_every])`` runs
     block ``j`` of ``eval_every`` AIRL iterations; ``evaluate(state, task, key, j) -> [E]`` the
     deterministic per-episode losses (j = 0 before any block: zero-shot). ``n_points`` blocks
@@ -327,6 +409,7 @@ class Adapter(NamedTuple):
     evaluate: Any
     n_points: int
     steps_per_block: int
+    steps_before: int = 0
 
 
 def make_adapter(spec: AlgorithmSpec, cfg: MetaConfig, env) -> Adapter:
@@ -355,10 +438,12 @@ def make_adapter(spec: AlgorithmSpec, cfg: MetaConfig, env) -> Adapter:
             k,
             cfg.eval_episodes,
             acfg.episodes_per_trial,
-            context_reward=context_reward_fn(acfg, state.reward),
+            context_reward=context_reward_fn(acfg, state),
         )
 
-    def init(ms: MetaState, task, key):
+    fit_context = make_context_airl(cfg, env) if uses_airl_context(spec, cfg) else None
+
+    def init(ms: MetaState, task, demos: Demos, n_demos, key):
         k_p, k_r = jax.random.split(key)
         reward = (
             transfer_stats(ms.reward, prior)
@@ -366,7 +451,10 @@ def make_adapter(spec: AlgorithmSpec, cfg: MetaConfig, env) -> Adapter:
             else init_reward(acfg, env, k_r)
         )
         pvars = spec.policy.test_start(ms.policy, policy, k_p, prior)
-        return init_airl_state(acfg, pvars, reward)
+        context = None
+        if fit_context is not None:
+            context = fit_context(task, demos, n_demos, jax.random.fold_in(key, 3))
+        return init_airl_state(acfg, pvars, reward, context)
 
     def block(state: AIRLState, task, demos: Demos, n_demos, key, j):
         k = jax.random.fold_in(jax.random.fold_in(key, 2), j)
@@ -385,7 +473,8 @@ def make_adapter(spec: AlgorithmSpec, cfg: MetaConfig, env) -> Adapter:
         )
         return state, m["loss"]
 
-    return Adapter(init, block, evaluate, n_iter // cfg.eval_every, per_iter * cfg.eval_every)
+    n_points, per_block = n_iter // cfg.eval_every, per_iter * cfg.eval_every
+    return Adapter(init, block, evaluate, n_points, per_block, context_airl_steps(spec, cfg, env))
 
 
 def adapt_results(adapter: Adapter, loss0, eval_losses, train_losses) -> dict:
@@ -398,7 +487,8 @@ def adapt_results(adapter: Adapter, loss0, eval_losses, train_losses) -> dict:
         "episode_losses": eval_losses[..., -1, :],
         "curve": curve,
         "curve_steps": xp.broadcast_to(
-            xp.arange(adapter.n_points + 1) * adapter.steps_per_block, curve.shape
+            adapter.steps_before + xp.arange(adapter.n_points + 1) * adapter.steps_per_block,
+            curve.shape,
         ),
         "train_loss": train_losses.reshape(*train_losses.shape[:-2], -1),
     }
@@ -421,7 +511,7 @@ def make_adapt(spec: AlgorithmSpec, cfg: MetaConfig, env):
     adapter = make_adapter(spec, cfg, env)
 
     def adapt(ms: MetaState, task, demos: Demos, n_demos, key):
-        state = adapter.init(ms, task, key)
+        state = adapter.init(ms, task, demos, n_demos, key)
         loss0 = adapter.evaluate(state, task, key, 0)
         evals, trains = [], []
         for j in range(adapter.n_points):
@@ -437,7 +527,7 @@ def meta_train(spec: AlgorithmSpec, cfg: MetaConfig, env, tasks: Any, demos: Dem
     """Whole meta-training of one seed in one call (tests, small runs); the CLI instead runs
     ``make_meta_chunk`` chunk by chunk to report progress and checkpoint."""
     k_init, k_run = jax.random.split(key)
-    ms = init_meta_state(spec, cfg, env, k_init, demos.obs.shape[0])
+    ms = init_meta_state(spec, cfg, env, k_init, demos.obs.shape[0], tasks, demos)
     if not spec.meta_trains:
         return ms, {}
     return make_meta_chunk(spec, cfg, env, cfg.meta_iterations)(ms, k_run, tasks, demos)

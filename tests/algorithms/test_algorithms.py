@@ -124,7 +124,7 @@ def test_meta_airl_frozen_reward_phase(setup, fraction, first_block_frozen):
     ms = algorithms.init_meta_state(spec, cfg, env, jax.random.PRNGKey(0), 4)
     key = jax.random.PRNGKey(1)
     block = jax.jit(adapter.block)
-    s0 = adapter.init(ms, te_t, key)
+    s0 = adapter.init(ms, te_t, te_d, 2, key)
     s1, _ = block(s0, te_t, te_d, 2, key, 0)
     s2, _ = block(s1, te_t, te_d, 2, key, 1)
 
@@ -153,7 +153,7 @@ def test_adapt_disc_anneal_spans_the_learning_iterations(setup):
         adapter = algorithms.make_adapter(spec, c, env)
         assert adapter.n_points == 4
         block = jax.jit(adapter.block)
-        s = adapter.init(ms, te_t, key)
+        s = adapter.init(ms, te_t, te_d, 2, key)
         for j in range(adapter.n_points):
             s, _ = block(s, te_t, te_d, 2, key, j)
         return jax.tree.leaves(s.reward.params)
@@ -192,5 +192,5 @@ def test_transferred_normalisers_carry_a_capped_count(setup, algo):
         assert float(ms.policy.obs_stats.count) == pytest.approx(cap)
     # the test-time start is capped too
     adapter = algorithms.make_adapter(spec, SMALL, env)
-    st = adapter.init(ms, te_t, jax.random.PRNGKey(5))
+    st = adapter.init(ms, te_t, te_d, 2, jax.random.PRNGKey(5))
     assert float(st.reward.obs_stats.count) == pytest.approx(cap)

@@ -39,6 +39,8 @@ BAD = [
     ),
     (["--set", "meta.reward_step=0"], "meta.reward_step=0.0 must be in (0, 1]"),
     (["--set", "meta.context_reward=h"], "meta.context_reward='h': choose f or g"),
+    (["--set", "meta.context_source=f"], "meta.context_source='f': choose learned or airl"),
+    (["--set", "meta.context_airl_timesteps=-5"], "context_airl_timesteps=-5 must be >= 0"),
     (
         [
             "--algo",

@@ -334,3 +334,44 @@ def test_meta_from_reuses_a_finished_meta_training(tmp_path, capsys, tiny_cli_ar
     shutil.rmtree(first / "checkpoints" / "policy_meta_airl")
     code, err = _run_cli([*base, "--meta-from", str(first), "--out", str(bad)], capsys)
     assert code == 2 and "has not finished meta-training" in err, err
+
+
+def test_single_task_airl_context_resumes_without_refitting(
+    tmp_path, capsys, monkeypatch, tiny_cli_args, tiny_pma_run
+):
+    """``--set meta.context_source=airl`` end to end: the training tasks' single-task AIRL runs
+    once; a run interrupted in meta-training resumes from its checkpoint without running it
+    again; the curves start after the test-time single-task AIRL's steps."""
+    from experiments import pipeline
+    from metairl_jax import checkpoint
+
+    real, calls = checkpoint.Checkpointer.save, []
+
+    def save(self, step, tree):
+        real(self, step, tree)
+        if self.directory.name == "meta_rnn_reward":
+            calls.append(step)
+            raise KeyboardInterrupt
+
+    args = ["--algo", "meta_rnn_reward", *tiny_cli_args, "--set", "meta.context_source=airl"]
+    args += ["--set", "meta.context_airl_timesteps=1600"]  # 4 iterations of 4 × 100 steps
+    args += ["--env", "point_mass", "--experts", str(tiny_pma_run), "--set", "reoptimize=false"]
+    out = tmp_path / "run"
+    monkeypatch.setattr(checkpoint.Checkpointer, "save", save)
+    code, err = _run_cli([*args, "--out", str(out)], capsys)
+    assert code == 130 and calls == [1], err
+    monkeypatch.setattr(checkpoint.Checkpointer, "save", real)
+
+    def no_init(self):
+        raise AssertionError("the resumed run recomputed the initial meta-state")
+
+    monkeypatch.setattr(pipeline.MetaTrainer, "init", no_init)
+    code, err = _run_cli(["--resume", str(out)], capsys)
+    assert code == 0, err
+    log = (out / "run.log").read_text()
+    assert log.count("single-task AIRL on each of 3 training tasks (1,600 steps each") == 1, log
+    assert "meta_rnn_reward: resumed meta-training after chunk 1/2" in log, log
+    res = json.loads((out / "results.json").read_text())
+    steps = res["curves"]["meta_rnn_reward"]["steps"]
+    assert steps[0] == 1600 and steps[1] - steps[0] == 2 * 2 * 100  # 2 trials of 2 episodes
+    assert all(np.isfinite(r["loss"]) for r in res["rows"])
