@@ -92,6 +92,7 @@ def meta_train(ctx: Context, algo: str, data, meta_from: str | None = None):
         log(f"{algo}: meta-training restored from {meta_from}")
         return _restore_meta(Path(meta_from), algo, trainer.like(), n_chunks), n_chunks, 0.0
     ckpt_dir = out / "checkpoints" / algo  # a new run folder has none: resume is implied
+    t0 = time.perf_counter()
     if _has_checkpoint(ckpt_dir):
         ms = trainer.like()  # restored below: the initial state (maybe costly) is not needed
     else:
@@ -102,7 +103,8 @@ def meta_train(ctx: Context, algo: str, data, meta_from: str | None = None):
                 f"({steps:,} steps each, {cfg.seeds} seeds) for the frozen r̂"
             )
         ms = trainer.init()
-    steps_per_it = pipeline.meta_train_steps(spec, cfg, env) / max(m.meta_iterations, 1)
+    inner = pipeline.meta_train_steps(spec, cfg, env) - pipeline.context_train_steps(spec, cfg, env)
+    steps_per_it = inner / max(m.meta_iterations, 1)
     shown = bar(m.meta_iterations, f"{algo} meta-train")
 
     def step(ms, c, _):
@@ -146,7 +148,6 @@ def meta_train(ctx: Context, algo: str, data, meta_from: str | None = None):
             )
 
     stage = Stage(f"{algo} meta-training", n_chunks, 1, ckpt_dir, max_to_keep=2)
-    t0 = time.perf_counter()
     ms = stage.run(ms, step, progress=progress)
     shown.close()
     return ms, stage.restored, time.perf_counter() - t0
@@ -215,12 +216,16 @@ def run_algo(ctx: Context, algo: str, data, meta_from: str | None = None):
     )
     n_chunks = meta_chunks(spec, cfg)
     # the times and env steps of this process: a resumed run does not count what it restored
+    # (the training tasks' single-task AIRL runs only in a meta-training that starts afresh)
+    context_steps = pipeline.context_train_steps(spec, cfg, env)
+    inner = (meta_steps - context_steps) * (n_chunks - start) / max(n_chunks, 1)
+    this_meta = inner + (context_steps if start == 0 else 0)
     timing = {
         "meta_train_s": meta_s,
         "adapt_s": adapt_s,
         "reopt_s": reopt_s,
         "wall_s": meta_s + adapt_s + reopt_s,
-        "env_steps": round(cfg.seeds * meta_steps * (n_chunks - start) / max(n_chunks, 1) + timed),
+        "env_steps": round(cfg.seeds * this_meta + timed),
     }
     if start or restored:
         timing["resumed_after"] = {"meta_chunk": start, "adapt_block": restored}

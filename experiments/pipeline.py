@@ -508,15 +508,22 @@ def read_data(cfg: ExperimentConfig, env, path: str) -> Data:
 # ----------------------------------------------------------------------------- algorithms
 
 
+def context_train_steps(spec, cfg: ExperimentConfig, env) -> int:
+    """Env steps one seed spends before meta-training on the single-task AIRL runs behind
+    ``context_source="airl"`` (one per training task; 0 otherwise)."""
+    if not spec.meta_trains:
+        return 0
+    return cfg.n_train_tasks * algorithms.context_airl_steps(spec, cfg.meta, env)
+
+
 def meta_train_steps(spec, cfg: ExperimentConfig, env) -> int:
-    """Env steps one seed spends in meta-training (with the single-task AIRL runs behind
-    ``context_source="airl"``, one per training task)."""
+    """Env steps one seed spends in meta-training, ``context_train_steps`` included."""
     if not spec.meta_trains:
         return 0
     m = cfg.meta
     acfg = algorithms.airl_config_for(spec, m)
     inner = m.meta_iterations * m.meta_batch * m.inner_iterations * acfg.steps_per_iteration(env)
-    return inner + cfg.n_train_tasks * algorithms.context_airl_steps(spec, m, env)
+    return inner + context_train_steps(spec, cfg, env)
 
 
 class MetaTrainer:

@@ -269,7 +269,8 @@ def curve_table(res: dict, fractions=(0.0, 0.1, 0.3, 1.0)) -> str:
     """Mean loss after a fraction of the test-task budget (the adaptation curves at a few
     points: 0 = zero-shot), smallest and largest k: how fast each start adapts. Algorithms
     whose evaluation points fall elsewhere (a trial-based batch is another size) show their
-    point nearest each column's step count."""
+    point nearest each column's step count; "—" where a column comes before an algorithm's
+    first point (a separate single-task AIRL runs first: ``meta.context_source=airl``)."""
     shots = res["config"]["shots"]
     budget = max(c["steps"][-1] for c in res["curves"].values())
     targets = sorted({round(f * budget) for f in fractions})
@@ -278,6 +279,7 @@ def curve_table(res: dict, fractions=(0.0, 0.1, 0.3, 1.0)) -> str:
         return min(range(len(steps)), key=lambda i: abs(steps[i] - t))
 
     head = " | ".join(f"{t:,}" for t in targets)
+    late = False
     lines = []
     for k in sorted({min(shots), max(shots)}):  # --shots keeps the order it was given
         lines += [
@@ -290,9 +292,19 @@ def curve_table(res: dict, fractions=(0.0, 0.1, 0.3, 1.0)) -> str:
         for algo in res["algos"]:
             c = res["curves"][algo]
             loss = c["loss"][str(k)]
-            cells = (f"{loss[nearest(c['steps'], t)]:.2f}" for t in targets)
+            cells = [
+                "—" if t < c["steps"][0] else f"{loss[nearest(c['steps'], t)]:.2f}"
+                for t in targets
+            ]
+            late = late or "—" in cells
             lines.append(f"| {LABELS.get(algo, algo)} | " + " | ".join(cells) + " |")
         lines.append("")
+    if late:
+        lines += [
+            "— : before the algorithm's first evaluation; its single-task AIRL run for r̂ "
+            "spends those test-task steps first, and its curve starts after them.",
+            "",
+        ]
     return "\n".join(lines)
 
 

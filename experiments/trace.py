@@ -152,7 +152,7 @@ def trace(args) -> list[dict]:
         rows.append(
             {
                 "block": j,
-                "env_steps": j * adapter.steps_per_block,
+                "env_steps": adapter.steps_before + j * adapter.steps_per_block,
                 **{n: np.round(v, 3).tolist() for n, v in p.items()},
             }
         )

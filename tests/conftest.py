@@ -63,6 +63,17 @@ def stacked_optimal_demos(env, tasks, key, n_demos):
     return jax.vmap(lambda t, k: optimal_demos(env, t, k, n_demos))(tasks, jax.random.split(key, n))
 
 
+def train_and_test_task(env_name: str, n_train: int, n_demos: int):
+    """``(env, train tasks, their optimal demos, one test task, its demos)``."""
+    from envs import make
+
+    env = make(env_name)
+    tasks = env.sample_tasks(jax.random.PRNGKey(0), n_train + 1)
+    demos = stacked_optimal_demos(env, tasks, jax.random.PRNGKey(1), n_demos)
+    train = slice(0, n_train)
+    return env, take(tasks, train), take(demos, train), take(tasks, n_train), take(demos, n_train)
+
+
 # Flags that make a CLI run take seconds.
 TINY_CLI_ARGS = (
     "--seeds",

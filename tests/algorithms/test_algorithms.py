@@ -7,7 +7,7 @@ import jax
 import numpy as np
 import pytest
 
-from conftest import stacked_optimal_demos, take
+from conftest import train_and_test_task
 from metairl_jax import algorithms
 from metairl_jax.airl import AIRLConfig
 from metairl_jax.ppo import PPOConfig
@@ -25,12 +25,7 @@ SMALL = algorithms.MetaConfig(
 
 @pytest.fixture(scope="module")
 def setup():
-    from envs import make
-
-    env = make("point_mass_friction")
-    tasks = env.sample_tasks(jax.random.PRNGKey(0), 5)
-    demos = stacked_optimal_demos(env, tasks, jax.random.PRNGKey(1), 4)
-    return env, take(tasks, slice(0, 4)), take(demos, slice(0, 4)), take(tasks, 4), take(demos, 4)
+    return train_and_test_task("point_mass_friction", 4, 4)
 
 
 @pytest.mark.parametrize("algo", list(algorithms.ALGORITHMS))

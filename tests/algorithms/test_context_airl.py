@@ -9,7 +9,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from conftest import stacked_optimal_demos, take
+from conftest import take, train_and_test_task
 from metairl_jax import algorithms
 from metairl_jax.airl import AIRLConfig, context_reward_fn, shaped_reward
 from metairl_jax.ppo import PPOConfig
@@ -42,12 +42,7 @@ def leaves_equal(a, b) -> bool:
 
 @pytest.fixture(scope="module")
 def setup():
-    from envs import make
-
-    env = make("point_mass")
-    tasks = env.sample_tasks(jax.random.PRNGKey(0), 3)
-    demos = stacked_optimal_demos(env, tasks, jax.random.PRNGKey(1), 3)
-    return env, take(tasks, slice(0, 2)), take(demos, slice(0, 2)), take(tasks, 2), take(demos, 2)
+    return train_and_test_task("point_mass", 2, 3)
 
 
 @pytest.fixture(scope="module")

@@ -375,3 +375,9 @@ def test_single_task_airl_context_resumes_without_refitting(
     steps = res["curves"]["meta_rnn_reward"]["steps"]
     assert steps[0] == 1600 and steps[1] - steps[0] == 2 * 2 * 100  # 2 trials of 2 episodes
     assert all(np.isfinite(r["loss"]) for r in res["rows"])
+    # per row: meta-training 2 iterations × 2 inner × 400 steps + 3 training tasks' 1,600-step
+    # AIRL; adaptation 1,600 + 4,000 steps
+    assert {r["env_steps"] for r in res["rows"]} == {1600 + 3 * 1600 + 1600 + 4000}
+    # the resumed process ran meta chunk 2 of 2 (2 seeds × 800) and all 8 adaptations
+    timing = json.loads((out / "timing.json").read_text())["algos"]["meta_rnn_reward"]
+    assert timing["env_steps"] == 2 * 800 + 8 * (1600 + 4000)

@@ -35,6 +35,13 @@ def test_report_curve_table_reads_the_curves():
     }
     text = curve_table(res)
     assert "| Meta-RNN | 1.50 | 2.50 | 3.50 | 7.50 |" in text  # at 0, 160, 320, 960
+    assert "— :" not in text
+    # a curve that starts late (its single-task AIRL for r̂ ran first) has no value before
+    res["curves"]["meta_rnn"]["steps"] = [250, 400, 550, 700, 850, 1000, 1150]
+    text = curve_table(res)
+    assert "| Meta-RNN | — | — | 2.50 | 7.50 |" in text  # 300 → 400; 1,150 is the budget
+    assert "| algorithm | 0 | 115 | 345 | 1,150 |" in text
+    assert "— : before the algorithm's first evaluation" in text
 
 
 def test_expert_only_report_tables_and_plots_the_experts(tmp_path):
