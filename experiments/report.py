@@ -293,8 +293,7 @@ def curve_table(res: dict, fractions=(0.0, 0.1, 0.3, 1.0)) -> str:
             c = res["curves"][algo]
             loss = c["loss"][str(k)]
             cells = [
-                "—" if t < c["steps"][0] else f"{loss[nearest(c['steps'], t)]:.2f}"
-                for t in targets
+                "—" if t < c["steps"][0] else f"{loss[nearest(c['steps'], t)]:.2f}" for t in targets
             ]
             late = late or "—" in cells
             lines.append(f"| {LABELS.get(algo, algo)} | " + " | ".join(cells) + " |")
