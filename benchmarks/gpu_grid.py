@@ -95,7 +95,8 @@ def _pack(path: Path, folders: list[Path], base: Path, skip=("checkpoints", "dem
     with tarfile.open(path, "w:gz") as t:
         for d in folders:
             if d.exists():
-                t.add(d, arcname=str(d.relative_to(base)), filter=keep if skip else None)
+                name = str(d.absolute().relative_to(base))  # --runs may be relative
+                t.add(d, arcname=name, filter=keep if skip else None)
 
 
 def _size(path: Path) -> int:

@@ -90,3 +90,18 @@ def test_a_state_too_big_for_one_archive_comes_back_in_parts_that_unpack(tmp_pat
     for algo in ("airl", "meta_airl", "meta_rnn"):
         got = fresh / "mj_t_ant_vel" / algo / "checkpoints" / "state.bin"
         assert got.read_bytes() == (top / algo / "checkpoints" / "state.bin").read_bytes()
+
+
+def test_pack_takes_relative_run_folders(tmp_path, monkeypatch):
+    """The default ``--runs runs`` is relative to the working folder; the archive names are
+    still relative to the folder above it (a device call once lost its results to this)."""
+    sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
+    from benchmarks.gpu_grid import _pack
+
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "runs" / "pm_x" / "checkpoints").mkdir(parents=True)
+    (tmp_path / "runs" / "pm_x" / "results.json").write_text("{}")
+    (tmp_path / "runs" / "pm_x" / "checkpoints" / "1").write_text("")
+    _pack(tmp_path / "a.tgz", [Path("runs") / "pm_x"], Path("runs").absolute().parent)
+    with tarfile.open(tmp_path / "a.tgz") as t:
+        assert sorted(t.getnames()) == ["runs/pm_x", "runs/pm_x/results.json"]
