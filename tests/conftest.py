@@ -63,6 +63,26 @@ def stacked_optimal_demos(env, tasks, key, n_demos):
     return jax.vmap(lambda t, k: optimal_demos(env, t, k, n_demos))(tasks, jax.random.split(key, n))
 
 
+def _small_meta():
+    from metairl_jax import algorithms
+    from metairl_jax.airl import AIRLConfig
+    from metairl_jax.ppo import PPOConfig
+
+    return algorithms.MetaConfig(
+        airl=AIRLConfig(ppo=PPOConfig(n_envs=8, lr=3e-3, update_epochs=4, num_minibatches=4)),
+        meta_iterations=4,
+        inner_iterations=3,
+        adapt_timesteps=16_000,
+        eval_every=5,
+        eval_episodes=4,
+        rnn_trials=4,
+    )
+
+
+# A meta-training and adaptation that take seconds (tests/algorithms).
+SMALL_META = _small_meta()
+
+
 def train_and_test_task(env_name: str, n_train: int, n_demos: int):
     """``(env, train tasks, their optimal demos, one test task, its demos)``."""
     from envs import make

@@ -7,20 +7,9 @@ import jax
 import numpy as np
 import pytest
 
+from conftest import SMALL_META as SMALL
 from conftest import train_and_test_task
 from metairl_jax import algorithms
-from metairl_jax.airl import AIRLConfig
-from metairl_jax.ppo import PPOConfig
-
-SMALL = algorithms.MetaConfig(
-    airl=AIRLConfig(ppo=PPOConfig(n_envs=8, lr=3e-3, update_epochs=4, num_minibatches=4)),
-    meta_iterations=4,
-    inner_iterations=3,
-    adapt_timesteps=16_000,
-    eval_every=5,
-    eval_episodes=4,
-    rnn_trials=4,
-)
 
 
 @pytest.fixture(scope="module")

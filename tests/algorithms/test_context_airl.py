@@ -9,19 +9,15 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from conftest import take, train_and_test_task
+from conftest import SMALL_META, take, train_and_test_task
 from metairl_jax import algorithms
-from metairl_jax.airl import AIRLConfig, context_reward_fn, shaped_reward
-from metairl_jax.ppo import PPOConfig
+from metairl_jax.airl import context_reward_fn, shaped_reward
 
-CFG = algorithms.MetaConfig(
-    airl=AIRLConfig(ppo=PPOConfig(n_envs=8, lr=3e-3, update_epochs=4, num_minibatches=4)),
+CFG = dataclasses.replace(
+    SMALL_META,
     meta_iterations=2,
     inner_iterations=2,
     adapt_timesteps=8_000,
-    eval_every=5,
-    eval_episodes=4,
-    rnn_trials=4,
     context_source="airl",
     context_airl_timesteps=8_000,
 )
