@@ -103,8 +103,7 @@ def meta_train(ctx: Context, algo: str, data, meta_from: str | None = None):
                 f"({steps:,} steps each, {cfg.seeds} seeds) for the frozen r̂"
             )
         ms = trainer.init()
-    inner = pipeline.meta_train_steps(spec, cfg, env) - pipeline.context_train_steps(spec, cfg, env)
-    steps_per_it = inner / max(m.meta_iterations, 1)
+    steps_per_it = pipeline.inner_train_steps(spec, cfg, env) / max(m.meta_iterations, 1)
     shown = bar(m.meta_iterations, f"{algo} meta-train")
 
     def step(ms, c, _):
@@ -217,9 +216,8 @@ def run_algo(ctx: Context, algo: str, data, meta_from: str | None = None):
     n_chunks = meta_chunks(spec, cfg)
     # the times and env steps of this process: a resumed run does not count what it restored
     # (the training tasks' single-task AIRL runs only in a meta-training that starts afresh)
-    context_steps = pipeline.context_train_steps(spec, cfg, env)
-    inner = (meta_steps - context_steps) * (n_chunks - start) / max(n_chunks, 1)
-    this_meta = inner + (context_steps if start == 0 else 0)
+    inner = pipeline.inner_train_steps(spec, cfg, env) * (n_chunks - start) / max(n_chunks, 1)
+    this_meta = inner + (pipeline.context_train_steps(spec, cfg, env) if start == 0 else 0)
     timing = {
         "meta_train_s": meta_s,
         "adapt_s": adapt_s,

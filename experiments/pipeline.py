@@ -516,14 +516,18 @@ def context_train_steps(spec, cfg: ExperimentConfig, env) -> int:
     return cfg.n_train_tasks * algorithms.context_airl_steps(spec, cfg.meta, env)
 
 
-def meta_train_steps(spec, cfg: ExperimentConfig, env) -> int:
-    """Env steps one seed spends in meta-training, ``context_train_steps`` included."""
+def inner_train_steps(spec, cfg: ExperimentConfig, env) -> int:
+    """Env steps one seed spends in the meta-iterations' inner AIRL loops."""
     if not spec.meta_trains:
         return 0
     m = cfg.meta
     acfg = algorithms.airl_config_for(spec, m)
-    inner = m.meta_iterations * m.meta_batch * m.inner_iterations * acfg.steps_per_iteration(env)
-    return inner + context_train_steps(spec, cfg, env)
+    return m.meta_iterations * m.meta_batch * m.inner_iterations * acfg.steps_per_iteration(env)
+
+
+def meta_train_steps(spec, cfg: ExperimentConfig, env) -> int:
+    """Env steps one seed spends in meta-training, ``context_train_steps`` included."""
+    return inner_train_steps(spec, cfg, env) + context_train_steps(spec, cfg, env)
 
 
 class MetaTrainer:
