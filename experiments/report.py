@@ -415,6 +415,20 @@ def _overrides_lines(res: dict) -> list[str]:
     return ["Per-algorithm settings (the rest as above): " + "; ".join(each) + ".", ""]
 
 
+def _late_start_lines(res: dict) -> list[str]:
+    """Algorithms whose adaptation starts after other test-task interaction (a separate
+    single-task AIRL for r̂: ``meta.context_source=airl``), with their totals."""
+    late = {a: c["steps"] for a, c in res.get("curves", {}).items() if c["steps"][0] > 0}
+    if not late:
+        return []
+    each = (
+        f"{LABELS.get(a, a)} {s[-1]:,} in all, of them {s[0]:,} on a separate single-task "
+        "AIRL for its r̂ before its adaptation"
+        for a, s in late.items()
+    )
+    return ["Test-task interaction beyond the above: " + "; ".join(each) + ".", ""]
+
+
 def report_md(res: dict, timing: dict | None) -> str:
     env = ENV_LABELS.get(res["env"], res["env"])
     cfg = res["config"]
@@ -459,6 +473,7 @@ def report_md(res: dict, timing: dict | None) -> str:
         "over seeds of each seed's mean over tasks (sample std).",
         "",
         *_overrides_lines(res),
+        *_late_start_lines(res),
         "![Figure 3](figure3.png)",
         "",
         "## Loss (lower is better)",

@@ -42,6 +42,14 @@ def test_report_curve_table_reads_the_curves():
     assert "| Meta-RNN | — | — | 2.50 | 7.50 |" in text  # 300 → 400; 1,150 is the budget
     assert "| algorithm | 0 | 115 | 345 | 1,150 |" in text
     assert "— : before the algorithm's first evaluation" in text
+    # the header names that algorithm's whole test-task interaction; the others start at 0
+    from experiments.report import _late_start_lines
+
+    (line, _) = _late_start_lines(res)
+    assert "Meta-RNN 1,150 in all, of them 250 on a separate single-task AIRL" in line
+    assert "AIRL (single task)" not in line
+    res["curves"]["meta_rnn"]["steps"][0] = 0
+    assert _late_start_lines(res) == []
 
 
 def test_expert_only_report_tables_and_plots_the_experts(tmp_path):
