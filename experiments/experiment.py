@@ -24,7 +24,14 @@ import numpy as np
 from experiments import hosts as hosts_mod
 from experiments import pipeline, report
 from experiments.presets import ConfigError, ExperimentConfig, from_dict, to_dict
-from experiments.progress import Log, Scalars, bar, check_sinks, expert_progress
+from experiments.progress import (
+    ContextProgress,
+    Log,
+    Scalars,
+    bar,
+    check_sinks,
+    expert_progress,
+)
 from experiments.results import (
     RESULTS_VERSION,
     build_rows,
@@ -82,7 +89,8 @@ def meta_train(ctx: Context, algo: str, data, meta_from: str | None = None):
     """Reptile meta-training of ``algo`` in chunks of ``cfg.chunk`` meta-iterations (a
     checkpoint after each), or the final meta-state of the run folder ``meta_from``.
 
-    Returns ``(meta_state, chunks restored, seconds)``.
+    Returns ``(meta_state, chunks restored, seconds, the fraction of the training tasks'
+    single-task AIRL for r̂ that this process ran)``.
     """
     cfg, env, out, log = ctx.cfg, ctx.env, ctx.out, ctx.log
     trainer = pipeline.MetaTrainer(algo, cfg, env, data, ctx.mesh)
@@ -90,19 +98,23 @@ def meta_train(ctx: Context, algo: str, data, meta_from: str | None = None):
     n_chunks = meta_chunks(spec, cfg)
     if meta_from is not None and spec.meta_trains:
         log(f"{algo}: meta-training restored from {meta_from}")
-        return _restore_meta(Path(meta_from), algo, trainer.like(), n_chunks), n_chunks, 0.0
+        ms = _restore_meta(Path(meta_from), algo, trainer.like(), n_chunks)
+        return ms, n_chunks, 0.0, 0.0
     ckpt_dir = out / "checkpoints" / algo  # a new run folder has none: resume is implied
     t0 = time.perf_counter()
+    context_run = 0.0
     if _has_checkpoint(ckpt_dir):
         ms = trainer.like()  # restored below: the initial state (maybe costly) is not needed
     else:
+        context = ContextProgress(log, f"{algo} single-task AIRL (training tasks)")
         if algorithms.uses_airl_context(spec, m):
             steps = algorithms.context_airl_steps(spec, m, env)
             log(
                 f"{algo}: single-task AIRL on each of {cfg.n_train_tasks} training tasks "
                 f"({steps:,} steps each, {cfg.seeds} seeds) for the frozen r̂"
             )
-        ms = trainer.init()
+        ms = trainer.init(context, pipeline.context_ckpt(out, algo, "train"))
+        context_run = context.ran()
     steps_per_it = pipeline.inner_train_steps(spec, cfg, env) / max(m.meta_iterations, 1)
     shown = bar(m.meta_iterations, f"{algo} meta-train")
 
@@ -149,7 +161,7 @@ def meta_train(ctx: Context, algo: str, data, meta_from: str | None = None):
     stage = Stage(f"{algo} meta-training", n_chunks, 1, ckpt_dir, max_to_keep=2)
     ms = stage.run(ms, step, progress=progress)
     shown.close()
-    return ms, stage.restored, time.perf_counter() - t0
+    return ms, stage.restored, time.perf_counter() - t0, context_run
 
 
 def adapt(ctx: Context, algo: str, data, ms):
@@ -159,7 +171,7 @@ def adapt(ctx: Context, algo: str, data, ms):
     spec, m = algorithms.get(algo), cfg.meta
     n_adapt = algorithms.adapt_iterations(spec, m, env)
     block_steps = n_adapt * algorithms.airl_config_for(spec, m).steps_per_iteration(env)
-    before = algorithms.context_airl_steps(spec, m, env)  # run again on a resume too
+    before = algorithms.context_airl_steps(spec, m, env)
     adapt_steps = before + block_steps
     n_runs = cfg.seeds * cfg.n_eval_tasks * len(cfg.shots)
     log(f"{algo}: adapting {n_runs} runs (seeds × test tasks × k) × {adapt_steps:,} steps")
@@ -178,16 +190,28 @@ def adapt(ctx: Context, algo: str, data, ms):
         shown.update(1)
         log.scalars(f"{algo}/adapt/loss", loss, j)
         log.scalars(f"{algo}/adapt/env_steps_s", sps, j)
+        if j % max(1, n // 10) == 0 or j == n:  # run.log shows progress where no bar does
+            log(f"{algo} adapt block {j}/{n}: mean loss {loss:.2f}, env steps/s {sps:,.0f}")
 
+    context = ContextProgress(log, f"{algo} single-task AIRL (k demos)")
     states, res = pipeline.adapt_all(
-        algo, cfg, env, data, ms, ctx.mesh, progress, pipeline.adapt_ckpt(ctx.out, algo)
+        algo,
+        cfg,
+        env,
+        data,
+        ms,
+        ctx.mesh,
+        progress,
+        pipeline.adapt_ckpt(ctx.out, algo),
+        context,
+        pipeline.context_ckpt(ctx.out, algo, "adapt"),
     )
     shown.close()
     res = jax.tree.map(np.asarray, res)
     adapt_s = time.perf_counter() - t0
     n_blocks = n_adapt // m.eval_every
-    # this process's steps: the blocks not restored, and the context AIRL that init reran
-    timed = n_runs * (before + block_steps * (n_blocks - restored[0]) / n_blocks)
+    # this process's steps: the blocks and single-task AIRL iterations not restored
+    timed = n_runs * (before * context.ran() + block_steps * (n_blocks - restored[0]) / n_blocks)
     log(f"{algo}: adapted in {adapt_s:.1f}s ({timed / adapt_s:,.0f} env steps/s)")
     return states, res, restored[0], timed, adapt_s, adapt_steps
 
@@ -197,7 +221,7 @@ def run_algo(ctx: Context, algo: str, data, meta_from: str | None = None):
     returns its results rows and ``{"timing", "curves"}``."""
     cfg, env = ctx.cfg, ctx.env
     spec = algorithms.get(algo)
-    ms, start, meta_s = meta_train(ctx, algo, data, meta_from)
+    ms, start, meta_s, context_run = meta_train(ctx, algo, data, meta_from)
     states, res, restored, timed, adapt_s, adapt_steps = adapt(ctx, algo, data, ms)
     reopt, reopt_s = None, 0.0
     if cfg.reoptimize and cfg.reoptimize_shots:
@@ -215,9 +239,8 @@ def run_algo(ctx: Context, algo: str, data, meta_from: str | None = None):
     )
     n_chunks = meta_chunks(spec, cfg)
     # the times and env steps of this process: a resumed run does not count what it restored
-    # (the training tasks' single-task AIRL runs only in a meta-training that starts afresh)
     inner = pipeline.inner_train_steps(spec, cfg, env) * (n_chunks - start) / max(n_chunks, 1)
-    this_meta = inner + (pipeline.context_train_steps(spec, cfg, env) if start == 0 else 0)
+    this_meta = inner + pipeline.context_train_steps(spec, cfg, env) * context_run
     timing = {
         "meta_train_s": meta_s,
         "adapt_s": adapt_s,

@@ -530,6 +530,71 @@ def meta_train_steps(spec, cfg: ExperimentConfig, env) -> int:
     return inner_train_steps(spec, cfg, env) + context_train_steps(spec, cfg, env)
 
 
+def context_ckpt(out: Path, algo: str, part: str) -> Path:
+    """Where a run folder keeps ``algo``'s separate single-task AIRL runs for r̂ (``part``:
+    ``train`` before meta-training, ``adapt`` before the adaptation)."""
+    return Path(out) / "checkpoints" / f"{algo}_context_{part}"
+
+
+def fit_contexts(
+    name: str,
+    cfg: ExperimentConfig,
+    env,
+    keys,
+    tasks,
+    demos: Demos,
+    n_demos,
+    mesh=None,
+    progress=None,
+    ckpt_dir=None,
+    per_seed: bool = False,
+):
+    """The separate single-task AIRL runs behind ``meta.context_source="airl"``, all vmapped
+    (sharded over ``mesh``) and run ``eval_every`` iterations a piece, so ``progress(done,
+    n_iterations, steps/s)`` reports between pieces (``steps/s`` None: ``done`` restored) and
+    ``ckpt_dir`` checkpoints them (a resumed run continues where it stopped and ends as an
+    uninterrupted one would: the iteration keys depend on their index only).
+
+    One run per key along ``keys``' leading axis with its own ``tasks``, ``demos`` and
+    ``n_demos`` — or, ``per_seed``, ``keys [S, n_tasks]`` on the one training set (``tasks``,
+    ``demos [n_tasks, K, T]``, scalar ``n_demos``), so it is not copied per seed.
+
+    Returns the fitted rewards (leading axes those of ``keys``).
+    """
+    fitter = algorithms.make_context_airl(cfg.meta, env)
+    init = jax.vmap(fitter.init)
+    pieces: dict[int, Any] = {}
+
+    def piece(n: int):
+        if n not in pieces:
+
+            def run(state, key, task, demo, k, start):
+                return fitter.run(state, task, demo, k, key, start, n)
+
+            if per_seed:  # over training tasks, then seeds (the training set shared)
+                f = jax.vmap(run, in_axes=(0, 0, 0, 0, None, None))
+                f, n_batched = jax.vmap(f, in_axes=(0, 0, None, None, None, None)), 2
+            else:
+                f, n_batched = jax.vmap(run, in_axes=(0, 0, 0, 0, 0, None)), 5
+            pieces[n] = sharded(f, n_batched, mesh)
+        return pieces[n]
+
+    n_runs = math.prod(keys.shape[:-1])
+
+    def step(state, start, n):
+        t0 = time.perf_counter()
+        state = piece(n)(state, keys, tasks, demos, n_demos, jnp.asarray(start))
+        return state, n_runs * n * fitter.steps_per_iteration / (time.perf_counter() - t0)
+
+    def report(done, sps, dt):
+        if progress is not None:
+            progress(done, fitter.n_iterations, None if dt is None else sps)
+
+    start = jax.vmap(init)(keys) if per_seed else init(keys)
+    stage = Stage(name, fitter.n_iterations, cfg.meta.eval_every, ckpt_dir, ADAPT_SAVE_EVERY_S)
+    return stage.run(start, step, progress=report).reward
+
+
 class MetaTrainer:
     """Meta-training of all seeds of one algorithm, chunk by chunk (one jitted call each)."""
 
@@ -539,23 +604,43 @@ class MetaTrainer:
         self.index = ALL_ALGOS.index(algo)
         n_tasks = cfg.n_train_tasks
 
-        def init(k, tasks, demos):
-            return algorithms.init_meta_state(self.spec, cfg.meta, env, k, n_tasks, tasks, demos)
+        def init(k, tasks, demos, context):
+            return algorithms.init_meta_state(
+                self.spec, cfg.meta, env, k, n_tasks, tasks, demos, context
+            )
 
-        self._init = jax.jit(jax.vmap(init, in_axes=(0, None, None)))
+        self._init = jax.jit(jax.vmap(init, in_axes=(0, None, None, 0)))
         self._chunks: dict[int, Any] = {}
 
     def _init_args(self):
         return seed_keys(self.cfg, 11, self.index), self.data.train_tasks, self.data.train_demos
 
-    def init(self):
-        """Every seed's meta-state before meta-training (with ``context_source="airl"`` this
-        runs the single-task AIRL of every training task)."""
-        return self._init(*self._init_args())
+    def init(self, progress=None, ckpt_dir=None):
+        """Every seed's meta-state before meta-training. With ``context_source="airl"`` this
+        first runs the single-task AIRL of every training task (``fit_contexts``: its
+        ``progress`` and checkpoints in ``ckpt_dir``)."""
+        keys, tasks, demos = self._init_args()
+        context = None
+        if algorithms.uses_airl_context(self.spec, self.cfg.meta):
+            n_tasks = self.cfg.n_train_tasks
+            context = fit_contexts(
+                f"{self.algo} single-task AIRL on the training tasks",
+                self.cfg,
+                self.env,
+                jax.vmap(lambda k: algorithms.context_keys(k, n_tasks))(keys),
+                tasks,
+                demos,
+                demos.obs.shape[1],
+                self.mesh,
+                progress,
+                ckpt_dir,
+                per_seed=True,
+            )
+        return self._init(keys, tasks, demos, context)
 
     def like(self):
         """``init()``'s structure, shapes and dtypes without computing it (a restore target)."""
-        return jax.eval_shape(self._init, *self._init_args())
+        return jax.eval_shape(self._init, *self._init_args(), None)
 
     def chunk_fn(self, n: int):
         if n not in self._chunks:
@@ -616,10 +701,14 @@ def adapt_all(
     mesh=None,
     progress=None,
     ckpt_dir=None,
+    context_progress=None,
+    context_ckpt_dir=None,
 ):
     """k-shot adaptation of every seed × test task × k, the runs flattened into one vmapped
     axis sharded over ``mesh``; a host loop over evaluation blocks (one jitted call each)
-    reports ``progress(block, n_blocks, steps/s, mean loss)``.
+    reports ``progress(block, n_blocks, steps/s, mean loss)``. With ``context_source="airl"``
+    each run's separate single-task AIRL comes first (``fit_contexts``, with
+    ``context_progress`` and ``context_ckpt_dir``).
 
     With ``ckpt_dir`` the states and curves so far are checkpointed between blocks (see
     ``ADAPT_SAVE_EVERY_S``), and adaptation continues from the latest checkpoint there: the
@@ -637,11 +726,28 @@ def adapt_all(
     run_demos = _take(data.test_demos, p_i)
     run_shots = jnp.asarray(cfg.shots)[k_i]
     keys = adapt_keys(cfg, algo)
-    init = sharded(jax.vmap(adapter.init), 5, mesh)
+    if algorithms.uses_airl_context(spec, cfg.meta):  # r̂: first the k demos' own AIRL
+        context = fit_contexts(
+            f"{algo} single-task AIRL on the k demos",
+            cfg,
+            env,
+            jax.vmap(lambda k: algorithms.context_keys(k, None))(keys),
+            run_tasks,
+            run_demos,
+            run_shots,
+            mesh,
+            context_progress,
+            context_ckpt_dir,
+        )
+        init = sharded(jax.vmap(adapter.init), 6, mesh)
+        states = init(run_ms, run_tasks, run_demos, run_shots, keys, context)
+    else:
+        states = sharded(jax.vmap(adapter.init), 5, mesh)(
+            run_ms, run_tasks, run_demos, run_shots, keys
+        )
     block_in = (0, 0, 0, 0, 0, None)
     block = sharded(jax.vmap(adapter.block, in_axes=block_in), 5, mesh)
     evaluate = sharded(jax.vmap(adapter.evaluate, in_axes=(0, 0, 0, None)), 3, mesh)
-    states = init(run_ms, run_tasks, run_demos, run_shots, keys)
     loss0 = evaluate(states, run_tasks, keys, jnp.asarray(0))
     n_runs = len(s_i)
     args = (states, run_tasks, run_demos, run_shots, keys, jnp.asarray(0))

@@ -129,3 +129,35 @@ def expert_progress(shown, log: Log, lines: int = 10):
             log(f"experts: iteration {done}/{total}, {sps:,.0f} env steps/s, loss {m['loss']:.2f}")
 
     return progress
+
+
+class ContextProgress:
+    """Progress of a separate single-task AIRL stage (``pipeline.fit_contexts``): the bar and
+    about ``lines`` lines in run.log; ``restored`` keeps the iterations a resume restored (the
+    process did not run them)."""
+
+    def __init__(self, log: Log, name: str, lines: int = 10):
+        self.log, self.name, self.lines = log, name, lines
+        self.restored, self.shown, self.next, self.done, self.total = 0, None, 0, 0, 0
+
+    def ran(self) -> float:
+        """The fraction of the stage this process ran (0 before it started)."""
+        return (self.total - self.restored) / self.total if self.total else 0.0
+
+    def __call__(self, done: int, total: int, sps: float | None) -> None:
+        self.total = total
+        if self.shown is None:
+            self.shown = bar(total, self.name)
+        every = max(1, total // self.lines)
+        self.shown.update(done - self.done)  # counted here: a disabled bar does not count
+        self.done = done
+        if sps is None:
+            self.restored, self.next = done, done + every
+            self.log(f"{self.name}: resumed after iteration {done}/{total}")
+        else:
+            self.shown.set_postfix(steps_s=f"{sps:,.0f}")
+            if done >= self.next or done == total:
+                self.next = done + every
+                self.log(f"{self.name}: iteration {done}/{total}, {sps:,.0f} env steps/s")
+        if done == total:
+            self.shown.close()

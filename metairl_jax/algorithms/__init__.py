@@ -11,6 +11,7 @@ from metairl_jax.algorithms import (
 from metairl_jax.algorithms.base import (
     Adapter,
     AlgorithmSpec,
+    ContextFit,
     FreshPolicy,
     GlobalPolicy,
     MetaConfig,
@@ -21,6 +22,7 @@ from metairl_jax.algorithms.base import (
     adapt_results,
     airl_config_for,
     context_airl_steps,
+    context_keys,
     init_meta_state,
     make_adapt,
     make_adapter,
@@ -46,6 +48,7 @@ def get(name: str) -> AlgorithmSpec:
 __all__ = [
     "ALGORITHMS",
     "AlgorithmSpec",
+    "ContextFit",
     "FreshPolicy",
     "GlobalPolicy",
     "MetaConfig",
@@ -58,6 +61,7 @@ __all__ = [
     "adapt_iterations",
     "airl_config_for",
     "context_airl_steps",
+    "context_keys",
     "get",
     "init_meta_state",
     "make_adapt",

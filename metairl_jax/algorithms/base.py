@@ -38,6 +38,7 @@ from metairl_jax.airl import (
     AIRLConfig,
     AIRLState,
     RewardVars,
+    airl_iteration,
     airl_iterations,
     context_reward_fn,
     init_airl_state,
@@ -290,21 +291,53 @@ def context_airl_steps(spec: AlgorithmSpec, cfg: MetaConfig, env) -> int:
     return n * per_iter
 
 
-def make_context_airl(cfg: MetaConfig, env):
-    """``fit(task, demos [K, T], n_demos, key) -> RewardVars``: single-task AIRL from a fresh
-    reward and MLP policy on the first ``n_demos`` demos (``context_airl_timesteps``); its
-    reward is what a ``context_source="airl"`` policy reads as r̂."""
+class ContextFit(NamedTuple):
+    """The separate single-task AIRL behind ``context_source="airl"``, from a fresh reward
+    and MLP policy on the first ``n_demos`` demos (``context_airl_timesteps``); its reward is
+    what such a policy reads as r̂.
+
+    ``fit(task, demos [K, T], n_demos, key) -> RewardVars`` is the whole run as one scan;
+    ``init(key) -> AIRLState`` and ``run(state, task, demos, n_demos, key, start, n)`` (``n``
+    static) the same run in pieces, iterations ``[start, start + n)`` with the iteration keys
+    of ``fit``, so a host loop can show progress and checkpoint between them.
+    """
+
+    init: Any
+    run: Any
+    fit: Any
+    n_iterations: int
+    steps_per_iteration: int
+
+
+def context_keys(key, n: int):
+    """The keys of the ``n`` separate AIRL runs of one meta-state init (or of one adaptation,
+    ``n = None``: a single key) drawn from that init's (adaptation's) key."""
+    k = jax.random.fold_in(key, 3)
+    return k if n is None else jax.random.split(k, n)
+
+
+def make_context_airl(cfg: MetaConfig, env) -> ContextFit:
     acfg = airl_config_for(_SINGLE_TASK, cfg)
     policy = make_airl_policy(acfg, env)
-    n, _ = _context_airl_iterations(cfg, env)
+    n_total, per_iter = _context_airl_iterations(cfg, env)
+
+    def init(key):
+        k_p, k_r, _ = jax.random.split(key, 3)
+        return init_airl_state(acfg, policy.init(k_p), init_reward(acfg, env, k_r))
+
+    def run(state, task, demos: Demos, n_demos, key, start, n: int):
+        keys = jax.random.split(jax.random.split(key, 3)[2], n_total)
+        keys = jax.lax.dynamic_slice_in_dim(keys, start, n)
+
+        def body(s, k):
+            return airl_iteration(acfg, policy, env, s, task, demos, n_demos, k)
+
+        return jax.lax.scan(body, state, keys)[0]
 
     def fit(task, demos: Demos, n_demos, key):
-        k_p, k_r, k_run = jax.random.split(key, 3)
-        state = init_airl_state(acfg, policy.init(k_p), init_reward(acfg, env, k_r))
-        state, _ = airl_iterations(acfg, policy, env, state, task, demos, n_demos, k_run, n)
-        return state.reward
+        return run(init(key), task, demos, n_demos, key, 0, n_total).reward
 
-    return fit
+    return ContextFit(init, run, fit, n_total, per_iter)
 
 
 def transfer_stats_count(spec: AlgorithmSpec, cfg: MetaConfig, env) -> float:
@@ -315,25 +348,33 @@ def transfer_stats_count(spec: AlgorithmSpec, cfg: MetaConfig, env) -> float:
 
 
 def init_meta_state(
-    spec: AlgorithmSpec, cfg: MetaConfig, env, key, n_tasks: int, tasks=None, demos=None
+    spec: AlgorithmSpec,
+    cfg: MetaConfig,
+    env,
+    key,
+    n_tasks: int,
+    tasks=None,
+    demos=None,
+    context=None,
 ) -> MetaState:
-    """The meta-learned variables before meta-training. With ``uses_airl_context`` this runs
-    the separate single-task AIRL on every training task (``tasks``, ``demos [n_tasks, K, T]``,
-    all K demos; vmapped over tasks) for ``MetaState.context``."""
+    """The meta-learned variables before meta-training. With ``uses_airl_context``,
+    ``MetaState.context`` is ``context`` (the rewards ``[n_tasks]`` of the separate AIRL runs
+    on ``context_keys(key, n_tasks)``, fit elsewhere) or, without it, fit here on every
+    training task (``tasks``, ``demos [n_tasks, K, T]``, all K demos; vmapped over tasks)."""
     spec = resolve_spec(spec, cfg)
     acfg = airl_config_for(spec, cfg)
     policy = make_airl_policy(acfg, env)
     k_r, k_p = jax.random.split(key)
     pvars = spec.policy.init(policy, k_p, n_tasks)
-    context = None
-    if uses_airl_context(spec, cfg):
+    if not uses_airl_context(spec, cfg):
+        context = None
+    elif context is None:
         if tasks is None or demos is None:
             raise ValueError(
                 f"{spec.name} with context_source=airl needs the training tasks and demos"
             )
-        fit = jax.vmap(make_context_airl(cfg, env), in_axes=(0, 0, None, 0))
-        keys = jax.random.split(jax.random.fold_in(key, 3), n_tasks)
-        context = fit(tasks, demos, demos.obs.shape[1], keys)
+        fit = jax.vmap(make_context_airl(cfg, env).fit, in_axes=(0, 0, None, 0))
+        context = fit(tasks, demos, demos.obs.shape[1], context_keys(key, n_tasks))
     return MetaState(init_reward(acfg, env, k_r), pvars, jnp.zeros((), jnp.int32), context)
 
 
@@ -394,9 +435,11 @@ def adapt_iterations(spec: AlgorithmSpec, cfg: MetaConfig, env) -> int:
 class Adapter(NamedTuple):
     """Test-time adaptation in pieces, so a host loop can report progress between blocks.
 
-    ``init(meta_state, task, demos, n_demos, key) -> AIRLState`` builds the starting point
-    (with ``context_source="airl"`` it first runs the separate single-task AIRL on the first
-    ``n_demos`` demos: ``steps_before`` test-task steps, counted in ``curve_steps``);
+    ``init(meta_state, task, demos, n_demos, key, context=None) -> AIRLState`` builds the
+    starting point (with ``context_source="airl"`` r̂ is ``context``, the reward of the
+    separate single-task AIRL on the first ``n_demos`` demos with ``context_keys(key, None)``,
+    or, without it, that AIRL runs here: ``steps_before`` test-task steps, counted in
+    ``curve_steps``);
     ``block(state, task, demos, n_demos, key, j) -> (state, train_losses [eval_every])`` runs
     block ``j`` of ``eval_every`` AIRL iterations; ``evaluate(state, task, key, j) -> [E]`` the
     deterministic per-episode losses (j = 0 before any block: zero-shot). ``n_points`` blocks
@@ -441,9 +484,9 @@ def make_adapter(spec: AlgorithmSpec, cfg: MetaConfig, env) -> Adapter:
             context_reward=context_reward_fn(acfg, state),
         )
 
-    fit_context = make_context_airl(cfg, env) if uses_airl_context(spec, cfg) else None
+    fit_context = make_context_airl(cfg, env).fit if uses_airl_context(spec, cfg) else None
 
-    def init(ms: MetaState, task, demos: Demos, n_demos, key):
+    def init(ms: MetaState, task, demos: Demos, n_demos, key, context=None):
         k_p, k_r = jax.random.split(key)
         reward = (
             transfer_stats(ms.reward, prior)
@@ -451,9 +494,10 @@ def make_adapter(spec: AlgorithmSpec, cfg: MetaConfig, env) -> Adapter:
             else init_reward(acfg, env, k_r)
         )
         pvars = spec.policy.test_start(ms.policy, policy, k_p, prior)
-        context = None
-        if fit_context is not None:
-            context = fit_context(task, demos, n_demos, jax.random.fold_in(key, 3))
+        if fit_context is None:
+            context = None
+        elif context is None:
+            context = fit_context(task, demos, n_demos, context_keys(key, None))
         return init_airl_state(acfg, pvars, reward, context)
 
     def block(state: AIRLState, task, demos: Demos, n_demos, key, j):

@@ -43,7 +43,7 @@ def setup():
 
 @pytest.fixture(scope="module")
 def fit(setup):
-    return jax.jit(algorithms.make_context_airl(CFG, setup[0]))
+    return jax.jit(algorithms.make_context_airl(CFG, setup[0]).fit)
 
 
 INIT_KEY = jax.random.PRNGKey(0)
@@ -94,12 +94,32 @@ def test_fit_reads_only_the_first_k_demos(setup, fit):
     assert not leaves_equal(fit(te_t, te_d, 2, key), fit(te_t, noisy, 2, key))
 
 
+def test_the_run_in_pieces_is_the_whole_run(setup, fit):
+    """``ContextFit.run`` over pieces (what the CLI checkpoints between) ends where ``fit``'s
+    one scan does, up to float32 rounding (other programs): the iteration keys depend on the
+    iteration index only."""
+    env, _, _, te_t, te_d = setup
+    fitter = algorithms.make_context_airl(CFG, env)
+    key = jax.random.PRNGKey(8)
+    n = fitter.n_iterations
+    assert n >= 3 and fitter.steps_per_iteration * n == algorithms.context_airl_steps(
+        SPEC, CFG, env
+    )
+    run = jax.jit(fitter.run, static_argnums=6)
+    state = fitter.init(key)
+    for start, size in ((0, 1), (1, n - 2), (n - 1, 1)):
+        state = run(state, te_t, te_d, 2, key, start, size)
+    assert leaves_close(state.reward, fit(te_t, te_d, 2, key))
+    wrong = run(run(fitter.init(key), te_t, te_d, 2, key, 0, 1), te_t, te_d, 2, key, 0, n - 1)
+    assert not leaves_close(wrong.reward, state.reward)  # a piece reads its own keys
+
+
 def test_training_tasks_get_their_own_frozen_reward(setup, fit, ms0):
     """``MetaState.context`` is the separate AIRL's reward of each training task (all its
     demos), computed once: meta-training's chunks move φ and θ but never the context."""
     env, tr_t, tr_d, *_ = setup
     assert jax.tree.leaves(ms0.context)[0].shape[0] == 2
-    keys = jax.random.split(jax.random.fold_in(INIT_KEY, 3), 2)
+    keys = algorithms.context_keys(INIT_KEY, 2)
     for i in range(2):
         own = fit(take(tr_t, i), take(tr_d, i), 3, keys[i])
         assert leaves_close(take(ms0.context, i), own)
@@ -111,6 +131,10 @@ def test_training_tasks_get_their_own_frozen_reward(setup, fit, ms0):
     assert not leaves_equal(ms0.reward.params, ms1.reward.params)
     with pytest.raises(ValueError, match="needs the training tasks and demos"):
         algorithms.init_meta_state(SPEC, CFG, env, INIT_KEY, 2)
+    # rewards fit elsewhere (the CLI's checkpointed stage) are taken as they are
+    given = algorithms.init_meta_state(SPEC, CFG, env, INIT_KEY, 2, context=ms0.context)
+    assert leaves_equal(given.context, ms0.context)
+    assert leaves_close(given.reward, ms0.reward) and leaves_close(given.policy, ms0.policy)
 
 
 def test_adaptation_reads_the_frozen_reward_of_the_k_demos(setup, fit, ms0):
@@ -121,7 +145,9 @@ def test_adaptation_reads_the_frozen_reward_of_the_k_demos(setup, fit, ms0):
     adapter = algorithms.make_adapter(SPEC, CFG, env)
     key = jax.random.PRNGKey(6)
     s0 = jax.jit(adapter.init)(ms, te_t, te_d, 2, key)
-    assert leaves_close(s0.context, fit(te_t, te_d, 2, jax.random.fold_in(key, 3)))
+    own = fit(te_t, te_d, 2, algorithms.context_keys(key, None))
+    assert leaves_close(s0.context, own)
+    assert leaves_equal(adapter.init(ms, te_t, te_d, 2, key, ms.context).context, ms.context)
     s1, _ = jax.jit(adapter.block)(s0, te_t, te_d, 2, key, 0)
     assert leaves_equal(s0.context, s1.context)
     assert not leaves_equal(s0.reward.params, s1.reward.params)

@@ -2,6 +2,7 @@
 
 import importlib.util
 import json
+import re
 import subprocess
 import sys
 
@@ -250,7 +251,9 @@ def test_tiny_pipeline_run(tmp_path, capsys, tiny_cli_args, algo, request, monke
         assert key in row
     assert (out / "results.csv").read_text().count("\n") == 9
     assert (out / "config.json").exists() and (out / "run.log").exists()
-    assert "meta-iter 2/2" in (out / "run.log").read_text()
+    log = (out / "run.log").read_text()
+    assert "meta-iter 2/2" in log
+    assert f"{algo} adapt block 1/" in log and re.search(r"adapt block (\d+)/\1: mean loss", log)
 
 
 def test_help_explains_flags():

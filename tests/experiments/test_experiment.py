@@ -341,7 +341,8 @@ def test_single_task_airl_context_resumes_without_refitting(
 ):
     """``--set meta.context_source=airl`` end to end: the training tasks' single-task AIRL runs
     once; a run interrupted in meta-training resumes from its checkpoint without running it
-    again; the curves start after the test-time single-task AIRL's steps."""
+    again; one interrupted in the test-time single-task AIRL resumes that stage where it
+    stopped; the curves start after the test-time single-task AIRL's steps."""
     from experiments import pipeline
     from metairl_jax import checkpoint
 
@@ -362,15 +363,32 @@ def test_single_task_airl_context_resumes_without_refitting(
     assert code == 130 and calls == [1], err
     monkeypatch.setattr(checkpoint.Checkpointer, "save", real)
 
-    def no_init(self):
+    def no_init(*_, **__):
         raise AssertionError("the resumed run recomputed the initial meta-state")
 
     monkeypatch.setattr(pipeline.MetaTrainer, "init", no_init)
+    # the test-time single-task AIRL is a checkpointed stage too: cut it after 2 of its 4
+    # iterations (a checkpoint after each here), then resume it from there
+    monkeypatch.setattr(pipeline, "ADAPT_SAVE_EVERY_S", 0.0)
+    calls.clear()
+
+    def save_adapt(self, step, tree):
+        real(self, step, tree)
+        if self.directory.name == "meta_rnn_reward_context_adapt" and step == 2:
+            calls.append(step)
+            raise KeyboardInterrupt
+
+    monkeypatch.setattr(checkpoint.Checkpointer, "save", save_adapt)
+    code, err = _run_cli(["--resume", str(out)], capsys)
+    assert code == 130 and calls == [2], err
+    monkeypatch.setattr(checkpoint.Checkpointer, "save", real)
     code, err = _run_cli(["--resume", str(out)], capsys)
     assert code == 0, err
     log = (out / "run.log").read_text()
     assert log.count("single-task AIRL on each of 3 training tasks (1,600 steps each") == 1, log
     assert "meta_rnn_reward: resumed meta-training after chunk 1/2" in log, log
+    assert "single-task AIRL (k demos): resumed after iteration 2/4" in log, log
+    assert log.count("single-task AIRL (k demos): iteration 1/4") == 1, log  # not rerun
     res = json.loads((out / "results.json").read_text())
     steps = res["curves"]["meta_rnn_reward"]["steps"]
     assert steps[0] == 1600 and steps[1] - steps[0] == 2 * 2 * 100  # 2 trials of 2 episodes
@@ -378,6 +396,7 @@ def test_single_task_airl_context_resumes_without_refitting(
     # per row: meta-training 2 iterations × 2 inner × 400 steps + 3 training tasks' 1,600-step
     # AIRL; adaptation 1,600 + 4,000 steps
     assert {r["env_steps"] for r in res["rows"]} == {1600 + 3 * 1600 + 1600 + 4000}
-    # the resumed process ran meta chunk 2 of 2 (2 seeds × 800) and all 8 adaptations
+    # the last process restored meta-training and half the single-task AIRL: it ran the
+    # other 2 of its 4 iterations (800 steps) and all 4,000 adaptation steps of 8 runs
     timing = json.loads((out / "timing.json").read_text())["algos"]["meta_rnn_reward"]
-    assert timing["env_steps"] == 2 * 800 + 8 * (1600 + 4000)
+    assert timing["env_steps"] == 8 * (800 + 4000)
