@@ -111,3 +111,42 @@ def test_8_devices_give_the_same_results_as_1(tmp_path, tiny_cli_args):
         # (seen: at most 3.4 %), as any change of kernel would.
         np.testing.assert_allclose(a["zero_shot_loss"], b["zero_shot_loss"], rtol=1e-5)
         np.testing.assert_allclose(a["loss"], b["loss"], rtol=0.1)
+
+
+def test_single_task_airl_for_r_hat_is_the_same_on_8_devices():
+    """``pipeline.fit_contexts`` (``meta.context_source=airl``), both layouts: per seed on
+    the shared training set (2 seeds padded to 8 devices) and one run per key (the
+    adaptation's); each equals the single-device run."""
+    out = _python(
+        """
+        import dataclasses, sys, jax, numpy as np
+        sys.path.insert(0, "tests")
+        from conftest import train_and_test_task
+        from experiments import pipeline
+        from experiments.presets import preset
+        from metairl_jax import algorithms
+        from metairl_jax.parallel import make_mesh
+
+        cfg = preset("quick", "point_mass")
+        meta = dataclasses.replace(
+            cfg.meta, context_source="airl", context_airl_timesteps=4_000, eval_every=2
+        )
+        cfg = dataclasses.replace(cfg, meta=meta)
+        env, tasks, demos, _, _ = train_and_test_task("point_mass", 3, 2)
+        seeds = jax.random.split(jax.random.PRNGKey(3), 2)
+        keys = jax.vmap(lambda k: algorithms.context_keys(k, 3))(seeds)
+        mesh = make_mesh(8)
+        for per_seed in (True, False):
+            if per_seed:
+                args = (keys, tasks, demos, 2)
+            else:
+                args = (keys[0], tasks, demos, np.array([1, 2, 2]))
+            one = pipeline.fit_contexts("x", cfg, env, *args, per_seed=per_seed)
+            many = pipeline.fit_contexts("x", cfg, env, *args, mesh=mesh, per_seed=per_seed)
+            for a, b in zip(jax.tree.leaves(one), jax.tree.leaves(many), strict=True):
+                assert a.shape[:2 if per_seed else 1] == args[0].shape[:-1]
+                assert np.allclose(a, b, rtol=1e-4, atol=1e-5)
+        print("ok")
+        """
+    )
+    assert out.startswith("ok")
