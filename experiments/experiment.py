@@ -510,6 +510,7 @@ def run_experiment(
         raise ConfigError(str(e)) from None
     pipeline.check_budget_divisible(cfg, env)
     budget_notes = pipeline.check_adaptation_budget(cfg, env, algos)
+    budget_notes += pipeline.check_context_settings(cfg, algos)
     # A user's demo file and experts are checked before anything is written or compiled.
     data = None if sources.demos is None else pipeline.read_data(cfg, env, sources.demos)
     experts = None if sources.experts is None else pipeline.load_experts(cfg, env, sources.experts)

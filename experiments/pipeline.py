@@ -156,6 +156,32 @@ def check_adaptation_budget(cfg: ExperimentConfig, env, algos: tuple[str, ...]) 
     return notes
 
 
+def check_context_settings(cfg: ExperimentConfig, algos: tuple[str, ...]) -> list[str]:
+    """A note (the run logs it) for each algorithm of the run that reads no r̂ while an r̂
+    setting (``meta.context_source``, ``context_reward``, ``context_airl_timesteps``) is
+    changed from its default: it ignores them, as an ``--algo extended`` run needs."""
+    m, default = cfg.meta, algorithms.MetaConfig()
+    changed = [
+        f"meta.{f}={getattr(m, f)}"
+        for f in ("context_source", "context_reward", "context_airl_timesteps")
+        if getattr(m, f) != getattr(default, f)
+    ]
+    if not changed:
+        return []
+    ignore = [
+        a
+        for a in algos
+        if a != "expert"
+        and algorithms.airl_config_for(algorithms.get(a), m).context_reward == "none"
+    ]
+    if not ignore:
+        return []
+    return [
+        f"{', '.join(changed)}: ignored by {', '.join(ignore)} (no r̂ input; it applies to "
+        "meta_rnn_reward, and to meta_attention with meta.attention_reward=true)"
+    ]
+
+
 # ----------------------------------------------------------------------------- data
 
 

@@ -68,6 +68,23 @@ def test_an_adaptation_budget_below_one_block_fails_before_meta_training(cfg, po
     assert len(notes) == 1 and f"rounds down to {3 * cfg.meta.eval_every * per_iter:,}" in notes[0]
 
 
+def test_r_hat_settings_ignored_by_an_algorithm_are_named(cfg):
+    """An r̂ setting changed for a run with algorithms that read no r̂ gets one note naming
+    them; no note at the defaults or when every algorithm reads r̂."""
+    assert pipeline.check_context_settings(cfg, ("airl", "meta_rnn")) == []
+    airl = dataclasses.replace(
+        cfg, meta=dataclasses.replace(cfg.meta, context_source="airl", context_reward="g")
+    )
+    (note,) = pipeline.check_context_settings(airl, ("expert", "airl", "meta_rnn_reward"))
+    assert note.startswith("meta.context_source=airl, meta.context_reward=g: ignored by airl (")
+    assert "meta_rnn_reward" not in note.split("(")[0]
+    assert pipeline.check_context_settings(airl, ("meta_rnn_reward",)) == []
+    attn = dataclasses.replace(airl, meta=dataclasses.replace(airl.meta, attention_reward=True))
+    assert pipeline.check_context_settings(attn, ("meta_attention", "meta_rnn_reward")) == []
+    (note,) = pipeline.check_context_settings(airl, ("meta_attention",))
+    assert "ignored by meta_attention" in note
+
+
 def test_reusing_a_meta_training_allows_only_test_time_differences(cfg):
     test_time = dataclasses.replace(
         cfg, eval_split="validation", meta=dataclasses.replace(cfg.meta, adapt_timesteps=1)
