@@ -220,6 +220,8 @@ def write_curves_csv(out: Path, rows: list, curves: dict) -> None:
     """``out/curves.csv``, tidy: one line per run (algorithm, seed, task, k) and evaluation
     point — the test-task env steps so far, the loss and the normalised score. Rows written
     before runs kept their curves contribute nothing."""
+    import numpy as np
+
     from metairl_jax.fileio import atomic_write
 
     buf = io.StringIO()
@@ -227,8 +229,11 @@ def write_curves_csv(out: Path, rows: list, curves: dict) -> None:
     w.writerow(CURVE_FIELDS)
     for r in rows:
         steps = curves.get(r["algo"], {}).get("steps", [])
-        span = max(r["zero_action_loss"] - r["reference_loss"], 1e-8)
-        for n, loss in zip(steps, r.get("curve") or [], strict=False):
-            score = (r["zero_action_loss"] - loss) / span
+        curve = np.asarray(r.get("curve") or [], np.float32)
+        # the rows' formula (metairl_jax.evaluate.normalized_score) in float32 numpy, so a run's
+        # last point has exactly its row's score (XLA's vectorised division can differ by an ulp)
+        zero, ref = np.float32(r["zero_action_loss"]), np.float32(r["reference_loss"])
+        scores = (zero - curve) / np.maximum(zero - ref, np.float32(1e-8))
+        for n, loss, score in zip(steps, r.get("curve") or [], scores.tolist(), strict=False):
             w.writerow([r["env"], r["algo"], r["seed"], r["test_task"], r["k"], n, loss, score])
     atomic_write(out / "curves.csv", lambda f: f.write(buf.getvalue().encode()))

@@ -123,7 +123,7 @@ def test_curves_csv_is_tidy_and_agrees_with_the_rows(tiny_pma_run):
         assert [int(x["test_env_steps"]) for x in run] == steps
         assert float(run[0]["loss"]) == row["zero_shot_loss"]
         assert float(run[-1]["loss"]) == row["loss"]
-        np.testing.assert_allclose(float(run[-1]["score"]), row["score"], rtol=1e-5)
+        assert float(run[-1]["score"]) == row["score"]  # the row's float32 formula
     # the mean of the runs' curves is the results' mean curve
     k = str(res["config"]["shots"][0])
     mean = np.mean([r["curve"] for r in res["rows"] if str(r["k"]) == k], axis=0)
