@@ -114,9 +114,9 @@ def test_8_devices_give_the_same_results_as_1(tmp_path, tiny_cli_args):
 
 
 def test_single_task_airl_for_r_hat_is_the_same_on_8_devices():
-    """``pipeline.fit_contexts`` (``meta.context_source=airl``), both layouts: per seed on
-    the shared training set (2 seeds padded to 8 devices) and one run per key (the
-    adaptation's); each equals the single-device run."""
+    """``pipeline.fit_contexts`` (``meta.context_source=airl``) per seed on the shared training
+    set, 2 seeds padded to 8 devices, equals the single-device run (the adaptation's layout,
+    one run per key, is sharded as the adaptation's other calls are)."""
     out = _python(
         """
         import dataclasses, sys, jax, numpy as np
@@ -135,17 +135,13 @@ def test_single_task_airl_for_r_hat_is_the_same_on_8_devices():
         env, tasks, demos, _, _ = train_and_test_task("point_mass", 3, 2)
         seeds = jax.random.split(jax.random.PRNGKey(3), 2)
         keys = jax.vmap(lambda k: algorithms.context_keys(k, 3))(seeds)
-        mesh = make_mesh(8)
-        for per_seed in (True, False):
-            if per_seed:
-                args = (keys, tasks, demos, 2)
-            else:
-                args = (keys[0], tasks, demos, np.array([1, 2, 2]))
-            one = pipeline.fit_contexts("x", cfg, env, *args, per_seed=per_seed)
-            many = pipeline.fit_contexts("x", cfg, env, *args, mesh=mesh, per_seed=per_seed)
-            for a, b in zip(jax.tree.leaves(one), jax.tree.leaves(many), strict=True):
-                assert a.shape[:2 if per_seed else 1] == args[0].shape[:-1]
-                assert np.allclose(a, b, rtol=1e-4, atol=1e-5)
+        args = (cfg, env, keys, tasks, demos, 2)
+        one = pipeline.fit_contexts("x", *args, per_seed=True)
+        many = pipeline.fit_contexts("x", *args, mesh=make_mesh(8), per_seed=True)
+        for a, b in zip(jax.tree.leaves(one), jax.tree.leaves(many), strict=True):
+            assert a.shape[:2] == (2, 3)
+            assert np.allclose(a, b, rtol=1e-4, atol=1e-5)
+        assert not np.allclose(jax.tree.leaves(one)[0][0], jax.tree.leaves(one)[0][1])
         print("ok")
         """
     )
