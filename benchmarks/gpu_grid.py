@@ -178,7 +178,8 @@ def run_grid(args) -> int:
 
     # every algorithm of every env with experts, at once, the card's memory split between them
     pairs = [(e, a) for e in ready for a in args.algos]
-    mem = env.get("XLA_PYTHON_CLIENT_MEM_FRACTION") or f"{0.9 / max(len(pairs), 1):.3f}"
+    left = [(e, a) for e, a in pairs if RunDir(grid_dir(e) / a).state != FINISHED]
+    mem = env.get("XLA_PYTHON_CLIENT_MEM_FRACTION") or f"{0.9 / max(len(left), 1):.3f}"
     procs = []
     for e, a in pairs:
         folder = grid_dir(e) / a

@@ -205,6 +205,7 @@ def adapt(ctx: Context, algo: str, data, ms):
         pipeline.adapt_ckpt(ctx.out, algo),
         context,
         pipeline.context_ckpt(ctx.out, algo, "adapt"),
+        log=log,
     )
     shown.close()
     res = jax.tree.map(np.asarray, res)

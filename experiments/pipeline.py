@@ -34,7 +34,7 @@ from metairl_jax.airl import base_reward, shaped_reward
 from metairl_jax.demos import collect_demos, load_demos, save_demos, task_dict, tasks_from_meta
 from metairl_jax.evaluate import normalized_score
 from metairl_jax.expert import expert_policy, make_expert
-from metairl_jax.parallel import sharded
+from metairl_jax.parallel import make_mesh, map_runs, run_group, sharded
 from metairl_jax.types import Demos
 
 ALGO_CHOICES = ("expert", *ALL_ALGOS, "all", "extended")
@@ -90,6 +90,7 @@ def validate(cfg: ExperimentConfig, algos: tuple[str, ...]) -> None:
 # per chunk) must match, or the restored meta-state would not be the one this config trains.
 TEST_TIME_FIELDS = (
     "eval_split",
+    "adapt_group",
     "reoptimize",
     "reoptimize_shots",
     "reopt",
@@ -718,6 +719,19 @@ def adapt_ckpt(out: Path, algo: str) -> Path:
     return Path(out) / "checkpoints" / f"{algo}_adapt"
 
 
+def adapt_group(cfg: ExperimentConfig, adapter, args, mesh=None) -> int | None:
+    """Runs per vmapped group of the adaptation's blocks on each device: ``cfg.adapt_group``,
+    or with 0 as many as 40 % of the device's memory holds by XLA's estimate for one run (None:
+    all at once). Paper-preset Meta-Attention needs this on a 24 GiB CPU (docs/design.md)."""
+    mesh = mesh or make_mesh()
+    n_runs = jax.tree.leaves(args[0])[0].shape[0]
+    per_device = -(-n_runs // mesh.size)
+    if cfg.adapt_group > 0:
+        return cfg.adapt_group if cfg.adapt_group < per_device else None
+    one = [jax.tree.map(lambda x: x[0], a) for a in args[:5]] + list(args[5:])
+    return run_group(adapter.block, one, n_runs, mesh)[0]
+
+
 def adapt_all(
     algo: str,
     cfg: ExperimentConfig,
@@ -729,10 +743,13 @@ def adapt_all(
     ckpt_dir=None,
     context_progress=None,
     context_ckpt_dir=None,
+    log=None,
 ):
     """k-shot adaptation of every seed × test task × k, the runs flattened into one vmapped
     axis sharded over ``mesh``; a host loop over evaluation blocks (one jitted call each)
-    reports ``progress(block, n_blocks, steps/s, mean loss)``. With ``context_source="airl"``
+    reports ``progress(block, n_blocks, steps/s, mean loss)``. A device's runs are vmapped
+    in groups of ``adapt_group(...)`` runs when all at once would not fit its memory (``log``
+    says so). With ``context_source="airl"``
     each run's separate single-task AIRL comes first (``fit_contexts``, with
     ``context_progress`` and ``context_ckpt_dir``).
 
@@ -771,13 +788,18 @@ def adapt_all(
         states = sharded(jax.vmap(adapter.init), 5, mesh)(
             run_ms, run_tasks, run_demos, run_shots, keys
         )
-    block_in = (0, 0, 0, 0, 0, None)
-    block = sharded(jax.vmap(adapter.block, in_axes=block_in), 5, mesh)
-    evaluate = sharded(jax.vmap(adapter.evaluate, in_axes=(0, 0, 0, None)), 3, mesh)
-    loss0 = evaluate(states, run_tasks, keys, jnp.asarray(0))
     n_runs = len(s_i)
     args = (states, run_tasks, run_demos, run_shots, keys, jnp.asarray(0))
-    tr = jax.eval_shape(jax.vmap(adapter.block, in_axes=block_in), *args)[1]
+    group = adapt_group(cfg, adapter, args, mesh)
+    if group is not None and log is not None:
+        log(
+            f"{algo} adaptation: {-(-n_runs // (mesh or make_mesh()).size)} runs per device, "
+            f"vmapped in groups of {group} to fit the device's memory"
+        )
+    block = sharded(map_runs(adapter.block, 5, group), 5, mesh)
+    evaluate = sharded(map_runs(adapter.evaluate, 3, group), 3, mesh)
+    loss0 = evaluate(states, run_tasks, keys, jnp.asarray(0))
+    tr = jax.eval_shape(map_runs(adapter.block, 5), *args)[1]
 
     def like(done):  # evaluations and training losses so far, [runs, blocks, ...]
         return {

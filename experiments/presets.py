@@ -63,6 +63,9 @@ class ExperimentConfig:
     reoptimize_shots: tuple[int, ...] = (1,)  # Table 1 runs a fresh PPO on these k's rewards
     reopt: ExpertConfig = ExpertConfig(iterations=150)
     chunk: int = 5  # meta-iterations per jitted call (progress and checkpoint granularity)
+    # Adaptation runs vmapped at once per device (0: as many as 40 % of its memory holds),
+    # for memory only: the results are the same to float32 rounding (tests/experiments).
+    adapt_group: int = 0
 
     @property
     def test_demos(self) -> int:
@@ -85,6 +88,11 @@ class ExperimentConfig:
         """Raises ``ValueError`` naming the field and the fix; ``algos``: what will run."""
         for name in ("seeds", "n_train_tasks", "train_demos", "chunk"):
             positive(name.replace("n_train_tasks", "tasks"), getattr(self, name))
+        if not isinstance(self.adapt_group, int) or self.adapt_group < 0:
+            raise ValueError(
+                f"adapt_group must be 0 (fit the memory) or a positive integer, got "
+                f"{self.adapt_group!r}"
+            )
         experts_only = algos == ("expert",)
         if "expert" not in algos:
             positive("test tasks", self.n_test_tasks)

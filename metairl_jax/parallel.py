@@ -12,6 +12,7 @@ their programs run on separate threads: on a 2-core machine 2 devices run ~2× f
 
 from __future__ import annotations
 
+import os
 from collections.abc import Callable, Sequence
 
 import jax
@@ -91,3 +92,56 @@ def sharded(
 
 def batch_sharding(mesh: Mesh) -> NamedSharding:
     return NamedSharding(mesh, P(AXIS))
+
+
+def map_runs(fn: Callable, n_batched: int, group: int | None = None) -> Callable:
+    """``fn`` over the leading axis of its first ``n_batched`` arguments, the rest shared: one
+    ``vmap``, or with ``group``, ``lax.map`` over groups of that many runs (each group
+    vmapped), so that only one group's temporaries are alive at a time."""
+
+    def mapped(*args):
+        batched, shared = args[:n_batched], args[n_batched:]
+        one = lambda b: fn(*b, *shared)  # noqa: E731
+        size = jax.tree.leaves(batched)[0].shape[0]
+        if group is None or group >= size:
+            return jax.vmap(one)(batched)
+        return jax.lax.map(one, batched, batch_size=group)
+
+    return mapped
+
+
+def device_memory(mesh: Mesh) -> int | None:
+    """Bytes one device of ``mesh`` may use: the accelerator's limit, or on the CPU (whose
+    devices share the host's memory) the host's memory over the device count."""
+    stats = mesh.devices.flat[0].memory_stats() or {}
+    if stats.get("bytes_limit"):
+        return int(stats["bytes_limit"])
+    try:
+        host = os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (ValueError, OSError, AttributeError):  # no sysconf: no estimate
+        return None
+    return host // mesh.size
+
+
+# Resident memory per run of a vmapped group over XLA's estimate for one unbatched run, on
+# the CPU: 2.4–3.5 measured (benchmarks/adapt_memory.py, docs/design.md); with margin.
+CPU_MEMORY_SCALE = 4.0
+
+
+def run_group(
+    fn: Callable, one_run: Sequence, n_runs: int, mesh: Mesh, fraction: float = 0.4
+) -> tuple[int | None, int]:
+    """How many runs of ``fn`` (``one_run``: one run's arguments) one device should vmap at a
+    time so that ``n_runs`` runs sharded over ``mesh`` stay within ``fraction`` of its memory:
+    ``(None, bytes)`` when all fit at once, else ``(group, bytes)``, with bytes the memory
+    counted for one run: XLA's estimate for one unbatched run, times ``CPU_MEMORY_SCALE`` on
+    the CPU, where a vmapped group really takes several times its estimate (docs/design.md)."""
+    budget = device_memory(mesh)
+    mem = jax.jit(fn).lower(*one_run).compile().memory_analysis()
+    if budget is None or mem is None:
+        return None, 0
+    per_run = mem.argument_size_in_bytes + mem.output_size_in_bytes + mem.temp_size_in_bytes
+    if mesh.devices.flat[0].platform == "cpu":
+        per_run = int(per_run * CPU_MEMORY_SCALE)
+    group = int(fraction * budget // max(per_run, 1))
+    return (None if group >= -(-n_runs // mesh.size) else max(1, group)), per_run

@@ -39,6 +39,7 @@ BAD = [
         "not divisible by meta.rnn_minibatches",
     ),
     (["--set", "meta.reward_step=0"], "meta.reward_step=0.0 must be in (0, 1]"),
+    (["--set", "adapt_group=-1"], "adapt_group must be 0 (fit the memory) or a positive"),
     (["--set", "meta.context_reward=h"], "meta.context_reward='h': choose f or g"),
     (["--set", "meta.context_source=f"], "meta.context_source='f': choose learned or airl"),
     (["--set", "meta.context_airl_timesteps=-5"], "context_airl_timesteps=-5 must be >= 0"),

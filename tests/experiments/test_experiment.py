@@ -336,6 +336,26 @@ def test_meta_from_reuses_a_finished_meta_training(tmp_path, capsys, tiny_cli_ar
     assert code == 2 and "has not finished meta-training" in err, err
 
 
+def test_adaptation_in_groups_gives_the_same_results(tmp_path, capsys, tiny_cli_args, tiny_pma_run):
+    """``adapt_group`` (how many runs a device vmaps at once, for memory) changes no result
+    beyond float32 rounding: one run at a time reproduces the shared tiny run's adaptation."""
+    out = tmp_path / "grouped"
+    args = ["--algo", "policy_meta_airl", *tiny_cli_args, "--experts", str(tiny_pma_run)]
+    args += ["--meta-from", str(tiny_pma_run), "--set", "adapt_group=1", "--out", str(out)]
+    code, err = _run_cli(args, capsys)
+    assert code == 0, err
+    assert "vmapped in groups of 1 to fit the device's memory" in (out / "run.log").read_text()
+    a, b = (json.loads((d / "results.json").read_text()) for d in (tiny_pma_run, out))
+    assert len(a["rows"]) == len(b["rows"]) > 0
+    for ra, rb in zip(a["rows"], b["rows"], strict=True):
+        assert ra.keys() == rb.keys()
+        for k in ra:  # other XLA programs: equal to float32 rounding, not bit for bit
+            if isinstance(ra[k], (float, list)):
+                np.testing.assert_allclose(rb[k], ra[k], rtol=1e-4, atol=1e-4, err_msg=k)
+            else:
+                assert ra[k] == rb[k], k
+
+
 def test_single_task_airl_context_resumes_without_refitting(
     tmp_path, capsys, monkeypatch, tiny_cli_args, tiny_pma_run
 ):

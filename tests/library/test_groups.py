@@ -1,0 +1,52 @@
+"""Adaptation runs vmapped in groups (``parallel.map_runs``) give one vmap's results, and
+``parallel.run_group`` picks a group that fits the memory it is given."""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from metairl_jax import parallel
+from metairl_jax.parallel import make_mesh, map_runs, run_group
+
+
+def _f(x, w, scale):
+    return {"y": jnp.tanh(x @ w) * scale, "n": jnp.sum(x**2)}
+
+
+@pytest.mark.parametrize("group", [1, 3, 7, 10])
+def test_groups_equal_one_vmap(group):
+    k1, k2 = jax.random.split(jax.random.PRNGKey(0))
+    x = jax.random.normal(k1, (7, 3, 4))
+    w = jax.random.normal(k2, (7, 4, 2))
+    full = jax.jit(map_runs(_f, 2))(x, w, 2.0)
+    grouped = jax.jit(map_runs(_f, 2, group))(x, w, 2.0)
+    for a, b in zip(jax.tree.leaves(full), jax.tree.leaves(grouped), strict=True):
+        np.testing.assert_allclose(np.asarray(a), np.asarray(b), rtol=1e-6, atol=1e-6)
+    one = _f(x[4], w[4], 2.0)  # and each run is the unbatched function of its own inputs
+    np.testing.assert_allclose(np.asarray(grouped["y"][4]), np.asarray(one["y"]), rtol=1e-5)
+
+
+def _sort_outer(x):  # temporaries of n² floats: sort cannot fuse away its input
+    return jnp.sort((x[:, None] * x[None]).ravel())[:5]
+
+
+def test_run_group_fits_the_memory_it_is_given(monkeypatch):
+    mesh = make_mesh(1)
+    one = [jnp.ones(500)]
+    _, per_run = run_group(_sort_outer, one, 1, mesh)
+    assert per_run >= 500 * 500 * 4  # the n² temporaries are counted
+    monkeypatch.setattr(parallel, "device_memory", lambda m: 10**12)
+    assert run_group(_sort_outer, one, 100, mesh)[0] is None  # all fit at once
+    monkeypatch.setattr(parallel, "device_memory", lambda m: int(25.5 * per_run))
+    group, _ = run_group(_sort_outer, one, 100, mesh, fraction=0.4)
+    assert group == 10  # 40 % of 25.5 runs' memory
+    assert run_group(_sort_outer, one, 10, mesh, fraction=0.4)[0] is None  # 10 fit
+    monkeypatch.setattr(parallel, "device_memory", lambda m: 1)
+    assert run_group(_sort_outer, one, 100, mesh)[0] == 1  # never fewer than one run
+    monkeypatch.setattr(parallel, "device_memory", lambda m: None)
+    assert run_group(_sort_outer, one, 100, mesh)[0] is None  # no estimate: all at once
+
+
+def test_device_memory_is_known_here():
+    assert parallel.device_memory(make_mesh(1)) > 2**28
