@@ -24,10 +24,6 @@ sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 MIB = 2**20
 
 
-def _bytes(mem) -> int:
-    return mem.argument_size_in_bytes + mem.output_size_in_bytes + mem.temp_size_in_bytes
-
-
 def measure(preset_name: str, env_name: str, algo: str, group: int) -> dict:
     import jax
     import jax.numpy as jnp
@@ -36,6 +32,7 @@ def measure(preset_name: str, env_name: str, algo: str, group: int) -> dict:
     from experiments.presets import preset
     from metairl_jax import algorithms
     from metairl_jax.demos import optimal_demos
+    from metairl_jax.parallel import xla_bytes
 
     cfg = preset(preset_name, env_name)
     env = make_env(env_name)
@@ -47,12 +44,12 @@ def measure(preset_name: str, env_name: str, algo: str, group: int) -> dict:
     ms = algorithms.init_meta_state(spec, cfg.meta, env, key, 1, None, None)
     state = adapter.init(ms, task, demos, 1, key)
     one = (state, task, demos, jnp.asarray(1), key, jnp.asarray(0))
-    single = _bytes(jax.jit(adapter.block).lower(*one).compile().memory_analysis())
+    single = xla_bytes(jax.jit(adapter.block).lower(*one).compile().memory_analysis())
     stack = lambda x: jnp.stack([x] * group)  # noqa: E731
     many = [jax.tree.map(stack, a) for a in one[:5]] + [one[5]]
     fn = jax.jit(jax.vmap(adapter.block, in_axes=(0, 0, 0, 0, 0, None)))
     compiled = fn.lower(*many).compile()
-    vmapped = _bytes(compiled.memory_analysis())
+    vmapped = xla_bytes(compiled.memory_analysis())
     before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024  # Linux: KiB
     jax.block_until_ready(compiled(*many))
     grown = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024 - before

@@ -728,6 +728,8 @@ def adapt_group(cfg: ExperimentConfig, adapter, args, mesh=None) -> int | None:
     per_device = -(-n_runs // mesh.size)
     if cfg.adapt_group > 0:
         return cfg.adapt_group if cfg.adapt_group < per_device else None
+    if per_device <= 1:  # one run a device: nothing to group, no estimate to compile
+        return None
     one = [jax.tree.map(lambda x: x[0], a) for a in args[:5]] + list(args[5:])
     return run_group(adapter.block, one, n_runs, mesh)[0]
 
@@ -763,6 +765,7 @@ def adapt_all(
     """
     spec = algorithms.get(algo)
     adapter = algorithms.make_adapter(spec, cfg.meta, env)
+    mesh = mesh or make_mesh()
     s_i, p_i, k_i = _runs_index(cfg, len(cfg.shots))
     run_ms = _take(meta_states, s_i)
     run_tasks = _take(data.test_tasks, p_i)
@@ -793,7 +796,7 @@ def adapt_all(
     group = adapt_group(cfg, adapter, args, mesh)
     if group is not None and log is not None:
         log(
-            f"{algo} adaptation: {-(-n_runs // (mesh or make_mesh()).size)} runs per device, "
+            f"{algo} adaptation: {-(-n_runs // mesh.size)} runs per device, "
             f"vmapped in groups of {group} to fit the device's memory"
         )
     block = sharded(map_runs(adapter.block, 5, group), 5, mesh)

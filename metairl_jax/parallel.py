@@ -123,6 +123,12 @@ def device_memory(mesh: Mesh) -> int | None:
     return host // mesh.size
 
 
+def xla_bytes(mem) -> int:
+    """A compiled program's memory by XLA's estimate (``memory_analysis()``): its arguments,
+    outputs and temporaries."""
+    return mem.argument_size_in_bytes + mem.output_size_in_bytes + mem.temp_size_in_bytes
+
+
 # Resident memory per run of a vmapped group over XLA's estimate for one unbatched run, on
 # the CPU: 2.4–3.5 measured (benchmarks/adapt_memory.py, docs/design.md); with margin.
 CPU_MEMORY_SCALE = 4.0
@@ -137,10 +143,12 @@ def run_group(
     counted for one run: XLA's estimate for one unbatched run, times ``CPU_MEMORY_SCALE`` on
     the CPU, where a vmapped group really takes several times its estimate (docs/design.md)."""
     budget = device_memory(mesh)
-    mem = jax.jit(fn).lower(*one_run).compile().memory_analysis()
-    if budget is None or mem is None:
+    if budget is None:  # nothing to fit: no compile for the estimate
         return None, 0
-    per_run = mem.argument_size_in_bytes + mem.output_size_in_bytes + mem.temp_size_in_bytes
+    mem = jax.jit(fn).lower(*one_run).compile().memory_analysis()
+    if mem is None:
+        return None, 0
+    per_run = xla_bytes(mem)
     if mesh.devices.flat[0].platform == "cpu":
         per_run = int(per_run * CPU_MEMORY_SCALE)
     group = int(fraction * budget // max(per_run, 1))
