@@ -13,11 +13,13 @@ the runs when ``--imports`` cannot be imported (the device image lacks mujoco-mj
 
 Each run folder's state (new, cut, finished) comes from ``experiments.rundir``: a finished run
 is kept, a cut one resumed with ``--resume``, a new one started. ``--keep-state`` packs run
-folders with their checkpoints and demos into ``$OUT/state_TAG.tgz`` (and the compile cache
-into ``state_TAG_cache.tgz`` when it fits); carry them back as ``runs/state_TAG*.tgz`` and the
-next call continues from them. ``--extra ENV:ALGO='--set ...'`` adds flags to one run (a
-hyperparameter chosen on validation tasks for that pair only). On a CPU the same command runs
-the same programs, slower (tests/benchmarks/test_gpu_grid.py runs a tiny grid).
+folders with their demos, and the cut ones with their checkpoints, into ``$OUT/state_TAG.tgz``
+(in parts when too big, no more than a call returns; the compile cache into
+``state_TAG_cache.tgz`` when it fits and a file is left); carry them back as
+``runs/state_TAG*.tgz`` and the next call continues from them. ``--extra ENV:ALGO='--set
+...'`` adds flags to one run (a hyperparameter chosen on validation tasks for that pair
+only). On a CPU the same command runs the same programs, slower
+(tests/benchmarks/test_gpu_grid.py runs a tiny grid).
 """
 
 from __future__ import annotations
@@ -41,6 +43,7 @@ ENVS = ("point_mass", "point_mass_friction")
 ALGOS = ("airl", "meta_airl", "policy_meta_airl", "meta_rnn")
 GRACE_S = 40  # a cut process gets SIGINT this long before the deadline, to checkpoint and exit
 MAX_RETURNED = 16_000_000  # bytes: a device call returns no bigger file
+MAX_FILES = 8  # and no more files than this
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -88,15 +91,17 @@ def _unpack_state(runs: Path, tag: str) -> None:
 
 
 def _pack(path: Path, folders: list[Path], base: Path, skip=("checkpoints", "demos.npz")):
+    """``skip``: names left out wherever they are; ``.lock`` files (a live process's) always."""
+
     def keep(info: tarfile.TarInfo):
         parts = Path(info.name).parts
-        return None if any(s in parts for s in skip) else info
+        return None if parts[-1] == ".lock" or any(s in parts for s in skip) else info
 
     with tarfile.open(path, "w:gz") as t:
         for d in folders:
             if d.exists():
                 name = str(d.absolute().relative_to(base))  # --runs may be relative
-                t.add(d, arcname=name, filter=keep if skip else None)
+                t.add(d, arcname=name, filter=keep)
 
 
 def _size(path: Path) -> int:
@@ -107,17 +112,35 @@ def _size(path: Path) -> int:
     )
 
 
-def _pack_state(out: Path, tag: str, folders: list[Path], base: Path) -> None:
-    """Checkpoints and all in ``state_TAG.tgz``; when that is too big to come back (MuJoCo
-    checkpoints: several MB per algorithm), in ``state_TAG_NN.tgz`` parts of whole runs."""
-    whole = out / f"state_{tag}.tgz"
-    _pack(whole, folders, base, skip=())
-    if whole.stat().st_size < MAX_RETURNED:
-        return
-    whole.unlink()
+def _slots(out: Path) -> int:
+    return MAX_FILES - sum(1 for f in out.iterdir() if f.is_file())
+
+
+def _pieces(folders: list[Path]) -> list[Path]:
+    """What the state holds, whole runs each: a finished run without its checkpoints (the grid
+    only keeps its results; a cut one needs them to resume), first, as it is small."""
     pieces = [
         s for d in folders if d.exists() for s in (sorted(d.iterdir()) if d.is_dir() else [d])
     ]
+    small, runs = [], []
+    for s in pieces:
+        if s.is_dir() and RunDir(s).state == FINISHED:
+            small += [f for f in sorted(s.iterdir()) if f.name != "checkpoints"]
+        else:
+            (runs if s.is_dir() else small).append(s)
+    return small + runs
+
+
+def _pack_state(out: Path, tag: str, folders: list[Path], base: Path, slots: int) -> None:
+    """Checkpoints of the runs to resume in ``state_TAG.tgz``; when that is too big to come
+    back (MuJoCo checkpoints: several MB per algorithm), in ``state_TAG_NN.tgz`` parts of whole
+    runs. A call returns at most ``slots`` more files: parts beyond that are named and dropped."""
+    pieces = _pieces(folders)
+    whole = out / f"state_{tag}.tgz"
+    _pack(whole, pieces, base, skip=())
+    if whole.stat().st_size < MAX_RETURNED:
+        return
+    whole.unlink()
     groups: list[list[Path]] = [[]]
     for piece in pieces:  # greedy by uncompressed size: checkpoints hardly compress
         if groups[-1] and sum(map(_size, groups[-1])) + _size(piece) > 0.9 * MAX_RETURNED:
@@ -125,6 +148,10 @@ def _pack_state(out: Path, tag: str, folders: list[Path], base: Path) -> None:
         groups[-1].append(piece)
     for i, group in enumerate(groups):
         part = out / f"state_{tag}_{i:02d}.tgz"
+        if i >= slots:
+            names = " ".join(str(p.absolute().relative_to(base)) for p in group)
+            print(f"{part.name}: not packed, a call returns no more files: {names}", flush=True)
+            continue
         _pack(part, group, base, skip=())
         if part.stat().st_size >= MAX_RETURNED:
             print(f"{part.name}: too big to come back ({part.stat().st_size:,} bytes)", flush=True)
@@ -215,12 +242,13 @@ def run_grid(args) -> int:
                     stdout=f, stderr=subprocess.STDOUT, env=env, check=False,
                 )  # fmt: skip
         packed += [top, experts_dir(e), runs / f"{experts_dir(e).name}.log"]
-    if args.keep_state:
-        _pack_state(out, args.tag, packed, base)
+    if args.keep_state:  # one returned file is kept for the results archive below
+        _pack_state(out, args.tag, packed, base, _slots(out) - 1)
         cache = out / f"state_{args.tag}_cache.tgz"
-        _pack(cache, [runs / "jax_cache"], base, skip=())
-        if cache.stat().st_size >= MAX_RETURNED:
-            cache.unlink()
+        if _slots(out) > 1:  # the compile cache only saves time: it comes last
+            _pack(cache, [runs / "jax_cache"], base, skip=())
+            if cache.stat().st_size >= MAX_RETURNED:
+                cache.unlink()
     _pack(out / f"{pre}_{args.tag}.tgz", packed, base)
     for f in sorted(out.iterdir()):
         print(f"{f.name} {f.stat().st_size:,} bytes", flush=True)

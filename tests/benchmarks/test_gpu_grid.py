@@ -8,6 +8,8 @@ import sys
 import tarfile
 from pathlib import Path
 
+import pytest
+
 TINY = ["--tasks", "3", "--test-tasks", "2", "--seeds", "2", "--shots", "1,2"]
 TINY += ["--set", "expert.iterations=10", "--set", "expert.ppo.n_envs=4"]
 TINY += ["--set", "expert.ppo.num_minibatches=2"]
@@ -27,6 +29,7 @@ def _grid(tmp_path: Path, tag: str, *more: str) -> subprocess.CompletedProcess:
     return subprocess.run(cmd, capture_output=True, text=True, cwd=tmp_path, env=env, timeout=900)
 
 
+@pytest.mark.slow  # ~4.5 min on a 2-core CPU: docs/testing.md
 def test_a_tiny_grid_runs_merges_packs_and_keeps_what_finished(tmp_path):
     extra = "point_mass:policy_meta_airl=--set meta.reward_step=0.3"
     r = _grid(tmp_path, "t", "--keep-state", "--extra", extra)
@@ -62,6 +65,13 @@ def test_a_tiny_grid_runs_merges_packs_and_keeps_what_finished(tmp_path):
     assert (fresh / "runs" / "pm_t_point_mass" / "airl" / "results.json").is_file()
 
 
+def _cut_run(folder, payload: bytes) -> None:
+    """A begun, unfinished run folder: a config, a checkpoint, no results."""
+    (folder / "checkpoints").mkdir(parents=True)
+    (folder / "checkpoints" / "state.bin").write_bytes(payload)
+    (folder / "config.json").write_text("{}")
+
+
 def test_a_state_too_big_for_one_archive_comes_back_in_parts_that_unpack(tmp_path, monkeypatch):
     """MuJoCo checkpoints do not fit one returned file: the state splits into parts of whole
     runs, each under the limit, and a fresh machine unpacks every part."""
@@ -73,12 +83,10 @@ def test_a_state_too_big_for_one_archive_comes_back_in_parts_that_unpack(tmp_pat
     runs = tmp_path / "runs"
     top = runs / "mj_t_ant_vel"
     for algo in ("airl", "meta_airl", "meta_rnn"):
-        (top / algo / "checkpoints").mkdir(parents=True)
-        (top / algo / "checkpoints" / "state.bin").write_bytes(os.urandom(12_000))
-        (top / algo / "results.json").write_text("{}")
+        _cut_run(top / algo, os.urandom(12_000))
     out = tmp_path / "out"
     out.mkdir()
-    gpu_grid._pack_state(out, "t", [top], tmp_path)
+    gpu_grid._pack_state(out, "t", [top], tmp_path, slots=7)
     parts = sorted(p.name for p in out.iterdir())
     assert "state_t.tgz" not in parts and len(parts) >= 2, parts
     assert all((out / p).stat().st_size < 30_000 for p in parts)
@@ -90,6 +98,42 @@ def test_a_state_too_big_for_one_archive_comes_back_in_parts_that_unpack(tmp_pat
     for algo in ("airl", "meta_airl", "meta_rnn"):
         got = fresh / "mj_t_ant_vel" / algo / "checkpoints" / "state.bin"
         assert got.read_bytes() == (top / algo / "checkpoints" / "state.bin").read_bytes()
+
+
+def test_the_state_leaves_out_finished_checkpoints_and_what_cannot_come_back(
+    tmp_path, monkeypatch, capsys
+):
+    """A finished run needs only its results to be kept, so its checkpoints stay behind; its
+    results come first, and parts beyond the files a call returns are named, not written."""
+    import os
+    import tarfile
+
+    from benchmarks import gpu_grid
+
+    monkeypatch.setattr(gpu_grid, "MAX_RETURNED", 30_000)
+    top = tmp_path / "runs" / "pm_t_point_mass"
+    done = top / "airl"
+    _cut_run(done, os.urandom(16_000))
+    (done / "config.json").write_text('{"algos": ["airl"]}')
+    (done / "results.json").write_text('{"algos": ["airl"]}')
+    (done / ".lock").write_text("123")
+    for algo in ("meta_rnn", "meta_attention", "meta_rnn_reward"):
+        _cut_run(top / algo, os.urandom(16_000))
+    out = tmp_path / "out"
+    out.mkdir()
+    gpu_grid._pack_state(out, "t", [top], tmp_path, slots=2)
+    parts = sorted(out.iterdir())
+    assert [p.name for p in parts] == ["state_t_00.tgz", "state_t_01.tgz"]
+    names = [n for p in parts for n in tarfile.open(p).getnames()]
+    assert "runs/pm_t_point_mass/airl/results.json" in names
+    assert not any(n.startswith("runs/pm_t_point_mass/airl/checkpoints") for n in names)
+    assert not any(n.endswith(".lock") for n in names)
+    cut = {a for a in ("meta_rnn", "meta_attention", "meta_rnn_reward")
+           if f"runs/pm_t_point_mass/{a}/checkpoints/state.bin" in names}  # fmt: skip
+    assert len(cut) == 2, names  # two parts of one cut run each; the third is named
+    (missing,) = {"meta_rnn", "meta_attention", "meta_rnn_reward"} - cut
+    said = capsys.readouterr().out
+    assert "state_t_02.tgz: not packed" in said and f"pm_t_point_mass/{missing}" in said, said
 
 
 def test_pack_takes_relative_run_folders(tmp_path, monkeypatch):

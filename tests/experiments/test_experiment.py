@@ -356,6 +356,7 @@ def test_adaptation_in_groups_gives_the_same_results(tmp_path, capsys, tiny_cli_
                 assert ra[k] == rb[k], k
 
 
+@pytest.mark.slow  # ~3.7 min on a 2-core CPU: docs/testing.md
 def test_single_task_airl_context_resumes_without_refitting(
     tmp_path, capsys, monkeypatch, tiny_cli_args, tiny_pma_run
 ):
