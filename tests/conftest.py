@@ -145,12 +145,24 @@ def tiny_cli_args():
 @pytest.fixture(scope="session")
 def tiny_pma_run(tmp_path_factory):
     """One tiny PolicyMetaAIRL CLI run (with --tensorboard), shared read-only by the tests that
-    inspect a finished run folder; copy it before changing anything in it."""
+    inspect a finished run folder; copy it before changing anything in it. Under pytest-xdist
+    the workers share one (the first builds it under a lock, the others wait and reuse it):
+    it is CI's most expensive fixture."""
+    import fcntl
+
     from experiments.run import main
 
-    out = tmp_path_factory.mktemp("tiny") / "policy_meta_airl"
-    args = ["--algo", "policy_meta_airl", "--out", str(out), *TINY_CLI_ARGS, "--tensorboard"]
-    assert main(args) == 0
+    root = tmp_path_factory.getbasetemp()
+    if os.environ.get("PYTEST_XDIST_WORKER"):
+        root = root.parent  # the session's folder, above each worker's own
+    out = root / "tiny_shared" / "policy_meta_airl"
+    with open(root / "tiny_shared.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        if not (out / "results.json").is_file():
+            shutil.rmtree(out, ignore_errors=True)
+            out.parent.mkdir(exist_ok=True)
+            args = ["--algo", "policy_meta_airl", "--out", str(out), *TINY_CLI_ARGS]
+            assert main([*args, "--tensorboard"]) == 0
     return out
 
 

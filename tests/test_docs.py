@@ -88,20 +88,29 @@ def _score_row(report: str, name: str) -> str:
 
 # docs/fidelity.md's post-fix grid rows: (env heading, row label, results folder, report name)
 _PM, _FR = "Normalised score, PointMass:", "Normalised score, PointMassFriction:"
+_PM1, _FR1 = (
+    "Normalised score, PointMass, first grid:",
+    "Normalised score, PointMassFriction, first grid:",
+)
 FIDELITY_ROWS = [
-    *[(_PM, n, "h100_paper_trpo_point_mass", n) for n in list(NAMES.values())[:3]],
-    (_PM, "Meta-RNN", "h100_h200_paper_trpo_meta_rnn_point_mass", "Meta-RNN"),
-    (_FR, "AIRL (single task)", "h100_paper_trpo_point_mass_friction", "AIRL (single task)"),
-    (_FR, "Meta-AIRL, step 0.1", "h100_paper_trpo_point_mass_friction", "Meta-AIRL"),
+    *[(_PM, n, "h200_six_point_mass", n) for n in NAMES.values()],
+    *[(_FR, n, "h200_six_point_mass_friction", n) for n in NAMES.values()],
+    *[(_PM1, n, "h100_paper_trpo_point_mass", n) for n in list(NAMES.values())[:3]],
+    (_PM1, "Meta-RNN", "h100_h200_paper_trpo_meta_rnn_point_mass", "Meta-RNN"),
+    (_FR1, "AIRL (single task)", "h100_paper_trpo_point_mass_friction", "AIRL (single task)"),
+    (_FR1, "Meta-AIRL, step 0.1", "h100_paper_trpo_point_mass_friction", "Meta-AIRL"),
     (
-        _FR,
+        _FR1,
         "Meta-AIRL, step 0.5 (its validation choice)",
         "h200_paper_trpo_step05_meta_airl_point_mass_friction",
         "Meta-AIRL",
     ),
-    (_FR, "PolicyMetaAIRL", "h100_paper_trpo_point_mass_friction", "PolicyMetaAIRL"),
-    (_FR, "Meta-RNN", "h100_h200_paper_trpo_meta_rnn_point_mass_friction", "Meta-RNN"),
+    (_FR1, "PolicyMetaAIRL", "h100_paper_trpo_point_mass_friction", "PolicyMetaAIRL"),
+    (_FR1, "Meta-RNN", "h100_h200_paper_trpo_meta_rnn_point_mass_friction", "Meta-RNN"),
 ]
+# the two algorithms beyond the paper, beside the four in the same grid
+BEYOND = ("Meta-RNN-reward", "Meta-Attention")
+SIX = {"point_mass": "h200_six_point_mass", "point_mass_friction": "h200_six_point_mass_friction"}
 
 
 def _fidelity_row(table: str, label: str) -> str:
@@ -145,19 +154,22 @@ def test_fidelity_validation_table_is_the_stored_validation_runs():
 def test_readme_headline_is_the_k1_column_of_the_fidelity_grids():
     readme = (ROOT / "README.md").read_text()
     body = readme[readme.index("## Headline result") :]
-    friction_meta_airl = "Meta-AIRL, step 0.5 (its validation choice)"
+    reports = {
+        env: (ROOT / "benchmarks" / "results" / "gpu" / run / "report.md").read_text()
+        for env, run in SIX.items()
+    }
     seen = 0
-    for name in NAMES.values():
+    for name in (*NAMES.values(), *BEYOND):
         line = next(ln for ln in body.splitlines() if ln.startswith(f"| {name} |"))
         cells = [c.strip() for c in line.strip("|").split("|")][1:]
-        want = [
-            _fidelity_row(_PM, name),
-            _fidelity_row(_FR, friction_meta_airl if name == "Meta-AIRL" else name),
-        ]
+        if name in BEYOND:
+            want = [_score_row(reports[env], name) for env in SIX]
+        else:
+            want = [_fidelity_row(_PM, name), _fidelity_row(_FR, name)]
         k1 = [w.split("|")[0].strip().replace("best ", "") for w in want]
         assert cells == k1, name
         seen += 1
-    assert seen == 4
+    assert seen == 6
 
 
 def _anchors(md: str) -> set[str]:
@@ -192,16 +204,21 @@ def test_relative_links_resolve(page):
             assert anchor in _anchors(dest.read_text()), (page, target)
 
 
-def test_readme_python_quickstart_is_the_example_and_both_run(tmp_path, capsys, monkeypatch):
-    """The README's Python block is examples/quickstart.py's first part, verbatim; the example
-    runs (the README block, then single-task AIRL on the same demo and the plot)."""
-    import runpy
-
+def test_readme_python_quickstart_is_the_example():
+    """The README's Python block is examples/quickstart.py's first part, verbatim."""
     readme = (ROOT / "README.md").read_text()
     body = readme[readme.index("## Python quickstart") :]
     code = body[body.index("```python\n") + 10 : body.index("\n```", body.index("```python"))]
     example = ROOT / "examples" / "quickstart.py"
     assert code.strip() in example.read_text(), "README block differs from examples/quickstart.py"
+
+
+@pytest.mark.slow  # ~2.5 min: docs/testing.md
+def test_the_python_quickstart_runs(tmp_path, capsys, monkeypatch):
+    """The example runs: the README block, then single-task AIRL on the same demo, the plot."""
+    import runpy
+
+    example = ROOT / "examples" / "quickstart.py"
     plot = tmp_path / "q.png"
     monkeypatch.setattr("sys.argv", [str(example), "--out", str(plot)])
     runpy.run_path(str(example), run_name="__main__")
@@ -303,3 +320,56 @@ def test_beyond_the_paper_variant_table_is_the_stored_runs():
         assert cells[2:] == [row[0], row[3]], cells
         checked += 1
     assert checked == 4
+
+
+def _table_after(text: str, marker: str) -> list[list[str]]:
+    """The cells of the first table after ``marker`` (its header and rule left out)."""
+    body = text[text.index(marker) :]
+    lines = body[body.index("\n|") + 1 :].split("\n\n")[0].splitlines()
+    return [[c.strip() for c in ln.strip().strip("|").split("|")] for ln in lines[2:]]
+
+
+def test_beyond_the_paper_h200_grid_tables_are_the_stored_reports():
+    """The six-algorithm paper-preset tables of docs/beyond-the-paper.md are the run24 reports'
+    cells: scores and IQM, adaptation speed, first vs last episode, EPIC and Table 1."""
+    doc = (ROOT / "docs" / "beyond-the-paper.md").read_text()
+    doc = doc[doc.index("## Paper preset, both envs, all six on one H200") :]
+    doc = doc[: doc.index("\n## ", 3)]
+    rep = {
+        env: (ROOT / "benchmarks" / "results" / "gpu" / run / "report.md").read_text()
+        for env, run in SIX.items()
+    }
+
+    def row(report, marker, name):
+        return next(r for r in _table_after(report, marker) if r[0] == name)[1:]
+
+    def strip_best(cell):
+        return cell.replace("best ", "")
+
+    def mean_std(cell):  # "382.77 ± 73.78 (278.09)" -> "382.77 ± 73.78"
+        return cell.split(" (")[0]
+
+    names = [*NAMES.values(), *BEYOND]
+    tables = {
+        "Normalised score (1 = the optimum": lambda e, n: [
+            strip_best(row(rep[e], "## Normalised score", n)[0]),
+            strip_best(row(rep[e], "## Normalised score", n)[4]),
+            row(rep[e], "Interquartile mean", n)[0],
+        ],
+        "Adaptation speed, k = 1": lambda e, n: row(rep[e], "## Adaptation speed", n),
+        "EPIC distance of the adapted base reward": lambda e, n: [
+            *[row(rep[e], "## EPIC", n)[i] for i in (0, 4)],
+            *[mean_std(c) for c in row(rep[e], "## Table 1", n)],
+        ],
+    }
+    for marker, want in tables.items():
+        rows = {r[0]: r[1:] for r in _table_after(doc, marker)}
+        assert sorted(rows) == sorted(names), marker
+        for n in names:
+            assert rows[n] == want("point_mass", n) + want("point_mass_friction", n), (marker, n)
+    firsts = _table_after(doc, "First vs last episode of the evaluation trial")
+    fr = rep["point_mass_friction"]
+    for i, name in enumerate(("Meta-RNN", *BEYOND)):
+        got = [r[1 + i] for r in firsts]
+        want = [" → ".join(r[1:]) for r in _table_after(fr, f"**{name}**")]
+        assert got == want, name

@@ -122,6 +122,7 @@ def test_trpo_reaches_the_point_mass_optimum_within_the_kl_bound(point_mass, pm_
     assert float(jnp.where(accepted, m["kl_check"], 0).max()) <= TRPOConfig().max_kl * 1.001
 
 
+@pytest.mark.slow  # ~1 min: docs/testing.md
 def test_airl_with_trpo_generator_runs_and_vmaps_gru(point_mass, pm_tasks):
     """The GRU policy (Meta-RNN) through the AIRL loop on TRPO, vmapped over 4 tasks."""
     kind = "gru"

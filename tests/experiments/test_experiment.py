@@ -200,6 +200,7 @@ def test_expert_only_run_feeds_algorithms(tmp_path, capsys, tiny_cli_args):
     assert not run.exists()
 
 
+@pytest.mark.slow  # ~1.7 min: docs/testing.md
 def test_experts_reused_give_identical_results(tmp_path, capsys, tiny_cli_args):
     """A run that trained experts saves them; ``--experts`` on that folder skips training and
     rolls out the same demos, so the algorithm's results are identical."""
@@ -302,6 +303,7 @@ def test_experts_reused_give_identical_results(tmp_path, capsys, tiny_cli_args):
     assert code == 2 and "no experts.json and experts/ there" in err, err
 
 
+@pytest.mark.slow  # ~1.8 min: docs/testing.md
 def test_meta_from_reuses_a_finished_meta_training(tmp_path, capsys, tiny_cli_args):
     """``--meta-from`` adapts from another run's final meta-state: with the same config it
     gives that run's results without meta-training again; on validation tasks it adapts there;

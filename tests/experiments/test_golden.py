@@ -18,7 +18,6 @@ import platform
 from pathlib import Path
 
 import jax
-import numpy as np
 
 GOLDEN = Path(__file__).parent / "data" / "golden_tiny_pma.json"
 KEYS = ("curves", "experts", "reopt_ground_truth", "rows", "summary")

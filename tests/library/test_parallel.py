@@ -113,6 +113,7 @@ def test_8_devices_give_the_same_results_as_1(tmp_path, tiny_cli_args):
         np.testing.assert_allclose(a["loss"], b["loss"], rtol=0.1)
 
 
+@pytest.mark.slow  # ~50 s: docs/testing.md
 def test_single_task_airl_for_r_hat_is_the_same_on_8_devices():
     """``pipeline.fit_contexts`` (``meta.context_source=airl``) per seed on the shared training
     set, 2 seeds padded to 8 devices, equals the single-device run (the adaptation's layout,
