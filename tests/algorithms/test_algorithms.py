@@ -17,13 +17,14 @@ def setup():
     return train_and_test_task("point_mass_friction", 4, 4)
 
 
-# PolicyMetaAIRL's is slow: the golden record (tests/experiments/test_golden.py) pins a tiny
-# PolicyMetaAIRL run's numbers in CI
-_SLOW_PMA = pytest.param("policy_meta_airl", marks=pytest.mark.slow)
+# Three are slow (docs/testing.md says what keeps their paths in CI): the golden record pins a
+# tiny PolicyMetaAIRL run, Meta-RNN-reward and Meta-Attention learn through Meta-RNN's code
+_SLOW = ("policy_meta_airl", "meta_rnn", "meta_airl")
 
 
 @pytest.mark.parametrize(
-    "algo", [a if a != "policy_meta_airl" else _SLOW_PMA for a in algorithms.ALGORITHMS]
+    "algo",
+    [pytest.param(a, marks=pytest.mark.slow) if a in _SLOW else a for a in algorithms.ALGORITHMS],
 )
 def test_tiny_run_lowers_loss(setup, algo):
     env, tr_t, tr_d, te_t, te_d = setup

@@ -214,6 +214,7 @@ def test_gauss_newton_fvp_equals_the_kl_hessian_at_the_old_policy(point_mass, pm
     np.testing.assert_allclose(gn, he, rtol=1e-4, atol=1e-6 * float(jnp.abs(he).max()))
 
 
+@pytest.mark.slow  # ~45 s: docs/testing.md
 def test_trpo_update_is_the_same_with_either_fvp_and_any_bptt_unroll(point_mass, pm_tasks):
     """The speed options change no number beyond float rounding: Gauss-Newton vs Hessian
     products, and the GRU scan unrolled 1 vs 5 steps, give the same TRPO step."""

@@ -223,7 +223,35 @@ class FakeWandb:
         self.finished += 1
 
 
-@pytest.mark.parametrize("algo", ["policy_meta_airl", "meta_rnn"])
+def test_scalars_reach_tensorboard_and_wandb_on_their_own_step_axes(tmp_path, monkeypatch):
+    """What a run's ``--tensorboard --wandb`` sinks get: each tag on its own step axis, the same
+    values in both, and a W&B run resumed under the run folder's id."""
+    from experiments.experiment import wandb_run_id
+    from experiments.progress import Scalars
+
+    wandb = FakeWandb()
+    monkeypatch.setitem(sys.modules, "wandb", wandb)
+    run_id = wandb_run_id(tmp_path)
+    s = Scalars(
+        tmp_path / "tb", wandb_project="proj", config={"algos": ["meta_rnn"]}, run_id=run_id
+    )
+    for step, v in ((1, 3.0), (2, 2.5)):
+        s("meta_rnn/meta_train/loss", v, step)
+    s("meta_rnn/adapt/loss", 9.0, 4000)
+    s.close()
+    (init,) = wandb.inits
+    assert init["project"] == "proj" and init["config"]["algos"] == ["meta_rnn"]
+    assert init["resume"] == "allow" and init["id"] == run_id == wandb_run_id(tmp_path)
+    scalars = _tensorboard_scalars(tmp_path / "tb")
+    for tag in ("meta_rnn/meta_train/loss", "meta_rnn/adapt/loss"):
+        assert wandb.metrics[tag] == f"{tag}/step"
+        assert [(d[f"{tag}/step"], d[tag]) for d in wandb.logs if tag in d] == scalars[tag]
+    assert scalars["meta_rnn/adapt/loss"] == [(4000, 9.0)] and wandb.finished == 1
+
+
+@pytest.mark.parametrize(
+    "algo", ["policy_meta_airl", pytest.param("meta_rnn", marks=pytest.mark.slow)]
+)
 def test_tiny_pipeline_run(tmp_path, capsys, tiny_cli_args, algo, request, monkeypatch):
     wandb = FakeWandb()
     if algo == "policy_meta_airl":  # shared with test_reproducibility (one run fewer in CI)
