@@ -17,9 +17,10 @@ def setup():
     return train_and_test_task("point_mass_friction", 4, 4)
 
 
-# Three are slow (docs/testing.md says what keeps their paths in CI): the golden record pins a
-# tiny PolicyMetaAIRL run, Meta-RNN-reward and Meta-Attention learn through Meta-RNN's code
-_SLOW = ("policy_meta_airl", "meta_rnn", "meta_airl")
+# Four are slow (docs/testing.md says what keeps their paths in CI): the golden record pins a
+# tiny PolicyMetaAIRL run, Meta-RNN-reward and Meta-Attention learn through Meta-RNN's code,
+# test_airl.py::test_airl_learns_point_mass is single-task AIRL's
+_SLOW = ("policy_meta_airl", "meta_rnn", "meta_airl", "airl")
 
 
 @pytest.mark.parametrize(
