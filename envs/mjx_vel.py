@@ -4,13 +4,17 @@ One compiled step serves every task: the goal velocity is an array leaf of the t
 enters the reward. The velocity reported (and rewarded) is the achieved Δ(torso x)/dt over
 the ``frame_skip`` physics steps of one env step.
 
-  * HalfCheetahVel: gym/brax half-cheetah (brax's ``half_cheetah.xml``), obs = [qpos[1:],
-    qvel] (17), 6-D action in [−1, 1], v_g ~ U(0, 2), reward −|v_x − v_g| − 0.05‖a‖²,
-    150 steps.
+  * HalfCheetahVel: gym's half-cheetah (brax's ``half_cheetah.xml`` with every geom colliding,
+    as in gym's and rllab's model), obs = [qpos[1:], qvel] (17), 6-D action in [−1, 1],
+    v_g ~ U(0, 2), reward −|v_x − v_g| − 0.05‖a‖², 150 steps.
   * AntVel: the AIRL paper's custom Ant (``assets/custom_ant.xml``: gear 30, friction
     (1.5, 0.5, 0.5), eye geoms), obs = [qpos[2:], qvel, clip(cfrc_ext, −1, 1)] (111), 8-D
-    action, v_g ~ U(0, 3), reward −|v_x − v_g| − 0.01‖a‖² − 0.5e-3·Σclip(cfrc_ext, −1, 1)²,
-    200 steps, no early termination.
+    action, v_g ~ U(0, 3), reward −|v_x − v_g| − 0.01‖a‖² − 0.5e-3·Σclip(cfrc_ext, −1, 1)²
+    (− 1 while flipped in inverse_rl's model), 200 steps, no early termination.
+
+Each env has named models (``MODELS``; ``make(name, model=...)``): the lineage's, and the
+variants measured against it. ``DEFAULT_MODEL`` is the one kept; docs/fidelity.md ("The
+MuJoCo models") gives each one's cost per step on the card and its physics check.
 
 Solver settings: Newton with ``iterations=4, ls_iterations=4``, timestep 0.01, frame_skip 5
 (dt = 0.05 s, gym's). Speed matters (shared/STACK.md measured 10× between brax's default
@@ -36,6 +40,7 @@ from flax import struct
 from mujoco import mjx
 
 from envs.base import EnvState
+from envs.models import DEFAULT_MODEL, MODELS
 
 ASSETS = os.path.join(os.path.dirname(__file__), "assets")
 
@@ -66,13 +71,16 @@ class MJXVelEnv:
     ls_iterations: int = 4
     init_noise: float = 0.1
     obs_skip_qpos: int = 1  # cheetah drops x; ant drops x, y
-    # inverse_rl's CustomAnt, where it differs (docs/fidelity.md, "AntVel against ..."): RK4
-    # instead of Euler, every geom touching the floor instead of the feet alone, and a reward
-    # of −flip_cost while the torso is below flip_height. Off by default (the stored experts).
+    # Model options (see MODELS): RK4 instead of Euler, every body geom touching the floor (the
+    # XML's contype otherwise), and a reward of −flip_cost while the torso is below flip_height.
     integrator: str = "euler"  # or "rk4"
     all_geoms_collide: bool = False
     flip_cost: float = 0.0
     flip_height: float = 0.2
+    # inverse_rl (ant_env.py:216) charges the control cost on the policy's raw action; the
+    # simulator clips it to ctrlrange either way.
+    raw_action_cost: bool = False
+    model: str = ""  # the MODELS entry these options came from ("" when set by hand)
 
     def __post_init__(self):
         # Build the device model now, outside any trace: built lazily inside jit, its arrays
@@ -155,6 +163,7 @@ class MJXVelEnv:
         return d
 
     def reward(self, velocity, action, d, task: VelTask) -> jax.Array:
+        """``action``: the policy's raw action when ``raw_action_cost``, else the clipped one."""
         r = -jnp.abs(velocity - task.goal_velocity) - self.ctrl_cost * jnp.sum(action**2)
         if self.contact_cost > 0:
             r = r - self.contact_cost * jnp.sum(self._contact_forces(d) ** 2)
@@ -174,7 +183,7 @@ class MJXVelEnv:
         ok = ok & (jnp.max(jnp.abs(d.qvel)) < 1e3)
         d = jax.tree.map(lambda new, old: jnp.where(ok, new, old), d, d0)
         velocity = jnp.where(ok, (d.qpos[0] - d0.qpos[0]) / self.dt, 0.0)
-        reward = self.reward(velocity, a, d, task)
+        reward = self.reward(velocity, action if self.raw_action_cost else a, d, task)
         return self._state(d, reward, state.t + 1, velocity, diverged=~ok)
 
     def zero_action_loss(self, task: VelTask) -> jax.Array:
@@ -201,7 +210,21 @@ class MJXVelEnv:
         return jax.jit(jax.vmap(one))
 
 
-def HalfCheetahVel(**kw) -> MJXVelEnv:  # noqa: N802 (an env constructor, like a class)
+_MODEL_FIELDS = {"xml_path", "integrator", "all_geoms_collide", "flip_cost", "flip_height", "raw_action_cost"}
+
+
+def _with_model(name: str, base: dict, model: str | None, kw: dict) -> MJXVelEnv:
+    model = DEFAULT_MODEL[name] if model is None else model
+    if model not in MODELS[name]:
+        raise ValueError(f"{name}: unknown model {model!r}; valid: {', '.join(MODELS[name])}")
+    options = dict(MODELS[name][model])
+    if "xml" in options:
+        options["xml_path"] = os.path.join(ASSETS, options.pop("xml"))
+    label = "" if _MODEL_FIELDS & kw.keys() else model  # options set by hand name no model
+    return MJXVelEnv(**{**base, **options, "model": label, **kw})
+
+
+def HalfCheetahVel(model: str | None = None, **kw) -> MJXVelEnv:  # noqa: N802 (a constructor)
     base = dict(
         name="half_cheetah_vel",
         xml_path=_cheetah_xml(),
@@ -212,10 +235,10 @@ def HalfCheetahVel(**kw) -> MJXVelEnv:  # noqa: N802 (an env constructor, like a
         ctrl_cost=0.05,
         obs_skip_qpos=1,
     )
-    return MJXVelEnv(**{**base, **kw})
+    return _with_model("half_cheetah_vel", base, model, kw)
 
 
-def AntVel(**kw) -> MJXVelEnv:  # noqa: N802
+def AntVel(model: str | None = None, **kw) -> MJXVelEnv:  # noqa: N802
     base = dict(
         name="ant_vel",
         xml_path=os.path.join(ASSETS, "custom_ant.xml"),
@@ -227,4 +250,4 @@ def AntVel(**kw) -> MJXVelEnv:  # noqa: N802
         contact_cost=0.5e-3,
         obs_skip_qpos=2,
     )
-    return MJXVelEnv(**{**base, **kw})
+    return _with_model("ant_vel", base, model, kw)

@@ -71,7 +71,16 @@ def build_env(cfg: ExperimentConfig):
         if cfg.env != "point_mass_friction":
             raise ConfigError("--friction-range applies to point_mass_friction only")
         kwargs["friction_range"] = tuple(cfg.friction_range)
+    if cfg.env_model:
+        kwargs["model"] = cfg.env_model
     return make_env(cfg.env, **kwargs)
+
+
+def env_model(cfg: ExperimentConfig) -> str | None:
+    """The MuJoCo model a run simulates (its config's, else the env's default); None without."""
+    from envs.models import DEFAULT_MODEL
+
+    return cfg.env_model or DEFAULT_MODEL.get(cfg.env)
 
 
 def validate(cfg: ExperimentConfig, algos: tuple[str, ...]) -> None:
@@ -352,6 +361,8 @@ def _experts_identity(cfg: ExperimentConfig) -> dict:
         "n_train_tasks": cfg.n_train_tasks,
         "n_tasks": cfg.n_tasks,
         "friction_range": list(cfg.friction_range) if cfg.friction_range else None,
+        # experts of another MuJoCo model (brax's cheetah, the feet-only Ant) do not stand in
+        "env_model": env_model(cfg),
         "expert": to_dict(cfg.expert),
     }
 

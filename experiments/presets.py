@@ -13,6 +13,7 @@ import json
 import typing
 from typing import Any
 
+from envs.models import check_model
 from experiments.errors import ConfigError
 from metairl_jax.airl import AIRLConfig
 from metairl_jax.algorithms import MetaConfig
@@ -53,6 +54,8 @@ class ExperimentConfig:
     first_seed: int = 0  # learning seeds are first_seed .. first_seed + seeds − 1
     data_seed: int = 0
     friction_range: tuple[float, float] | None = None  # PointMassFriction only
+    # MuJoCo envs: a named model of envs.mjx_vel.MODELS ("" is the env's DEFAULT_MODEL)
+    env_model: str = ""
     # Demos are sampled from the stochastic expert (the paper's lineage: inverse_rl and
     # population-irl sample their experts), so k demos are k samples of its behaviour;
     # "deterministic" rolls out the mean action instead. Recorded in the demo metadata.
@@ -104,6 +107,8 @@ class ExperimentConfig:
                 raise ValueError(
                     f"friction range ({lo}, {hi}) must satisfy 0 < low <= high <= 1, e.g. 0.1,1"
                 )
+        if self.env_model:
+            check_model(self.env, self.env_model)
         self.expert.check("expert")
         self.reopt.check("reopt")
         self.meta.check(recurrent=any(a in TRIAL_ALGOS for a in algos))

@@ -1,0 +1,42 @@
+"""The MuJoCo envs' named models: the lineage's, and the variants measured against it.
+
+A model is a set of ``envs.mjx_vel.MJXVelEnv`` options. Kept apart from mjx_vel (no MuJoCo
+import) so that a config can be checked before anything heavy loads. ``DEFAULT_MODEL`` is the
+one kept; docs/fidelity.md ("The MuJoCo models") gives each model's cost per step on the card
+and its check against native MuJoCo.
+"""
+
+from __future__ import annotations
+
+# Each env's models, the lineage's first. ``xml``: a file of envs/assets (else the env's own);
+# options left out take MJXVelEnv's defaults.
+MODELS: dict[str, dict[str, dict]] = {
+    "half_cheetah_vel": {
+        # gym's and rllab's half_cheetah.xml: default geom contype 1, so every geom meets the floor
+        "gym": dict(all_geoms_collide=True),
+        # brax's half_cheetah.xml as shipped: default contype 0, the torso and shins pass through
+        "brax": dict(all_geoms_collide=False),
+    },
+    "ant_vel": {
+        # inverse_rl/envs/ant_env.py's CustomAnt (assets/inverse_rl_ant.xml): RK4 (line 10),
+        # every geom against the floor (line 21), its eye capsules, −1 while qpos[2] < 0.2
+        # (lines 220–221), the control cost on the raw action (line 216)
+        "inverse_rl": dict(
+            xml="inverse_rl_ant.xml", integrator="rk4", flip_cost=1.0, raw_action_cost=True
+        ),
+        # the same with MuJoCo's Euler integrator
+        "inverse_rl_euler": dict(xml="inverse_rl_ant.xml", flip_cost=1.0, raw_action_cost=True),
+        # assets/custom_ant.xml: four zero-mass foot spheres alone touch the floor, two light
+        # eyes, Euler, no flip penalty, the clipped action's cost (the run11 experts' model)
+        "feet": dict(),
+    },
+}
+DEFAULT_MODEL = {"half_cheetah_vel": "gym", "ant_vel": "inverse_rl"}
+
+
+def check_model(env: str, model: str) -> None:
+    """Raises ``ValueError`` naming the valid models when ``model`` is not one of ``env``'s."""
+    if env not in MODELS:
+        raise ValueError(f"env_model={model!r}: {env} has no named models (MuJoCo envs only)")
+    if model not in MODELS[env]:
+        raise ValueError(f"env_model={model!r}: {env}'s models are {', '.join(MODELS[env])}")
