@@ -210,7 +210,14 @@ class MJXVelEnv:
         return jax.jit(jax.vmap(one))
 
 
-_MODEL_FIELDS = {"xml_path", "integrator", "all_geoms_collide", "flip_cost", "flip_height", "raw_action_cost"}
+_MODEL_FIELDS = {
+    "xml_path",
+    "integrator",
+    "all_geoms_collide",
+    "flip_cost",
+    "flip_height",
+    "raw_action_cost",
+}
 
 
 def _with_model(name: str, base: dict, model: str | None, kw: dict) -> MJXVelEnv:

@@ -304,7 +304,9 @@ def test_named_models_are_the_lineages():
     assert gym.model == DEFAULT_MODEL["half_cheetah_vel"] == "gym"
     body = gym.mj_model.geom_bodyid > 0
     assert (gym.mj_model.geom_contype[body] == 1).all()
-    passing = {n for n, c in zip(names(brax.mj_model), brax.mj_model.geom_contype) if c == 0}
+    passing = {
+        n for n, c in zip(names(brax.mj_model), brax.mj_model.geom_contype, strict=True) if c == 0
+    }
     assert passing == {"floor", "torso", "bshin", "fshin"}
     ant = make("ant_vel")
     assert ant.model == DEFAULT_MODEL["ant_vel"] and ant.model in MODELS["ant_vel"]
@@ -323,6 +325,9 @@ def test_control_cost_on_the_raw_action_in_inverse_rls_ant():
         step = jax.jit(env.step)
         one, three = step(s, jnp.ones(8), task), step(s, 3 * jnp.ones(8), task)
         np.testing.assert_allclose(one.physics.qpos, three.physics.qpos)
-        cost = lambda st: float(env.reward(st.velocity, jnp.zeros(8), st.physics, task) - st.reward)  # noqa: E731
+
+        def cost(st, env=env):
+            return float(env.reward(st.velocity, jnp.zeros(8), st.physics, task) - st.reward)
+
         assert cost(three) == pytest.approx(ratio * cost(one), rel=1e-4)
         assert cost(one) == pytest.approx(0.01 * 8, rel=1e-4)
