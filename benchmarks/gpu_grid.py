@@ -20,6 +20,12 @@ folders with their demos, and the cut ones with their checkpoints, into ``$OUT/s
 ...'`` adds flags to one run (a hyperparameter chosen on validation tasks for that pair
 only). On a CPU the same command runs the same programs, slower
 (tests/benchmarks/test_gpu_grid.py runs a tiny grid).
+
+The device keeps nothing and a new checkout has no ``runs/``: copy a call's ``state_TAG*.tgz``
+into ``--state-dir`` (benchmarks/results/gpu/state/) and commit them; the next call, in any
+later session, unpacks from there the run folders its ``--runs`` lacks. Each run is asked to
+stop at a chunk boundary (``--stop-after``) ``STOP_BEFORE_S`` before the deadline, SIGINT
+``GRACE_S`` before it.
 """
 
 from __future__ import annotations
@@ -42,6 +48,10 @@ from experiments.rundir import CUT, FINISHED, RunDir  # noqa: E402
 ENVS = ("point_mass", "point_mass_friction")
 ALGOS = ("airl", "meta_airl", "policy_meta_airl", "meta_rnn")
 GRACE_S = 40  # a cut process gets SIGINT this long before the deadline, to checkpoint and exit
+STOP_BEFORE_S = 60  # and is asked to stop at a chunk boundary (--stop-after) this long before it
+# A device machine keeps nothing between sessions and a checkout no ignored folder: the state a
+# later session continues from is committed here (benchmarks/results/gpu/README.md says how).
+STATE_DIR = Path(__file__).resolve().parent / "results" / "gpu" / "state"
 MAX_RETURNED = 16_000_000  # bytes: a device call returns no bigger file
 MAX_FILES = 8  # and no more files than this
 
@@ -51,7 +61,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--deadline", type=float, required=True, help="seconds for the whole call")
     p.add_argument("--tag", required=True, help="names runs/PREFIX_TAG_ENV/ALGO and the archives")
     p.add_argument("--envs", nargs="+", default=list(ENVS))
-    p.add_argument("--algos", nargs="+", default=list(ALGOS))
+    p.add_argument("--algos", nargs="*", default=list(ALGOS), help="none given: experts only")
     p.add_argument("--preset", default="paper")
     p.add_argument("--prefix", default="pm", help="names the folders (PointMass records: pm)")
     p.add_argument("--wheels", action="append", default=[], metavar="DIR", help="wheels to add")
@@ -59,6 +69,19 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--runs", default="runs", help="where the run folders live")
     p.add_argument("--out", default=os.environ.get("OUT", "/tmp/out"), help="what goes back")
     p.add_argument("--keep-state", action="store_true", help="pack checkpoints to carry back")
+    p.add_argument(
+        "--stop-after",
+        type=float,
+        default=None,
+        metavar="S",
+        help=f"ask every run to stop at a chunk boundary after S seconds (default: "
+        f"{STOP_BEFORE_S} s before the deadline)",
+    )
+    p.add_argument(
+        "--state-dir",
+        default=str(STATE_DIR),
+        help="committed state_TAG*.tgz to start from (run folders not in --runs are unpacked)",
+    )
     p.add_argument("--extra", action="append", default=[], metavar="ENV:ALGO=FLAGS")
     p.add_argument(
         "--expert-flags", default="", help="flags for the expert runs (default: the preset's)"
@@ -78,16 +101,49 @@ def _extras(items: list[str]) -> dict[tuple[str, str], list[str]]:
     return out
 
 
-def _unpack_state(runs: Path, tag: str) -> None:
-    for f in sorted([*runs.glob(f"state_{tag}.tgz"), *runs.glob(f"state_{tag}_*.tgz")]):
-        if f.is_file():
-            with tarfile.open(f) as t:
-                try:
-                    t.extractall(runs.absolute().parent, filter="tar")
-                except TypeError:  # a Python without extraction filters
-                    t.extractall(runs.absolute().parent)
-            f.rename(f.with_name(f.name + ".done"))
-            print(f"unpacked {f}", flush=True)
+def _archives(folder: Path, tag: str) -> list[Path]:
+    found = [*folder.glob(f"state_{tag}.tgz"), *folder.glob(f"state_{tag}_*.tgz")]
+    return sorted(f for f in found if f.is_file())
+
+
+def _extract(f: Path, base: Path, members=None) -> None:
+    with tarfile.open(f) as t:
+        chosen = t.getmembers() if members is None else [m for m in t.getmembers() if members(m)]
+        try:
+            t.extractall(base, members=chosen, filter="tar")
+        except TypeError:  # a Python without extraction filters
+            t.extractall(base, members=chosen)
+
+
+def _unpack_state(runs: Path, tag: str, committed: Path | None = None) -> None:
+    """State carried into ``runs`` (renamed ``.done`` once unpacked), then the committed state
+    in ``committed`` (left as it is): from the latter only run folders that ``runs`` lacks, so
+    a warm machine's newer folders are never replaced by an older commit."""
+    base = runs.absolute().parent
+    for f in _archives(runs, tag):
+        _extract(f, base)
+        f.rename(f.with_name(f.name + ".done"))
+        print(f"unpacked {f}", flush=True)
+    if committed is None or not committed.is_dir():
+        return
+    present = {d.relative_to(base).as_posix() for d in _run_folders(runs)}
+    for f in _archives(committed, tag):
+        with tarfile.open(f) as t:
+            names = t.getnames()
+        folders = sorted((n[: -len("/config.json")] for n in names if n.endswith("/config.json")),
+                         key=len, reverse=True)  # fmt: skip
+
+        def missing(m: tarfile.TarInfo, folders=folders) -> bool:
+            own = next((d for d in folders if m.name == d or m.name.startswith(d + "/")), None)
+            return own not in present if own else not (base / m.name).exists()
+
+        _extract(f, base, missing)
+        print(f"unpacked the committed {f.name} (what {runs} lacks)", flush=True)
+
+
+def _run_folders(runs: Path) -> list[Path]:
+    """Every folder under ``runs`` that holds a config.json: a run or an expert run."""
+    return [c.parent for c in runs.absolute().rglob("config.json")] if runs.is_dir() else []
 
 
 def _pack(path: Path, folders: list[Path], base: Path, skip=("checkpoints", "demos.npz")):
@@ -170,12 +226,17 @@ def run_grid(args) -> int:
     env["PYTHONPATH"] = os.pathsep.join(filter(None, [root, env.get("PYTHONPATH")]))
     env.setdefault("JAX_COMPILATION_CACHE_DIR", str((runs / "jax_cache").absolute()))
     py = [sys.executable, "-m", "experiments.run"]
-    _unpack_state(runs, args.tag)
+    _unpack_state(runs, args.tag, Path(args.state_dir))
     t0 = time.monotonic()
     install_wheels(args.wheels, args.imports, env, out / "pip.log")
     (out / "card.txt").write_text(machine_card(env))
     print((out / "card.txt").read_text().strip().replace("\n", " | "), flush=True)
     pre = args.prefix
+
+    def stop_flag() -> list[str]:
+        after = args.stop_after
+        after = max(deadline.left() - STOP_BEFORE_S, 0) if after is None else after
+        return ["--stop-after", f"{after:.0f}"]
 
     def experts_dir(e: str) -> Path:
         return runs / f"{pre}_exp_{e}"
@@ -198,7 +259,7 @@ def run_grid(args) -> int:
                 "--test-tasks", str(n_test), "--demos", "1", "--out", str(exp), "--no-report",
                 *shlex.split(args.expert_flags),
             ]  # fmt: skip
-        procs.append(start(cmd, runs / f"{exp.name}.log", {**env, **mem}))
+        procs.append(start(cmd + stop_flag(), runs / f"{exp.name}.log", {**env, **mem}))
     wait_all(procs, deadline.end - GRACE_S)
     ready = [e for e in args.envs if RunDir(experts_dir(e)).state == FINISHED]
     print(f"[{time.monotonic() - t0:.0f}s] experts ready: {' '.join(ready) or 'none'}", flush=True)
@@ -222,7 +283,7 @@ def run_grid(args) -> int:
                 *flags, *extras.get((e, a), []),
             ]  # fmt: skip
         log = grid_dir(e) / f"{a}.log"
-        procs.append(start(cmd, log, {**env, "XLA_PYTHON_CLIENT_MEM_FRACTION": mem}))
+        procs.append(start(cmd + stop_flag(), log, {**env, "XLA_PYTHON_CLIENT_MEM_FRACTION": mem}))
     wait_all(procs, deadline.end - GRACE_S)
     print(f"[{time.monotonic() - t0:.0f}s] algorithms done", flush=True)
     for e, a in pairs:

@@ -177,6 +177,14 @@ def _run_args(g) -> None:
         "flags, and exit without running or writing anything",
     )
     g.add_argument("--debug", action="store_true", help="show full tracebacks on errors")
+    g.add_argument(
+        "--stop-after",
+        type=float,
+        default=None,
+        metavar="SECONDS",
+        help="checkpoint and stop at the first chunk boundary after SECONDS (at least one "
+        "chunk is done); continue with --resume",
+    )
 
 
 def _host_args(g) -> None:
@@ -337,6 +345,10 @@ def main(argv=None) -> int:
 
     quiet()
     previous = Stop.install()
+    if args.stop_after is not None and args.stop_after < 0:
+        print(f"error: --stop-after must be >= 0 seconds, got {args.stop_after}", file=sys.stderr)
+        return 2
+    Stop.stop_after(args.stop_after)
     try:
         return run(args)
     except (ConfigError, DemoFileError, CheckpointError, RunError) as e:
@@ -351,14 +363,16 @@ def main(argv=None) -> int:
         return 2
     except KeyboardInterrupt:
         term = Stop.signum == signal.SIGTERM
+        how = "interrupted" if Stop.signum is not None or not Stop.due() else "stopped"
         print(
-            f"{'terminated (SIGTERM)' if term else 'interrupted'}: finished results and "
+            f"{'terminated (SIGTERM)' if term else how}: finished results and "
             f"checkpoints are kept; continue with --resume {args.resume or args.out or 'RUN_DIR'}",
             file=sys.stderr,
         )
         return 143 if term else 130
     finally:
         Stop.restore(previous)
+        Stop.stop_after(None)
 
 
 if __name__ == "__main__":

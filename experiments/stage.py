@@ -32,6 +32,10 @@ class Stop:
     and between algorithms."""
 
     signum: int | None = None
+    # ``--stop-after``: stop at the first safe point past this monotonic time once a chunk of
+    # work is done in this process (a device call's end, announced instead of signalled)
+    stop_at: float | None = None
+    worked: bool = False
 
     @classmethod
     def handler(cls, signum, frame):
@@ -40,13 +44,21 @@ class Stop:
 
     @classmethod
     def check(cls) -> None:
-        if cls.signum is not None:
+        if cls.signum is not None or cls.due():
             raise KeyboardInterrupt
+
+    @classmethod
+    def due(cls) -> bool:
+        return cls.worked and cls.stop_at is not None and time.monotonic() >= cls.stop_at
+
+    @classmethod
+    def stop_after(cls, seconds: float | None) -> None:
+        cls.stop_at = None if seconds is None else time.monotonic() + seconds
 
     @classmethod
     def install(cls) -> dict:
         """Installs the handler (main thread only); returns the handlers it replaced."""
-        cls.signum = None
+        cls.signum, cls.worked = None, False
         if threading.current_thread() is not threading.main_thread():
             return {}
         sigs = (signal.SIGINT, signal.SIGTERM)
@@ -114,6 +126,9 @@ class Stage:
                     saved_at = time.perf_counter()
                 if progress is not None:
                     progress(done, info, dt)
+                Stop.worked = True
+                if done < self.units:
+                    Stop.check()  # a due --stop-after stops here, its chunk saved
             return carry
         finally:
             if ckpt is not None:

@@ -24,6 +24,7 @@ def _grid(tmp_path: Path, tag: str, *more: str) -> subprocess.CompletedProcess:
     cmd = [sys.executable, str(root / "benchmarks" / "gpu_grid.py"), "--deadline", "600"]
     cmd += ["--tag", tag, "--envs", "point_mass", "--algos", "airl", "policy_meta_airl"]
     cmd += ["--preset", "quick", "--runs", str(tmp_path / "runs"), "--out", str(tmp_path / "out")]
+    cmd += ["--state-dir", str(tmp_path / "no_state")]  # not the repo's committed state
     cmd += ["--expert-flags", " ".join(TINY), *more, "--", *TINY, *ALGO_ONLY]
     env = {"PYTHONPATH": str(root), "PATH": "/usr/bin:/bin"}
     return subprocess.run(cmd, capture_output=True, text=True, cwd=tmp_path, env=env, timeout=900)
@@ -149,3 +150,84 @@ def test_pack_takes_relative_run_folders(tmp_path, monkeypatch):
     _pack(tmp_path / "a.tgz", [Path("runs") / "pm_x"], Path("runs").absolute().parent)
     with tarfile.open(tmp_path / "a.tgz") as t:
         assert sorted(t.getnames()) == ["runs/pm_x", "runs/pm_x/results.json"]
+
+
+def test_committed_state_fills_in_only_what_the_runs_folder_lacks(tmp_path):
+    """A fresh checkout's grid starts from the state committed under benchmarks/results/gpu/state:
+    run folders missing from --runs are unpacked; one already there (a warm machine's, newer)
+    is left as it is, and the committed archives stay in place."""
+    import os
+
+    from benchmarks import gpu_grid
+
+    runs = tmp_path / "a" / "runs"
+    top = runs / "pm_t_point_mass"
+    _cut_run(top / "meta_rnn", b"old")
+    done = top / "airl"
+    done.mkdir(parents=True)
+    (done / "config.json").write_text("{}")
+    (done / "results.json").write_text('{"algos": ["airl"]}')
+    experts = runs / "pm_exp_point_mass"
+    experts.mkdir()
+    (experts / "config.json").write_text("{}")
+    (experts / "experts.json").write_text("{}")
+    (runs / "pm_exp_point_mass.log").write_text("log")
+    out = tmp_path / "out"
+    out.mkdir()
+    gpu_grid._pack_state(
+        out, "t", [top, experts, runs / "pm_exp_point_mass.log"], tmp_path / "a", 7
+    )
+    committed = tmp_path / "clone" / "state"
+    committed.mkdir(parents=True)
+    for p in out.iterdir():
+        p.rename(committed / p.name)
+    fresh = tmp_path / "b" / "runs"
+    _cut_run(fresh / "pm_t_point_mass" / "meta_rnn", b"newer")  # the warm machine's own
+    gpu_grid._unpack_state(fresh, "t", committed)
+    assert (fresh / "pm_t_point_mass" / "airl" / "results.json").is_file()
+    assert (fresh / "pm_exp_point_mass" / "experts.json").is_file()
+    assert (fresh / "pm_exp_point_mass.log").read_text() == "log"
+    kept = fresh / "pm_t_point_mass" / "meta_rnn" / "checkpoints" / "state.bin"
+    assert kept.read_bytes() == b"newer"
+    assert sorted(os.listdir(committed)) == ["state_t.tgz"]
+
+
+@pytest.mark.slow  # ~5 min on a 2-core CPU: three tiny grids (docs/testing.md)
+def test_a_cut_grid_committed_continues_from_a_fresh_clone_to_the_uninterrupted_results(
+    tmp_path,
+):
+    """The grid state outlives a checkout: a call whose runs stop after one chunk
+    (--stop-after 0) packs its state; committed to a git repo and cloned afresh (no runs/),
+    the next call unpacks it from the clone's state folder, resumes the cut run and ends with
+    the results of an uninterrupted grid."""
+    whole = tmp_path / "whole"
+    whole.mkdir()
+    r = _grid(whole, "t")
+    assert r.returncode == 0, r.stdout + r.stderr
+    cut = tmp_path / "cut"
+    cut.mkdir()
+    r = _grid(cut, "t", "--keep-state", "--stop-after", "0")
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert not (cut / "runs" / "pm_t_point_mass" / "airl" / "results.json").exists()
+    repo = tmp_path / "repo"
+    state = repo / "benchmarks" / "results" / "gpu" / "state"
+    state.mkdir(parents=True)
+    for p in (cut / "out").glob("state_t*.tgz"):
+        p.rename(state / p.name)
+    git = ["git", "-c", "user.name=t", "-c", "user.email=t@t", "-c", "init.defaultBranch=main"]
+    for cmd in (["init", "-q"], ["add", "-A"], ["commit", "-qm", "state"]):
+        subprocess.run([*git, *cmd], cwd=repo, check=True, capture_output=True)
+    clone = tmp_path / "clone"
+    subprocess.run(["git", "clone", "-q", str(repo), str(clone)], check=True, capture_output=True)
+    assert not (clone / "runs").exists()
+    r = _grid(clone, "t", "--state-dir", str(clone / "benchmarks" / "results" / "gpu" / "state"))
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert "unpacked the committed state_t" in r.stdout, r.stdout
+    log = (clone / "runs" / "pm_t_point_mass" / "airl.log").read_text()
+    assert "resumed" in log, log
+    for algo in ("airl", "policy_meta_airl"):
+        a, b = (
+            json.loads((d / "runs" / "pm_t_point_mass" / algo / "results.json").read_text())
+            for d in (whole, clone)
+        )
+        assert a == b, algo

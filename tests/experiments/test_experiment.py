@@ -113,20 +113,24 @@ def test_interrupted_adaptation_resumes_to_the_same_results(
     code, err = _run_cli(["--algo", "policy_meta_airl", "--out", str(cut), *tiny_cli_args], capsys)
     assert code == 130 and calls == [1, 2] and not (cut / "results.json").exists(), err
     monkeypatch.setattr(checkpoint.Checkpointer, "save", real)
+    # --stop-after 0: one more block, saved, then a planned stop (a device call's end)
+    code, err = _run_cli(["--resume", str(cut), "--stop-after", "0"], capsys)
+    assert code == 130 and "stopped: finished results and checkpoints are kept" in err, err
+    assert not (cut / "results.json").exists()
     assert _run_cli(["--resume", str(cut)], capsys)[0] == 0
     log = (cut / "run.log").read_text()
     assert "policy_meta_airl: resumed meta-training after chunk 2/2" in log, log
     n = int(log.split("policy_meta_airl: resumed adaptation after block 2/")[1].split(" ")[0])
-    assert n > 2, log
+    assert n > 3 and f"policy_meta_airl: resumed adaptation after block 3/{n}" in log, log
     a, b = (json.loads((d / "results.json").read_text()) for d in (tiny_pma_run, cut))
     assert a == b
     ta, tb = (json.loads((d / "timing.json").read_text())["algos"] for d in (tiny_pma_run, cut))
     ta, tb = ta["policy_meta_airl"], tb["policy_meta_airl"]
-    assert tb["resumed_after"] == {"meta_chunk": 2, "adapt_block": 2} and "resumed_after" not in ta
+    assert tb["resumed_after"] == {"meta_chunk": 2, "adapt_block": 3} and "resumed_after" not in ta
     # ta = 2 seeds × meta steps + 8 runs × adapt steps; each row has meta + adapt steps
     row = a["rows"][0]["env_steps"]
     adapt = (ta["env_steps"] - 2 * row) / 6
-    assert adapt > 0 and tb["env_steps"] == round(8 * adapt * (n - 2) / n)
+    assert adapt > 0 and tb["env_steps"] == round(8 * adapt * (n - 3) / n)
     from experiments import report
 
     assert report.main([str(cut)]) == 0
