@@ -1,0 +1,71 @@
+"""Do demos rolled out again from stored experts equal the first ones? (The grid commits the
+experts' parameters and the keys, not the demos: this says whether that is enough.)
+
+    python benchmarks/demo_regen.py RUNS/EXPERT_DIR [--out benchmarks/results/demo_regen.jsonl]
+
+EXPERT_DIR is a run folder of ``--algo expert`` (its config.json, experts/ and demos.npz). The
+demos are rolled out again in this process from the stored experts, with the run's data keys,
+exactly as ``--experts EXPERT_DIR`` does, and each array is compared with demos.npz: the max
+absolute difference, and how many entries differ. On one machine the rollout is deterministic;
+across cards or after a restart GPU reductions may not be.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import warnings
+from pathlib import Path
+
+warnings.filterwarnings("ignore")
+sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
+
+import jax  # noqa: E402
+import numpy as np  # noqa: E402
+
+from benchmarks._common import append_record  # noqa: E402
+
+
+def regenerate(folder: Path) -> dict:
+    """``{array name: (max |Δ|, fraction of entries that differ)}`` for ``folder``'s demos."""
+    from experiments import pipeline
+    from experiments.presets import from_dict
+    from experiments.rundir import RunDir
+    from metairl_jax.demos import load_demos
+
+    cfg = from_dict(RunDir(folder).stored()["config"])
+    env = pipeline.build_env(cfg)
+    policy_vars, _ = pipeline.load_experts(cfg, env, folder)
+    tasks = pipeline.sample_all_tasks(cfg, env)
+    again = pipeline.expert_demos(
+        cfg, env, policy_vars, tasks, cfg.demos_per_task, pipeline.data_key(cfg, 2)
+    )
+    first, _ = load_demos(folder / "demos.npz", env)
+    out = {}
+    for name, a, b in zip(first._fields, first, again, strict=True):
+        if a is None or b is None:
+            continue
+        a, b = np.asarray(a), np.asarray(b)
+        diff = np.abs(a.astype(np.float64) - b.astype(np.float64))
+        out[name] = (float(diff.max()) if diff.size else 0.0, float((diff > 0).mean()))
+    return out
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    p.add_argument("folder", type=Path)
+    p.add_argument("--out", default="benchmarks/results/demo_regen.jsonl")
+    args = p.parse_args(argv)
+    diffs = regenerate(args.folder)
+    print(f"{args.folder} on {jax.devices()[0].device_kind}")
+    print("| array | max abs difference | entries that differ |")
+    print("|---|---|---|")
+    for name, (mx, frac) in diffs.items():
+        print(f"| {name} | {mx:.3g} | {frac:.2%} |")
+    append_record(args.out, {"folder": str(args.folder), "diffs": diffs})
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
