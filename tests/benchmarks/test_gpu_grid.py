@@ -197,9 +197,10 @@ def test_a_cut_grid_committed_continues_from_a_fresh_clone_to_the_uninterrupted_
     tmp_path,
 ):
     """The grid state outlives a checkout: a call whose runs stop after one chunk
-    (--stop-after 0) packs its state; committed to a git repo and cloned afresh (no runs/),
-    the next call unpacks it from the clone's state folder, resumes the cut run and ends with
-    the results of an uninterrupted grid."""
+    (--stop-after 0: the experts after their first iteration, so no algorithm starts) packs
+    its state; committed to a git repo and cloned afresh (no runs/), the next call unpacks it
+    from the clone's state folder, resumes the cut experts, runs the algorithms on them and
+    ends with the results of an uninterrupted grid."""
     whole = tmp_path / "whole"
     whole.mkdir()
     r = _grid(whole, "t")
@@ -208,7 +209,8 @@ def test_a_cut_grid_committed_continues_from_a_fresh_clone_to_the_uninterrupted_
     cut.mkdir()
     r = _grid(cut, "t", "--keep-state", "--stop-after", "0")
     assert r.returncode == 0, r.stdout + r.stderr
-    assert not (cut / "runs" / "pm_t_point_mass" / "airl" / "results.json").exists()
+    assert not (cut / "runs" / "pm_exp_point_mass" / "experts.json").exists()
+    assert "experts ready: none" in r.stdout, r.stdout
     repo = tmp_path / "repo"
     state = repo / "benchmarks" / "results" / "gpu" / "state"
     state.mkdir(parents=True)
@@ -223,8 +225,8 @@ def test_a_cut_grid_committed_continues_from_a_fresh_clone_to_the_uninterrupted_
     r = _grid(clone, "t", "--state-dir", str(clone / "benchmarks" / "results" / "gpu" / "state"))
     assert r.returncode == 0, r.stdout + r.stderr
     assert "unpacked the committed state_t" in r.stdout, r.stdout
-    log = (clone / "runs" / "pm_t_point_mass" / "airl.log").read_text()
-    assert "resumed" in log, log
+    log = (clone / "runs" / "pm_exp_point_mass" / "run.log").read_text()
+    assert "experts: resumed at iteration 1/10" in log, log
     for algo in ("airl", "policy_meta_airl"):
         a, b = (
             json.loads((d / "runs" / "pm_t_point_mass" / algo / "results.json").read_text())
