@@ -54,6 +54,7 @@ STOP_BEFORE_S = 60  # and is asked to stop at a chunk boundary (--stop-after) th
 STATE_DIR = Path(__file__).resolve().parent / "results" / "gpu" / "state"
 MAX_RETURNED = 16_000_000  # bytes: a device call returns no bigger file
 MAX_FILES = 8  # and no more files than this
+ALL_RUN = "all"  # --one-process: the one run folder per env holding every algorithm
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -69,6 +70,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--runs", default="runs", help="where the run folders live")
     p.add_argument("--out", default=os.environ.get("OUT", "/tmp/out"), help="what goes back")
     p.add_argument("--keep-state", action="store_true", help="pack checkpoints to carry back")
+    p.add_argument(
+        "--one-process",
+        action="store_true",
+        help="per env, one process runs the algorithms one after another (folder ALL_RUN) "
+        "instead of one process each at once on the card",
+    )
     p.add_argument(
         "--stop-after",
         type=float,
@@ -265,36 +272,41 @@ def run_grid(args) -> int:
     print(f"[{time.monotonic() - t0:.0f}s] experts ready: {' '.join(ready) or 'none'}", flush=True)
 
     # every algorithm of every env with experts, at once, the card's memory split between them
-    pairs = [(e, a) for e in ready for a in args.algos]
-    left = [(e, a) for e, a in pairs if RunDir(grid_dir(e) / a).state != FINISHED]
+    # one unit per (env, algorithm), or with --one-process per env: (env, folder name, algos)
+    if args.one_process and extras:
+        raise SystemExit("error: --extra sets one algorithm's flags: not with --one-process")
+    units = (
+        [(e, ALL_RUN, args.algos) for e in ready if args.algos]
+        if args.one_process
+        else [(e, a, [a]) for e in ready for a in args.algos]
+    )
+    left = [u for u in units if RunDir(grid_dir(u[0]) / u[1]).state != FINISHED]
     mem = env.get("XLA_PYTHON_CLIENT_MEM_FRACTION") or f"{0.9 / max(len(left), 1):.3f}"
     procs = []
-    for e, a in pairs:
-        folder = grid_dir(e) / a
-        state = RunDir(folder).state
-        if state == FINISHED:
-            continue
-        if state == CUT:
+    for e, name, algos in left:
+        folder = grid_dir(e) / name
+        if RunDir(folder).state == CUT:
             cmd = py + ["--resume", str(folder), "--no-report"]
         else:
             cmd = py + [
-                "--algo", a, "--env", e, "--preset", args.preset, "--experts",
+                "--algo", ",".join(algos), "--env", e, "--preset", args.preset, "--experts",
                 str(experts_dir(e)), "--out", str(folder), "--no-report",
-                *flags, *extras.get((e, a), []),
+                *flags, *extras.get((e, name), []),
             ]  # fmt: skip
-        log = grid_dir(e) / f"{a}.log"
+        log = grid_dir(e) / f"{name}.log"
         procs.append(start(cmd + stop_flag(), log, {**env, "XLA_PYTHON_CLIENT_MEM_FRACTION": mem}))
     wait_all(procs, deadline.end - GRACE_S)
     print(f"[{time.monotonic() - t0:.0f}s] algorithms done", flush=True)
-    for e, a in pairs:
-        print(f"--- {e} {a} ({RunDir(grid_dir(e) / a).state})", flush=True)
-        print(tail(grid_dir(e) / f"{a}.log"), flush=True)
+    for e, name, _ in units:
+        print(f"--- {e} {name} ({RunDir(grid_dir(e) / name).state})", flush=True)
+        print(tail(grid_dir(e) / f"{name}.log"), flush=True)
 
     # merge what finished, pack results (no checkpoints, no demos) and the experts' records
     packed = []
     for e in args.envs:
         top = grid_dir(e)
-        parts = [str(top / a) for a in args.algos if RunDir(top / a).state == FINISHED]
+        names = [ALL_RUN] if args.one_process else args.algos
+        parts = [str(top / a) for a in names if RunDir(top / a).state == FINISHED]
         print(f"{e}: finished {' '.join(parts) or 'none'}", flush=True)
         if parts:
             with open(top / "merge.log", "w") as f:

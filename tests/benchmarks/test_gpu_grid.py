@@ -200,10 +200,11 @@ def test_a_cut_grid_committed_continues_from_a_fresh_clone_to_the_uninterrupted_
     (--stop-after 0: the experts after their first iteration, so no algorithm starts) packs
     its state; committed to a git repo and cloned afresh (no runs/), the next call unpacks it
     from the clone's state folder, resumes the cut experts, runs the algorithms on them and
-    ends with the results of an uninterrupted grid."""
+    ends with the results of an uninterrupted grid, here run with --one-process (the
+    algorithms one after another in one process, in one folder) to the same numbers."""
     whole = tmp_path / "whole"
     whole.mkdir()
-    r = _grid(whole, "t")
+    r = _grid(whole, "t", "--one-process")
     assert r.returncode == 0, r.stdout + r.stderr
     cut = tmp_path / "cut"
     cut.mkdir()
@@ -227,9 +228,10 @@ def test_a_cut_grid_committed_continues_from_a_fresh_clone_to_the_uninterrupted_
     assert "unpacked the committed state_t" in r.stdout, r.stdout
     log = (clone / "runs" / "pm_exp_point_mass" / "run.log").read_text()
     assert "experts: resumed at iteration 1/10" in log, log
-    for algo in ("airl", "policy_meta_airl"):
-        a, b = (
-            json.loads((d / "runs" / "pm_t_point_mass" / algo / "results.json").read_text())
-            for d in (whole, clone)
-        )
-        assert a == b, algo
+    assert (whole / "runs" / "pm_t_point_mass" / "all" / "results.json").is_file()
+    a, b = (
+        json.loads((d / "runs" / "pm_t_point_mass" / "results.json").read_text())
+        for d in (whole, clone)
+    )  # each merged by experiments.hosts: from the one folder, and from one per algorithm
+    assert a["algos"] == b["algos"] == ["airl", "policy_meta_airl"]
+    assert a["rows"] == b["rows"] and a["curves"] == b["curves"]
