@@ -17,10 +17,11 @@ def setup():
     return train_and_test_task("point_mass_friction", 4, 4)
 
 
-# Four are slow (docs/testing.md says what keeps their paths in CI): the golden record pins a
-# tiny PolicyMetaAIRL run, Meta-RNN-reward and Meta-Attention learn through Meta-RNN's code,
+# Five are slow (docs/testing.md says what keeps their paths in CI): the golden record pins a
+# tiny PolicyMetaAIRL run, Meta-Attention learns through Meta-RNN's code (and Meta-RNN-reward,
+# whose r̂ path test_context_airl.py and test_experiment.py's context-AIRL run keep),
 # test_airl.py::test_airl_learns_point_mass is single-task AIRL's
-_SLOW = ("policy_meta_airl", "meta_rnn", "meta_airl", "airl")
+_SLOW = ("policy_meta_airl", "meta_rnn", "meta_airl", "airl", "meta_rnn_reward")
 
 
 @pytest.mark.parametrize(

@@ -84,11 +84,12 @@ def test_mjx_matches_mujoco_for_20_steps(env, jitted):
     (100 physics steps).
 
     Stated tolerance: (a) one-step agreement to 1e-4 in qpos on at least 18 of the 20 steps;
-    (b) the open-loop trajectories agree to 2e-3 for 10 steps. Where only spheres touch the
-    floor (AntVel's feet model). inverse_rl's Ant, whose leg capsules and joint limits meet the
-    floor together, exits the 4-iteration Newton solve elsewhere than C MuJoCo on some steps
-    (even in float64), so its one-step bound is 1e-2 and 1e-4 on half the steps; its physics
-    check is statistical (benchmarks/model_variants.py: MJX's |v| against native MuJoCo's).
+    (b) the open-loop trajectories agree to 2e-3 for 10 steps (HalfCheetahVel; AntVel's feet
+    model too, `python -m pytest -m slow`). inverse_rl's Ant, whose leg capsules and joint
+    limits meet the floor together, exits the 4-iteration Newton solve elsewhere than C MuJoCo
+    on some steps (even in float64), so its one-step bound is 1e-2 and 1e-4 on 8 of 20 steps;
+    its physics check is statistical (benchmarks/model_variants.py: MJX's |v| against native
+    MuJoCo's, within 5 %).
     """
     reset, step = jitted
     task = VelTask(jnp.asarray(1.0))
@@ -96,11 +97,17 @@ def test_mjx_matches_mujoco_for_20_steps(env, jitted):
     one_step, open_loop = _one_step_and_open_loop(env, step, s, task)
     if env.name == "ant_vel":
         assert max(one_step) <= 1e-2 and sum(e <= 1e-4 for e in one_step) >= 8, one_step
-        feet = make("ant_vel", model="feet")
-        f_step = jax.jit(feet.step)
-        one_step, open_loop = _one_step_and_open_loop(
-            feet, f_step, jax.jit(feet.reset)(jax.random.PRNGKey(3), task), task
-        )
+    else:
+        assert sum(e <= 1e-4 for e in one_step) >= 18, one_step
+        assert max(open_loop[:10]) <= 2e-3, open_loop
+
+
+@pytest.mark.slow  # two more MJX compiles (~25 s); the default models' check runs in CI
+def test_ant_feet_model_matches_mujoco_strictly():
+    """Where only the four foot spheres touch the floor, MJX follows C MuJoCo to 1e-4 a step."""
+    feet, task = make("ant_vel", model="feet"), VelTask(jnp.asarray(1.0))
+    s = jax.jit(feet.reset)(jax.random.PRNGKey(3), task)
+    one_step, open_loop = _one_step_and_open_loop(feet, jax.jit(feet.step), s, task)
     assert sum(e <= 1e-4 for e in one_step) >= 18, one_step
     assert max(open_loop[:10]) <= 2e-3, open_loop
 
@@ -169,7 +176,9 @@ def test_inverse_rl_ant_options():
     assert env.model == "inverse_rl" and env.raw_action_cost
     m = env.mj_model
     assert m.opt.integrator == mujoco.mjtIntegrator.mjINT_RK4
-    assert (m.geom_contype[m.geom_bodyid > 0] == 1).all() and m.geom_contype[0] == 0
+    body = m.geom_bodyid > 0  # every body geom meets the floor, none meets another
+    assert (m.geom_contype[body] == 1).all() and (m.geom_conaffinity[body] == 0).all()
+    assert m.geom_conaffinity[0] == 1
     with pytest.raises(ValueError, match="euler, rk4"):
         _ = make("ant_vel", integrator="verlet").mj_model
     task = VelTask(jnp.asarray(1.0))
@@ -315,19 +324,21 @@ def test_named_models_are_the_lineages():
         make("half_cheetah_vel", model="mujoco")
 
 
-def test_control_cost_on_the_raw_action_in_inverse_rls_ant():
+def test_control_cost_on_the_raw_action_in_inverse_rls_ant(env, jitted):
     """inverse_rl charges 0.01‖a‖² on the policy's action before the simulator clips it: an
-    action of 3 costs 9× one of 1, with the same physics; the feet-only model charges both 1."""
+    action of 3 costs 9× one of 1, with the same physics; gym's cheetah charges both alike."""
+    reset, step = jitted
     task = VelTask(jnp.asarray(1.0))
-    for model, ratio in (("inverse_rl_euler", 9.0), ("feet", 1.0)):
-        env = make("ant_vel", model=model)
-        s = jax.jit(env.reset)(jax.random.PRNGKey(0), task)
-        step = jax.jit(env.step)
-        one, three = step(s, jnp.ones(8), task), step(s, 3 * jnp.ones(8), task)
-        np.testing.assert_allclose(one.physics.qpos, three.physics.qpos)
+    s = reset(jax.random.PRNGKey(0), task)
+    one = step(s, jnp.ones(env.action_size), task)
+    three = step(s, 3 * jnp.ones(env.action_size), task)
+    np.testing.assert_allclose(one.physics.qpos, three.physics.qpos)
+    zero = jnp.zeros(env.action_size)
 
-        def cost(st, env=env):
-            return float(env.reward(st.velocity, jnp.zeros(8), st.physics, task) - st.reward)
+    def cost(st):
+        return float(env.reward(st.velocity, zero, st.physics, task) - st.reward)
 
-        assert cost(three) == pytest.approx(ratio * cost(one), rel=1e-4)
-        assert cost(one) == pytest.approx(0.01 * 8, rel=1e-4)
+    assert env.raw_action_cost == (env.name == "ant_vel")
+    ratio = 9.0 if env.raw_action_cost else 1.0
+    assert cost(three) == pytest.approx(ratio * cost(one), rel=1e-4)
+    assert cost(one) == pytest.approx(env.ctrl_cost * env.action_size, rel=1e-4)
