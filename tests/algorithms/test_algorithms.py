@@ -19,7 +19,7 @@ def setup():
 
 # Five are slow (docs/testing.md says what keeps their paths in CI): the golden record pins a
 # tiny PolicyMetaAIRL run, Meta-Attention learns through Meta-RNN's code (and Meta-RNN-reward,
-# whose r̂ path test_context_airl.py and test_experiment.py's context-AIRL run keep),
+# whose r̂ path and adapter test_context_airl.py keeps),
 # test_airl.py::test_airl_learns_point_mass is single-task AIRL's
 _SLOW = ("policy_meta_airl", "meta_rnn", "meta_airl", "airl", "meta_rnn_reward")
 
@@ -47,7 +47,12 @@ def test_tiny_run_lowers_loss(setup, algo):
     assert float(res["loss"]) < 0.8 * zero, (res["curve"], zero)
 
 
-@pytest.mark.parametrize("algo", ["meta_rnn", "meta_rnn_reward", "meta_attention"])
+# Meta-RNN-reward's is slow (~1.5 min): its adapter's r̂ path runs in CI in
+# test_context_airl.py::test_adaptation_reads_the_frozen_reward_of_the_k_demos
+@pytest.mark.parametrize(
+    "algo",
+    ["meta_rnn", pytest.param("meta_rnn_reward", marks=pytest.mark.slow), "meta_attention"],
+)
 def test_contextual_policies_evaluate_trials(setup, algo):
     env, tr_t, tr_d, te_t, te_d = setup
     spec = algorithms.get(algo)
