@@ -49,8 +49,8 @@ ENVS = ("point_mass", "point_mass_friction")
 ALGOS = ("airl", "meta_airl", "policy_meta_airl", "meta_rnn")
 GRACE_S = 40  # a cut process gets SIGINT this long before the deadline, to checkpoint and exit
 STOP_BEFORE_S = 60  # and is asked to stop at a chunk boundary (--stop-after) this long before it
-# A device machine keeps nothing between sessions and a checkout no ignored folder: the state a
-# later session continues from is committed here (benchmarks/results/gpu/README.md says how).
+# Neither the device machine nor a new checkout keeps ignored folders, so the state a grid
+# continues from is committed here (benchmarks/results/gpu/README.md, "Grid state ...").
 STATE_DIR = Path(__file__).resolve().parent / "results" / "gpu" / "state"
 MAX_RETURNED = 16_000_000  # bytes: a device call returns no bigger file
 MAX_FILES = 8  # and no more files than this

@@ -27,7 +27,8 @@ MODELS: dict[str, dict[str, dict]] = {
         # the same with MuJoCo's Euler integrator
         "inverse_rl_euler": dict(xml="inverse_rl_ant.xml", flip_cost=1.0, raw_action_cost=True),
         # assets/custom_ant.xml: four zero-mass foot spheres alone touch the floor, two light
-        # eyes, Euler, no flip penalty, the clipped action's cost (the run11 experts' model)
+        # eyes, Euler, no flip penalty, the clipped action's cost: the earlier stored experts'
+        # model (docs/fidelity.md, "The MuJoCo models")
         "feet": dict(),
     },
 }
