@@ -40,7 +40,7 @@ from flax import struct
 from mujoco import mjx
 
 from envs.base import EnvState
-from envs.models import DEFAULT_MODEL, MODELS
+from envs.models import options as model_options
 
 ASSETS = os.path.join(os.path.dirname(__file__), "assets")
 
@@ -221,14 +221,11 @@ _MODEL_FIELDS = {
 
 
 def _with_model(name: str, base: dict, model: str | None, kw: dict) -> MJXVelEnv:
-    model = DEFAULT_MODEL[name] if model is None else model
-    if model not in MODELS[name]:
-        raise ValueError(f"{name}: unknown model {model!r}; valid: {', '.join(MODELS[name])}")
-    options = dict(MODELS[name][model])
-    if "xml" in options:
-        options["xml_path"] = os.path.join(ASSETS, options.pop("xml"))
+    model, opts = model_options(name, model)
+    if "xml" in opts:
+        opts["xml_path"] = os.path.join(ASSETS, opts.pop("xml"))
     label = "" if _MODEL_FIELDS & kw.keys() else model  # options set by hand name no model
-    return MJXVelEnv(**{**base, **options, "model": label, **kw})
+    return MJXVelEnv(**{**base, **opts, "model": label, **kw})
 
 
 def HalfCheetahVel(model: str | None = None, **kw) -> MJXVelEnv:  # noqa: N802 (a constructor)

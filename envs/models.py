@@ -35,9 +35,19 @@ MODELS: dict[str, dict[str, dict]] = {
 DEFAULT_MODEL = {"half_cheetah_vel": "gym", "ant_vel": "inverse_rl"}
 
 
+def options(env: str, model: str | None) -> tuple[str, dict]:
+    """``(model name, its options)``; ``None`` is the env's default. Raises ``ValueError``
+    naming the valid models."""
+    model = DEFAULT_MODEL[env] if model is None else model
+    if model not in MODELS.get(env, {}):
+        valid = ", ".join(MODELS[env]) if env in MODELS else f"none ({env} has no named models)"
+        raise ValueError(f"{env}: unknown model {model!r}; valid: {valid}")
+    return model, dict(MODELS[env][model])
+
+
 def check_model(env: str, model: str) -> None:
-    """Raises ``ValueError`` naming the valid models when ``model`` is not one of ``env``'s."""
-    if env not in MODELS:
-        raise ValueError(f"env_model={model!r}: {env} has no named models (MuJoCo envs only)")
-    if model not in MODELS[env]:
-        raise ValueError(f"env_model={model!r}: {env}'s models are {', '.join(MODELS[env])}")
+    """``options``' check for a config's ``env_model`` (before anything heavy loads)."""
+    try:
+        options(env, model)
+    except ValueError as e:
+        raise ValueError(f"env_model: {e}") from None
