@@ -256,6 +256,34 @@ def _flat(x):
     return x.reshape(-1, *x.shape[2:])
 
 
+def _discriminator_update(cfg: AIRLConfig, state: AIRLState, pol: dict, ex: dict, n_ex, key):
+    """``cfg.disc_updates`` Adam steps on minibatches of policy and expert transitions (the
+    first ``n_ex`` expert rows), after the reward's observation normaliser takes in the batch:
+    ``(params, opt_state, obs_stats, losses, accuracies)``."""
+    n_pol = pol["obs"].shape[0]
+    opt = disc_optimizer(cfg)
+    grad_fn = jax.value_and_grad(discriminator_loss, has_aux=True)
+    k_stats, k_disc = jax.random.split(key)
+    ex_idx = jax.random.randint(k_stats, (cfg.disc_batch,), 0, n_ex)
+    obs_stats = state.reward.obs_stats.update(jnp.concatenate([pol["obs"], ex["obs"][ex_idx]], 0))
+
+    def disc_step(c, k):
+        params, opt_state = c
+        k_p, k_e = jax.random.split(k)
+        p_mb = jax.tree.map(lambda x: x[jax.random.randint(k_p, (cfg.disc_batch,), 0, n_pol)], pol)
+        e_mb = jax.tree.map(lambda x: x[jax.random.randint(k_e, (cfg.disc_batch,), 0, n_ex)], ex)
+        (loss, acc), grads = grad_fn(params, obs_stats, cfg, p_mb, e_mb)
+        updates, opt_state = opt.update(grads, opt_state, params)
+        return (optax.apply_updates(params, updates), opt_state), (loss, acc)
+
+    (r_params, r_opt), (d_loss, d_acc) = jax.lax.scan(
+        disc_step,
+        (state.reward.params, state.reward_opt),
+        jax.random.split(k_disc, cfg.disc_updates),
+    )
+    return r_params, r_opt, obs_stats, d_loss, d_acc
+
+
 def airl_iteration(
     cfg: AIRLConfig,
     policy,
@@ -303,27 +331,9 @@ def airl_iteration(
         "terminated": _flat(demos.terminated),
         "log_pi": _flat(demo_log_probs(policy, pvars, demos, ctx_reward)),
     }
-    n_pol = pol["obs"].shape[0]
     n_ex = n_demos * demos.obs.shape[1]  # demos are [K, T]: the first n_demos rows, flattened
-    opt = disc_optimizer(cfg)
-    grad_fn = jax.value_and_grad(discriminator_loss, has_aux=True)
-    k_stats, k_disc = jax.random.split(k_disc)
-    ex_idx = jax.random.randint(k_stats, (cfg.disc_batch,), 0, n_ex)
-    obs_stats = state.reward.obs_stats.update(jnp.concatenate([pol["obs"], ex["obs"][ex_idx]], 0))
-
-    def disc_step(c, k):
-        params, opt_state = c
-        k_p, k_e = jax.random.split(k)
-        p_mb = jax.tree.map(lambda x: x[jax.random.randint(k_p, (cfg.disc_batch,), 0, n_pol)], pol)
-        e_mb = jax.tree.map(lambda x: x[jax.random.randint(k_e, (cfg.disc_batch,), 0, n_ex)], ex)
-        (loss, acc), grads = grad_fn(params, obs_stats, cfg, p_mb, e_mb)
-        updates, opt_state = opt.update(grads, opt_state, params)
-        return (optax.apply_updates(params, updates), opt_state), (loss, acc)
-
-    (r_params, r_opt), (d_loss, d_acc) = jax.lax.scan(
-        disc_step,
-        (state.reward.params, state.reward_opt),
-        jax.random.split(k_disc, cfg.disc_updates),
+    r_params, r_opt, obs_stats, d_loss, d_acc = _discriminator_update(
+        cfg, state, pol, ex, n_ex, k_disc
     )
     updated = (RewardVars(r_params, obs_stats), r_opt)
     rvars, r_opt = jax.tree.map(
