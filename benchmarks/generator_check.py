@@ -2,10 +2,11 @@
 2 seeds, 1 analytic-optimum demo each, 1e6 test-task steps, vmapped in one program.
 
     python benchmarks/generator_check.py --env point_mass --optimizer trpo
-    python benchmarks/generator_check.py --env point_mass --optimizer trpo --entropy-in-reward
+    python benchmarks/generator_check.py --env point_mass --optimizer trpo --reward f_log_pi
 
 Prints the mean / min normalised score and the mean score along the adaptation curve; used to
-choose the TRPO generator's reward (f, or the AIRL paper's f − log π: docs/fidelity.md).
+choose the TRPO generator's reward (f, the AIRL paper's f − log π, or g: docs/fidelity.md).
+The recheck on the stochastic experts' demos is a validation run: docs/protocol.md.
 """
 
 from __future__ import annotations
@@ -32,13 +33,18 @@ def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("--env", default="point_mass", choices=("point_mass", "point_mass_friction"))
     p.add_argument("--optimizer", default="trpo", choices=("trpo", "ppo"))
-    p.add_argument("--entropy-in-reward", action="store_true")
+    p.add_argument(
+        "--reward",
+        default="f",
+        choices=("f", "f_log_pi", "g"),
+        help="the generator's reward (meta.airl.generator_reward)",
+    )
     p.add_argument("--seeds", type=int, default=2)
     args = p.parse_args(argv)
     cfg = preset("paper", args.env)
     env = make(args.env)
     airl = dataclasses.replace(
-        cfg.meta.airl, optimizer=args.optimizer, entropy_in_reward=args.entropy_in_reward
+        cfg.meta.airl, optimizer=args.optimizer, generator_reward=args.reward
     )
     meta = dataclasses.replace(cfg.meta, airl=airl)
     n = 4
@@ -61,7 +67,7 @@ def main(argv=None) -> int:
         float(normalized_score(res["curve"][:, i], zero, opt).mean())
         for i in range(0, res["curve"].shape[1], 2)
     ]
-    reward = "f - log pi" if args.entropy_in_reward else "f"
+    reward = args.reward
     device = jax.devices()[0].device_kind
     print(
         f"{args.env} generator {args.optimizer} reward {reward}: "

@@ -407,5 +407,15 @@ def _rebuild(cls, data: dict):
     return cls(**kw)
 
 
+def _legacy(data: dict) -> dict:
+    """Stored configs of earlier versions in today's fields: ``meta.airl.entropy_in_reward``
+    became ``generator_reward`` ("f_log_pi" when true)."""
+    airl = data.get("meta", {}).get("airl", {})
+    if "entropy_in_reward" in airl and "generator_reward" not in airl:
+        airl = {**airl, "generator_reward": "f_log_pi" if airl["entropy_in_reward"] else "f"}
+        data = {**data, "meta": {**data["meta"], "airl": airl}}
+    return data
+
+
 def from_dict(data: dict) -> ExperimentConfig:
-    return _rebuild(ExperimentConfig, data)
+    return _rebuild(ExperimentConfig, _legacy(data))

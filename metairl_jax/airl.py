@@ -4,10 +4,11 @@ Discriminator D(s,a,s') = exp f / (exp f + π(a|s)) with the shaped
 f(s,a,s') = g(s,a) + γ·(1 − terminated)·h(s') − h(s). Its logit is f − log π(a|s), trained by
 binary cross-entropy with expert = 1.
 
-Policy reward (documented choice): ``f`` itself, with the entropy term left to PPO's entropy
-bonus — as imitation's AIRL does. ``AIRLConfig.entropy_in_reward=True`` switches to
-``f − log π`` (= log D − log(1 − D)), the form in the AIRL paper; then set PPO's ent_coef to 0
-so entropy is not counted twice.
+The generator's reward (``AIRLConfig.generator_reward``): ``"f"`` (the default: the shaped
+reward, entropy left to the generator's own bonus, as imitation's AIRL does), ``"f_log_pi"``
+(f − log π = log D − log(1 − D), the AIRL paper's form; set PPO's ent_coef to 0 so entropy is
+not counted twice) or ``"g"`` (the base reward alone: inverse_rl's ``AIRL.eval`` with its
+default ``score_discrim=False``, which population-irl's Meta-AIRL uses; docs/fidelity.md).
 """
 
 from __future__ import annotations
@@ -55,7 +56,10 @@ class AIRLConfig:
     use_state: bool = True
     use_action: bool = True
     use_next_state: bool = False
-    entropy_in_reward: bool = False
+    generator_reward: str = "f"  # "f", "f_log_pi" or "g" (module docstring)
+    # γ of the shaping term γ·h(s') − h(s): "discount" (the generator's ppo.gamma) or "one"
+    # (inverse_rl's AIRL default, discount=1.0: inverse_rl/models/airl_state.py:28).
+    shaping_gamma: str = "discount"
     policy_kind: str = "mlp"
     episodes_per_trial: int = 1
     # What a contextual policy reads as r̂_{t−1} besides (s, a, d): "none" (the paper's
@@ -84,6 +88,8 @@ class AIRLConfig:
         if self.bptt_unroll < 0:
             raise ValueError(f"{label}.bptt_unroll={self.bptt_unroll} must be >= 0 (0: by backend)")
         choice(f"{label}.context_reward", self.context_reward, CONTEXT_REWARDS)
+        choice(f"{label}.generator_reward", self.generator_reward, GENERATOR_REWARDS)
+        choice(f"{label}.shaping_gamma", self.shaping_gamma, SHAPING_GAMMAS)
         positive(f"{label}.disc_updates", self.disc_updates)
         positive(f"{label}.disc_batch", self.disc_batch)
 
@@ -109,6 +115,8 @@ def reward_net(cfg: AIRLConfig) -> RewardNet:
 
 
 CONTEXT_REWARDS = ("none", "f", "g")
+GENERATOR_REWARDS = ("f", "f_log_pi", "g")
+SHAPING_GAMMAS = ("discount", "one")
 
 
 def make_airl_policy(cfg: AIRLConfig, env):
@@ -173,7 +181,8 @@ def shaped_reward(cfg: AIRLConfig, params, obs_stats, obs, action, next_obs, ter
     g, h, h_next = reward_net(cfg).apply(
         params, obs_stats.normalize(obs), action, obs_stats.normalize(next_obs)
     )
-    f = g + cfg.ppo.gamma * (1.0 - terminated.astype(g.dtype)) * h_next - h
+    gamma = cfg.ppo.gamma if cfg.shaping_gamma == "discount" else 1.0
+    f = g + gamma * (1.0 - terminated.astype(g.dtype)) * h_next - h
     return f, g
 
 
@@ -208,8 +217,10 @@ def _batch_rewards(cfg: AIRLConfig, rvars: RewardVars, traj: Transition):
 
 def policy_reward(cfg: AIRLConfig, rvars: RewardVars, traj: Transition) -> jax.Array:
     """The generator's reward for a ``[T, N]`` batch (see the module docstring)."""
-    f, _ = _batch_rewards(cfg, rvars, traj)
-    return f - traj.log_prob if cfg.entropy_in_reward else f
+    f, g = _batch_rewards(cfg, rvars, traj)
+    if cfg.generator_reward == "g":
+        return g
+    return f - traj.log_prob if cfg.generator_reward == "f_log_pi" else f
 
 
 def base_reward(cfg: AIRLConfig, rvars: RewardVars, traj: Transition) -> jax.Array:

@@ -42,3 +42,30 @@ def transfer_stats(tree, count: float):
         return x
 
     return jax.tree.map(cap, tree, is_leaf=lambda x: isinstance(x, RunningStats))
+
+
+def _own_data(end: RunningStats, start: RunningStats) -> RunningStats:
+    """The moments of the samples a run merged into ``start`` to reach ``end`` (the inverse of
+    ``RunningStats.update``'s parallel-Welford merge)."""
+    n = jnp.maximum(end.count - start.count, 1e-8)
+    mean = (end.count * end.mean - start.count * start.mean) / n
+    delta = mean - start.mean
+    m2 = end.var * end.count - start.var * start.count - delta**2 * start.count * n / end.count
+    return RunningStats(mean, jnp.maximum(m2 / n, 0.0), n)
+
+
+def _merge(a: RunningStats, b: RunningStats) -> RunningStats:
+    n = a.count + b.count
+    delta = b.mean - a.mean
+    m2 = a.var * a.count + b.var * b.count + delta**2 * a.count * b.count / n
+    return RunningStats(a.mean + delta * b.count / n, m2 / n, n)
+
+
+def pool_stats(pooled: RunningStats, start: RunningStats, ends: RunningStats) -> RunningStats:
+    """``pooled`` with the data of B inner runs merged in: each run started from ``start`` (a
+    capped copy of ``pooled``) and ended at ``ends[b]``, so its own samples are the difference.
+    The result is the moments of every sample of every run so far, uncapped."""
+    own = jax.vmap(_own_data, in_axes=(0, None))(ends, start)
+    for b in range(own.count.shape[0]):  # B is static and small (the meta-batch)
+        pooled = _merge(pooled, jax.tree.map(lambda x, b=b: x[b], own))
+    return pooled

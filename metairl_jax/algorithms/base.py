@@ -48,7 +48,7 @@ from metairl_jax.airl import (
 from metairl_jax.checks import positive
 from metairl_jax.evaluate import policy_loss
 from metairl_jax.policy import RECURRENT_KINDS, PolicyVars
-from metairl_jax.reptile import interpolate, meta_batch_mean, transfer_stats
+from metairl_jax.reptile import interpolate, meta_batch_mean, pool_stats, transfer_stats
 from metairl_jax.types import Demos
 
 CONTEXT_SOURCES = ("learned", "airl")
@@ -69,8 +69,14 @@ class MetaConfig:
     eval_episodes: int = 8
     meta_airl_policy: str = "task_specific"  # or "random"
     # Meta-AIRL's test-time policy-only phase (reward frozen at the meta-reward), as a fraction
-    # of the adaptation iterations; their code's 0.25. 0 adapts both from the start.
-    meta_airl_frozen_fraction: float = 0.25
+    # of the adaptation iterations. population-irl's finetune runs pol_itr = it // 4 frozen,
+    # then irl_itr = it // 4 joint (pirl/config/config.py:253-254): half. 0 adapts both from
+    # the start.
+    meta_airl_frozen_fraction: float = 0.5
+    # Continuous (β = 1) policies: the meta-policy's observation normaliser pools every
+    # training task's data (uncapped), instead of being ~the last task's after each
+    # meta-iteration; the test-time start reads it (reptile.pool_stats).
+    pooled_policy_stats: bool = True
     # Test time only: decay the discriminator's rate linearly to 0 over the adaptation
     # iterations in which the reward learns (after Meta-AIRL's frozen phase); meta-training
     # keeps airl.disc_anneal_iterations. Overrides that field for the adaptation.
@@ -175,7 +181,7 @@ class PolicyTransfer:
     def init(self, policy, key, n_tasks: int):
         return policy.init(key)
 
-    def starts(self, meta_policy, policy, ids, key):
+    def starts(self, meta_policy, policy, ids, key, prior: float):
         return jax.vmap(policy.init)(jax.random.split(key, ids.shape[0]))
 
     def update(self, meta_policy, local, ids, cfg: MetaConfig, prior: float):
@@ -201,7 +207,7 @@ class TaskSpecificPolicy(PolicyTransfer):
     def init(self, policy, key, n_tasks: int):
         return jax.vmap(policy.init)(jax.random.split(key, n_tasks))
 
-    def starts(self, meta_policy, policy, ids, key):
+    def starts(self, meta_policy, policy, ids, key, prior: float):
         return _tree_take(meta_policy, ids)
 
     def update(self, meta_policy, local, ids, cfg: MetaConfig, prior: float):
@@ -217,10 +223,16 @@ class GlobalPolicy(PolicyTransfer):
     continuous: bool = False
     meta_trains = True
 
-    def starts(self, meta_policy, policy, ids, key):
-        return _broadcast(meta_policy, ids.shape[0])
+    def starts(self, meta_policy, policy, ids, key, prior: float):
+        # capped: a pooled normaliser holds all of meta-training's data (no-op otherwise)
+        return _broadcast(transfer_stats(meta_policy, prior), ids.shape[0])
 
     def update(self, meta_policy, local, ids, cfg: MetaConfig, prior: float):
+        if self.continuous and cfg.pooled_policy_stats:
+            # θ carried on; the normaliser pools each inner run's own data into the meta one
+            params = meta_batch_mean(local.params)
+            start = transfer_stats(meta_policy.obs_stats, prior)
+            return PolicyVars(params, pool_stats(meta_policy.obs_stats, start, local.obs_stats))
         beta = 1.0 if self.continuous else cfg.policy_step
         # the global policy is what the next task starts from: its normaliser count capped
         return transfer_stats(interpolate(meta_policy, meta_batch_mean(local), beta), prior)
@@ -394,7 +406,7 @@ def make_meta_chunk(spec: AlgorithmSpec, cfg: MetaConfig, env, n_iterations: int
         n_tasks = demos.obs.shape[0]
         k_task, k_init, k_inner = jax.random.split(key, 3)
         ids = jax.random.choice(k_task, n_tasks, (B,), replace=B > n_tasks)
-        pvars = spec.policy.starts(ms.policy, policy, ids, k_init)
+        pvars = spec.policy.starts(ms.policy, policy, ids, k_init, prior)
         context = None if ms.context is None else _tree_take(ms.context, ids)
         states = jax.vmap(lambda p, r, c: init_airl_state(acfg, p, r, c))(
             pvars, _broadcast(ms.reward, B), context

@@ -80,12 +80,42 @@ def test_policy_reward_choice(point_mass, pm_tasks):
     pv = pol.init(jax.random.PRNGKey(0))
     tr = rollout(pol, pv, point_mass, take(pm_tasks, 0), jax.random.PRNGKey(1), 2)
     rv = init_reward(TINY, point_mass, jax.random.PRNGKey(2))
-    f, _ = shaped_reward(
+    f, g = shaped_reward(
         TINY, rv.params, rv.obs_stats, tr.obs, tr.action, tr.next_obs, tr.terminated
     )
     np.testing.assert_allclose(policy_reward(TINY, rv, tr), f, rtol=1e-6)
-    ent = dataclasses.replace(TINY, entropy_in_reward=True)
+    ent = dataclasses.replace(TINY, generator_reward="f_log_pi")
     np.testing.assert_allclose(policy_reward(ent, rv, tr), f - tr.log_prob, rtol=1e-5)
+    base = dataclasses.replace(TINY, generator_reward="g")
+    np.testing.assert_allclose(policy_reward(base, rv, tr), g, rtol=1e-6)
+    assert not np.allclose(g, f)
+
+
+def test_undiscounted_shaping_is_g_plus_the_potential_difference(point_mass, pm_tasks):
+    """shaping_gamma="one" (inverse_rl's default): f = g + h(s') − h(s) on non-terminal steps,
+    f = g − h(s) on terminal ones; "discount" weighs h(s') by the generator's γ."""
+    pol = make_airl_policy(TINY, point_mass)
+    tr = rollout(
+        pol,
+        pol.init(jax.random.PRNGKey(0)),
+        point_mass,
+        take(pm_tasks, 0),
+        jax.random.PRNGKey(1),
+        2,
+    )
+    rv = init_reward(TINY, point_mass, jax.random.PRNGKey(2))
+    one = dataclasses.replace(TINY, shaping_gamma="one")
+    term = jnp.zeros_like(tr.terminated).at[-1].set(True)
+    f1, g = shaped_reward(one, rv.params, rv.obs_stats, tr.obs, tr.action, tr.next_obs, term)
+    fd, _ = shaped_reward(TINY, rv.params, rv.obs_stats, tr.obs, tr.action, tr.next_obs, term)
+    _, h, h_next = reward_net(TINY).apply(
+        rv.params, rv.obs_stats.normalize(tr.obs), tr.action, rv.obs_stats.normalize(tr.next_obs)
+    )
+    mask = 1.0 - term.astype(g.dtype)
+    np.testing.assert_allclose(f1, g + mask * h_next - h, rtol=1e-5, atol=1e-6)
+    gamma = TINY.ppo.gamma
+    np.testing.assert_allclose(fd, g + gamma * mask * h_next - h, rtol=1e-5, atol=1e-6)
+    np.testing.assert_allclose(f1[-1], (g - h)[-1], rtol=1e-5, atol=1e-6)
 
 
 def test_frozen_reward_is_not_updated(point_mass, pm_tasks):
