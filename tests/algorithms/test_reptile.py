@@ -1,7 +1,6 @@
+import jax
 import jax.numpy as jnp
 import numpy as np
-
-import jax
 
 from metairl_jax.reptile import (
     interpolate,
