@@ -49,6 +49,8 @@ def _algo_rows(res: dict, shots, metric: str, fmt: str) -> list[str]:
         cells = []
         for k in shots:
             e = res["summary"][algo].get(str(k), {}).get(metric)
+            if e is not None and "best5" in e:  # "best": the expected best of 5 seeds
+                e = {**e, "best": e["best5"]}
             cells.append("—" if e is None else fmt.format(**e))
         rows.append(f"| {LABELS.get(algo, algo)} | " + " | ".join(cells) + " |")
     return rows
@@ -502,41 +504,71 @@ def report_md(res: dict, timing: dict | None) -> str:
         "",
         curve_table(res),
     ]
+    parts += _contextual_lines(res)
+    parts += _claims_lines(res)
+    return "\n".join(parts)
+
+
+def _contextual_lines(res: dict) -> list[str]:
+    """The contextual policies' first vs last trial episode and their two readings."""
     from experiments.presets import TRIAL_ALGOS
 
     contextual = [a for a in TRIAL_ALGOS if a in res["algos"]]
-    if contextual:
-        parts += [
-            "## Contextual policies: first vs last episode of the evaluation trial",
-            "",
-            "Does the policy infer the task within a trial? Its last episode should then beat "
-            "its first.",
-            "",
-        ]
-        parts += _per_algo_k_tables(
-            res,
-            contextual,
-            ("first-episode loss", "last-episode loss"),
-            lambda e: f"{_m(e, 'first_episode_loss')} | {_m(e, 'last_episode_loss')}",
-        )
-        parts += [
-            "## Contextual policies: RL²-style (θ fixed) vs fine-tuned",
-            "",
-            "RL²-style: the meta-trained policy adapts through its context alone (the "
-            "zero-shot evaluation, last episode of the trial, no gradient step on the test "
-            "task). Fine-tuned: after the AIRL adaptation on the k demos. The headline is the "
-            "fine-tuned loss, as for the other algorithms: the paper's protocol fine-tunes every "
-            "method within the same test-task budget.",
-            "",
-        ]
-        parts += _per_algo_k_tables(
-            res,
-            contextual,
-            ("RL²-style loss", "fine-tuned loss"),
-            lambda e: f"{_ms(e, 'zero_shot_loss')} | {_ms(e, 'loss')}",
-        )
-        parts.append("")
-    return "\n".join(parts)
+    if not contextual:
+        return []
+    parts: list[str] = []
+    parts += [
+        "## Contextual policies: first vs last episode of the evaluation trial",
+        "",
+        "Does the policy infer the task within a trial? Its last episode should then beat "
+        "its first.",
+        "",
+    ]
+    parts += _per_algo_k_tables(
+        res,
+        contextual,
+        ("first-episode loss", "last-episode loss"),
+        lambda e: f"{_m(e, 'first_episode_loss')} | {_m(e, 'last_episode_loss')}",
+    )
+    parts += [
+        "## Contextual policies: RL²-style (θ fixed) vs fine-tuned",
+        "",
+        "RL²-style: the meta-trained policy adapts through its context alone (the "
+        "zero-shot evaluation, last episode of the trial, no gradient step on the test "
+        "task). Fine-tuned: after the AIRL adaptation on the k demos. The headline is the "
+        "fine-tuned loss, as for the other algorithms: the paper's protocol fine-tunes every "
+        "method within the same test-task budget.",
+        "",
+    ]
+    parts += _per_algo_k_tables(
+        res,
+        contextual,
+        ("RL²-style loss", "fine-tuned loss"),
+        lambda e: f"{_ms(e, 'zero_shot_loss')} | {_ms(e, 'loss')}",
+    )
+    parts.append("")
+    return parts
+
+
+def _claims_lines(res: dict) -> list[str]:
+    """The paper's claims decided by paired intervals (experiments/claims.py)."""
+    from experiments.claims import NEAR_OPTIMAL_TOL, claims_table
+
+    table = claims_table(res["rows"], res["env"], res["config"]["shots"], LABELS)
+    if not table:
+        return []
+    seeds = len({r["seed"] for r in res["rows"]})
+    return [
+        "## The paper's claims",
+        "",
+        f"Decided when the 95 % interval excludes the threshold ({seeds} seeds × tasks, paired "
+        "by seed: the same demos; stratified bootstrap): the IQM score difference against each "
+        f"algorithm named, or for '≈ optimal' the IQM against 1 − {NEAR_OPTIMAL_TOL}. "
+        "Meta-RNN under both readings: fine-tuned, and θ fixed (RL²-style, before any gradient "
+        "step on the test task).",
+        "",
+        table,
+    ]
 
 
 def build(run_dir: str | Path) -> None:

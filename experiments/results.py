@@ -93,6 +93,10 @@ def build_rows(
                     "loss": loss,
                     "score": float(normalized_score(loss, zero[p], ref[p])),
                     "zero_shot_loss": float(res["curve"][s, p, i, 0]),
+                    # the start's score before any gradient step (Meta-RNN's θ-fixed reading)
+                    "zero_shot_score": float(
+                        normalized_score(res["curve"][s, p, i, 0], zero[p], ref[p])
+                    ),
                     "first_episode_loss": float(ep[0]),
                     "last_episode_loss": float(ep[-1]),
                     "reference_loss": float(ref[p]),
@@ -117,11 +121,17 @@ def build_rows(
 
 def summarize(rows: list, cfg) -> dict:
     """Per algo × k: over seeds of the test-task mean — mean, sample std (ddof 1; 0 for one
-    seed), best (lowest loss); and the normalised score's IQM over all seed × task runs with
-    its stratified-bootstrap 95 % interval (``score_iqm``: experiments/stats.py)."""
+    seed), best (lowest loss), best5 (the expected best of 5 seeds); and the normalised
+    score's IQM over all seed × task runs with its stratified-bootstrap 95 % interval
+    (``score_iqm``: experiments/stats.py)."""
     import numpy as np
 
-    from experiments.stats import sample_std, seed_task_matrix, stratified_bootstrap_ci
+    from experiments.stats import (
+        expected_best_of,
+        sample_std,
+        seed_task_matrix,
+        stratified_bootstrap_ci,
+    )
 
     out: dict = {}
     for algo in sorted({r["algo"] for r in rows}):
@@ -140,6 +150,7 @@ def summarize(rows: list, cfg) -> dict:
                 "first_episode_loss",
                 "last_episode_loss",
                 "zero_shot_loss",
+                "zero_shot_score",
             ):
                 if any(r.get(field) is None for r in sel):
                     continue
@@ -152,6 +163,8 @@ def summarize(rows: list, cfg) -> dict:
                     "mean": float(per_seed.mean()),
                     "std": sample_std(per_seed),
                     "best": float(best),
+                    # the paper's "best of 5" as an expectation over 5-seed subsets
+                    "best5": expected_best_of(per_seed, 5, higher="score" in field),
                 }
             m = seed_task_matrix(sel, "score")
             if m is not None:
