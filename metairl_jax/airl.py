@@ -52,6 +52,12 @@ class AIRLConfig:
     # (counted in discriminator updates: Meta-AIRL's frozen phase does not advance it); the
     # reward then stops moving and the generator optimises a fixed f. 0: constant.
     disc_anneal_iterations: int = 0
+    # > 0: the discriminator also sees older policy samples, inverse_rl's ``fusion``
+    # (inverse_rl/models/airl_state.py:94-97, RamFusionDistr in models/fusion_manager.py:78):
+    # a FIFO buffer of this many transitions takes a random half of each batch, and half of
+    # every policy minibatch is drawn from it (log π recomputed under the current policy).
+    # MLP policies only. 0: the current batch alone.
+    disc_replay: int = 0
     reward_hidden: tuple[int, ...] = (32, 32)
     use_state: bool = True
     use_action: bool = True
@@ -91,6 +97,13 @@ class AIRLConfig:
         choice(f"{label}.generator_reward", self.generator_reward, GENERATOR_REWARDS)
         choice(f"{label}.shaping_gamma", self.shaping_gamma, SHAPING_GAMMAS)
         positive(f"{label}.disc_updates", self.disc_updates)
+        if self.disc_replay < 0:
+            raise ValueError(f"{label}.disc_replay={self.disc_replay} must be >= 0 (0: off)")
+        if self.disc_replay and self.policy_kind != "mlp":
+            raise ValueError(
+                f"{label}.disc_replay={self.disc_replay}: a replay needs an MLP policy "
+                f"(a {self.policy_kind} policy's log π depends on its whole trial)"
+            )
         positive(f"{label}.disc_batch", self.disc_batch)
 
 
@@ -101,6 +114,43 @@ class RewardVars:
 
 
 @struct.dataclass
+class Replay:
+    """Older policy transitions for the discriminator (``AIRLConfig.disc_replay`` rows):
+    ``filled`` rows hold data, ``pos`` is the next row to write."""
+
+    obs: jax.Array
+    action: jax.Array
+    next_obs: jax.Array
+    terminated: jax.Array
+    filled: jax.Array
+    pos: jax.Array
+
+    @classmethod
+    def create(cls, size: int, obs_size: int, action_size: int) -> Replay:
+        z = jnp.zeros
+        return cls(
+            z((size, obs_size)),
+            z((size, action_size)),
+            z((size, obs_size)),
+            z((size,), bool),
+            jnp.array(0, jnp.int32),
+            jnp.array(0, jnp.int32),
+        )
+
+    def add(self, rows: dict, key: jax.Array) -> Replay:
+        """A random half of ``rows`` (``[N, ...]``, at most the buffer) written at ``pos``."""
+        size, n = self.obs.shape[0], rows["obs"].shape[0]
+        m = min(max(n // 2, 1), size)
+        pick = jax.random.permutation(key, n)[:m]
+        at = (self.pos + jnp.arange(m)) % size
+        new = {f: getattr(self, f).at[at].set(rows[f][pick]) for f in REPLAY_FIELDS}
+        return Replay(**new, filled=jnp.minimum(self.filled + m, size), pos=(self.pos + m) % size)
+
+
+REPLAY_FIELDS = ("obs", "action", "next_obs", "terminated")
+
+
+@struct.dataclass
 class AIRLState:
     policy: PPOState
     reward: RewardVars
@@ -108,6 +158,7 @@ class AIRLState:
     # A frozen reward a contextual policy reads as r̂ instead of ``reward`` (a separate
     # single-task AIRL run's, MetaConfig.context_source="airl"); None: r̂ is ``reward``'s.
     context: RewardVars | None = None
+    replay: Replay | None = None  # AIRLConfig.disc_replay > 0
 
 
 def reward_net(cfg: AIRLConfig) -> RewardNet:
@@ -154,14 +205,24 @@ def _check_optimizer(cfg: AIRLConfig) -> None:
 
 
 def init_airl_state(
-    cfg: AIRLConfig, pvars: PolicyVars, rvars: RewardVars, context: RewardVars | None = None
+    cfg: AIRLConfig,
+    pvars: PolicyVars,
+    rvars: RewardVars,
+    context: RewardVars | None = None,
+    action_size: int = 0,
 ) -> AIRLState:
     """Fresh optimiser states around given policy and reward variables (``context``: the
-    frozen reward r̂ is read from, if not ``rvars``)."""
+    frozen reward r̂ is read from, if not ``rvars``), and an empty replay when
+    ``cfg.disc_replay`` asks for one (then ``action_size`` is the env's)."""
     _check_optimizer(cfg)
     init = init_trpo_state if cfg.optimizer == "trpo" else init_ppo_state
     opt = disc_optimizer(cfg).init(rvars.params)
-    return AIRLState(init(cfg.ppo, pvars), rvars, opt, context)
+    replay = None
+    if cfg.disc_replay:
+        if action_size <= 0:
+            raise ValueError("init_airl_state: disc_replay needs the env's action_size")
+        replay = Replay.create(cfg.disc_replay, rvars.obs_stats.mean.shape[-1], action_size)
+    return AIRLState(init(cfg.ppo, pvars), rvars, opt, context, replay)
 
 
 def generator_update(cfg: AIRLConfig, policy, state: PPOState, traj, rewards, key):
@@ -267,11 +328,34 @@ def _flat(x):
     return x.reshape(-1, *x.shape[2:])
 
 
-def _discriminator_update(cfg: AIRLConfig, state: AIRLState, pol: dict, ex: dict, n_ex, key):
-    """``cfg.disc_updates`` Adam steps on minibatches of policy and expert transitions (the
-    first ``n_ex`` expert rows), after the reward's observation normaliser takes in the batch:
-    ``(params, opt_state, obs_stats, losses, accuracies)``."""
+def _with_replay(pol: dict, old: dict | None, n_old):
+    """``(rows, draw)``: the policy rows the minibatches come from and ``draw(key, m)``, their
+    indices. With a replay, half of each minibatch is from its ``n_old`` filled rows (all from
+    the current batch while it is empty)."""
     n_pol = pol["obs"].shape[0]
+    if old is None:
+        return pol, lambda k, m: jax.random.randint(k, (m,), 0, n_pol)
+    rows = jax.tree.map(lambda a, b: jnp.concatenate([a, b], 0), pol, old)
+
+    def draw(k, m):
+        k_new, k_old = jax.random.split(k)
+        half = m // 2
+        new = jax.random.randint(k_new, (m - half,), 0, n_pol)
+        from_old = n_pol + jax.random.randint(k_old, (half,), 0, jnp.maximum(n_old, 1))
+        fallback = jax.random.randint(k_old, (half,), 0, n_pol)
+        return jnp.concatenate([new, jnp.where(n_old > 0, from_old, fallback)])
+
+    return rows, draw
+
+
+def _discriminator_update(
+    cfg: AIRLConfig, state: AIRLState, pol: dict, ex: dict, n_ex, key, old=None, n_old=0
+):
+    """``cfg.disc_updates`` Adam steps on minibatches of policy and expert transitions (the
+    first ``n_ex`` expert rows; ``old``: replayed policy rows, ``n_old`` of them filled), after
+    the reward's observation normaliser takes in the batch:
+    ``(params, opt_state, obs_stats, losses, accuracies)``."""
+    rows, draw = _with_replay(pol, old, n_old)
     opt = disc_optimizer(cfg)
     grad_fn = jax.value_and_grad(discriminator_loss, has_aux=True)
     k_stats, k_disc = jax.random.split(key)
@@ -281,7 +365,8 @@ def _discriminator_update(cfg: AIRLConfig, state: AIRLState, pol: dict, ex: dict
     def disc_step(c, k):
         params, opt_state = c
         k_p, k_e = jax.random.split(k)
-        p_mb = jax.tree.map(lambda x: x[jax.random.randint(k_p, (cfg.disc_batch,), 0, n_pol)], pol)
+        p_idx = draw(k_p, cfg.disc_batch)
+        p_mb = jax.tree.map(lambda x: x[p_idx], rows)
         e_mb = jax.tree.map(lambda x: x[jax.random.randint(k_e, (cfg.disc_batch,), 0, n_ex)], ex)
         (loss, acc), grads = grad_fn(params, obs_stats, cfg, p_mb, e_mb)
         updates, opt_state = opt.update(grads, opt_state, params)
@@ -343,8 +428,17 @@ def airl_iteration(
         "log_pi": _flat(demo_log_probs(policy, pvars, demos, ctx_reward)),
     }
     n_ex = n_demos * demos.obs.shape[1]  # demos are [K, T]: the first n_demos rows, flattened
+    replay, old, n_old = state.replay, None, 0
+    if replay is not None:
+        old = {f: getattr(replay, f) for f in REPLAY_FIELDS}
+        old["log_pi"] = policy.evaluate(
+            pvars.params, pvars.obs_stats, replay.obs, replay.action, None, None
+        )[0]
+        n_old = replay.filled
+        k_disc, k_add = jax.random.split(k_disc)
+        replay = replay.add(pol, k_add)
     r_params, r_opt, obs_stats, d_loss, d_acc = _discriminator_update(
-        cfg, state, pol, ex, n_ex, k_disc
+        cfg, state, pol, ex, n_ex, k_disc, old, n_old
     )
     updated = (RewardVars(r_params, obs_stats), r_opt)
     rvars, r_opt = jax.tree.map(
@@ -362,7 +456,7 @@ def airl_iteration(
         "learned_reward": rewards.mean(),
         **ppo_metrics,
     }
-    return AIRLState(ppo_state, rvars, r_opt, state.context), metrics
+    return AIRLState(ppo_state, rvars, r_opt, state.context, replay), metrics
 
 
 def airl_iterations(
@@ -397,6 +491,7 @@ __all__ = [
     "AIRLConfig",
     "AIRLState",
     "PPOConfig",
+    "Replay",
     "RewardVars",
     "TRPOConfig",
     "airl_iteration",

@@ -335,7 +335,9 @@ def make_context_airl(cfg: MetaConfig, env) -> ContextFit:
 
     def init(key):
         k_p, k_r, _ = jax.random.split(key, 3)
-        return init_airl_state(acfg, policy.init(k_p), init_reward(acfg, env, k_r))
+        return init_airl_state(
+            acfg, policy.init(k_p), init_reward(acfg, env, k_r), action_size=env.action_size
+        )
 
     def run(state, task, demos: Demos, n_demos, key, start, n: int):
         keys = jax.random.split(jax.random.split(key, 3)[2], n_total)
@@ -408,7 +410,7 @@ def make_meta_chunk(spec: AlgorithmSpec, cfg: MetaConfig, env, n_iterations: int
         ids = jax.random.choice(k_task, n_tasks, (B,), replace=B > n_tasks)
         pvars = spec.policy.starts(ms.policy, policy, ids, k_init, prior)
         context = None if ms.context is None else _tree_take(ms.context, ids)
-        states = jax.vmap(lambda p, r, c: init_airl_state(acfg, p, r, c))(
+        states = jax.vmap(lambda p, r, c: init_airl_state(acfg, p, r, c, env.action_size))(
             pvars, _broadcast(ms.reward, B), context
         )
         n_demos = demos.obs.shape[1]
@@ -510,7 +512,7 @@ def make_adapter(spec: AlgorithmSpec, cfg: MetaConfig, env) -> Adapter:
             context = None
         elif context is None:
             context = fit_context(task, demos, n_demos, context_keys(key, None))
-        return init_airl_state(acfg, pvars, reward, context)
+        return init_airl_state(acfg, pvars, reward, context, env.action_size)
 
     def block(state: AIRLState, task, demos: Demos, n_demos, key, j):
         k = jax.random.fold_in(jax.random.fold_in(key, 2), j)

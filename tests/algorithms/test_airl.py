@@ -223,3 +223,46 @@ def test_reward_input_flags(point_mass, flags):
     o = jnp.ones((3, 2))
     f, g = shaped_reward(cfg, rv.params, RunningStats.create(2), o, o, o, jnp.zeros(3, bool))
     assert f.shape == g.shape == (3,)
+
+
+def test_replay_keeps_half_of_each_batch_and_feeds_half_of_each_minibatch(point_mass, pm_tasks):
+    """disc_replay (inverse_rl's fusion): the buffer takes a random half of every batch, FIFO
+    up to its size; the discriminator draws half of a policy minibatch from its filled rows,
+    and all from the current batch while it is empty. Off, the state carries no buffer."""
+    from metairl_jax.airl import _with_replay
+
+    task = take(pm_tasks, 0)
+    demos = optimal_demos(point_mass, task, jax.random.PRNGKey(0), 2)
+    n = TINY.ppo.n_envs * point_mass.episode_length
+    cfg = dataclasses.replace(TINY, disc_replay=n)  # room for two half-batches
+    pol = make_airl_policy(cfg, point_mass)
+    s = init_airl_state(
+        cfg,
+        pol.init(jax.random.PRNGKey(1)),
+        init_reward(cfg, point_mass, jax.random.PRNGKey(2)),
+        action_size=point_mass.action_size,
+    )
+    assert init_airl_state(TINY, s.policy.policy, s.reward).replay is None
+    fill = []
+    for i in range(3):
+        s, _ = airl_iteration(cfg, pol, point_mass, s, task, demos, 2, jax.random.PRNGKey(10 + i))
+        fill.append((int(s.replay.filled), int(s.replay.pos)))
+    assert fill == [(n // 2, n // 2), (n, 0), (n, n // 2)]
+    # the stored rows are real observations, not the zeros the buffer starts with
+    stored = np.asarray(s.replay.obs)
+    assert np.isfinite(stored).all() and np.abs(stored).sum(axis=1).min() > 0
+    with pytest.raises(ValueError, match="action_size"):
+        init_airl_state(cfg, s.policy.policy, s.reward)
+
+    rows = {"obs": jnp.zeros((10, 1))}
+    old = {"obs": jnp.ones((6, 1))}
+    _, draw = _with_replay(rows, old, jnp.asarray(4))
+    idx = np.asarray(draw(jax.random.PRNGKey(0), 64))
+    assert (idx[:32] < 10).all() and ((idx[32:] >= 10) & (idx[32:] < 14)).all()
+    _, draw_empty = _with_replay(rows, old, jnp.asarray(0))
+    assert (np.asarray(draw_empty(jax.random.PRNGKey(0), 64)) < 10).all()
+
+
+def test_replay_needs_an_mlp_policy():
+    with pytest.raises(ValueError, match="disc_replay=100: a replay needs an MLP policy"):
+        dataclasses.replace(TINY, disc_replay=100, policy_kind="gru").check()

@@ -1,0 +1,210 @@
+"""Hyperparameter options on validation tasks: one run folder per option, one table.
+
+    python benchmarks/validate.py --env point_mass --preset quick --experts runs/val-base-pm \\
+        --out benchmarks/results/validation/quick_point_mass [--options NAME ...] [--seeds 5]
+
+Every option is an ``experiments.run`` on ``--split validation`` (the tasks no reported number
+is on: docs/protocol.md) with the experts of ``--experts`` (one set of demos for all options),
+``--set`` items of its own and the algorithms it concerns. Test-time options (Meta-AIRL's
+frozen fraction) adapt from the ``base`` option's meta-training (``--meta-from``), so they
+differ in nothing else. Each finished folder is skipped on a rerun, so a cut sweep continues.
+
+The table (``OUT/table.md``, and one JSON line per option × algorithm × k in
+``OUT/table.jsonl``) gives each option's normalised score at k = 1 and the largest k: mean ±
+std over seeds, IQM [95 % stratified-bootstrap interval], and the reoptimised loss at k = 1
+where the run has it; ``--rule`` picks per option group the higher mean score at k = 1.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+REWARD_ALGOS = ("airl", "policy_meta_airl")
+
+# name: (group, algorithms, --set items, test-time only). Lineage values cited in
+# docs/protocol.md's table; "base" is the preset as it stands.
+OPTIONS = {
+    # the defaults before Meta-AIRL's frozen half and Meta-RNN's pooled normaliser
+    "previous": (
+        "",
+        ("airl", "meta_airl", "policy_meta_airl", "meta_rnn"),
+        ("meta.meta_airl_frozen_fraction=0.25", "meta.pooled_policy_stats=false"),
+        False,
+    ),
+    # the preset as it stands, for the two algorithms whose defaults moved ("previous" holds
+    # AIRL's and PolicyMetaAIRL's: nothing of theirs changed)
+    "base": ("", ("meta_airl", "meta_rnn"), (), False),
+    "reward_s_next": (
+        "reward inputs",
+        REWARD_ALGOS,
+        ("meta.airl.use_action=false", "meta.airl.use_next_state=true"),
+        False,
+    ),
+    "generator_g": ("generator reward", REWARD_ALGOS, ("meta.airl.generator_reward=g",), False),
+    "shaping_one": ("shaping γ", REWARD_ALGOS, ("meta.airl.shaping_gamma=one",), False),
+    "disc_lineage": (
+        "discriminator batch, lr",
+        REWARD_ALGOS,
+        ("meta.airl.disc_batch=32", "meta.airl.disc_lr=0.001"),
+        False,
+    ),
+    # inverse_rl's fusion buffer of 100 paths (models/airl_state.py:39): 100 episodes
+    "replay": ("discriminator replay", REWARD_ALGOS, ("meta.airl.disc_replay=EPISODES100",), False),
+    "frozen_0.9": (
+        "frozen fraction",
+        ("meta_airl",),
+        ("meta.meta_airl_frozen_fraction=0.9",),
+        True,
+    ),
+    "reward_s": ("reward inputs", REWARD_ALGOS, ("meta.airl.use_action=false",), False),
+    "generator_f_log_pi": (
+        "generator reward",
+        REWARD_ALGOS,
+        ("meta.airl.generator_reward=f_log_pi", "meta.airl.ppo.ent_coef=0.0"),
+        False,
+    ),
+}
+
+
+def _run(args, name: str, out: Path) -> int:
+    group, algos, sets, test_time = OPTIONS[name]
+    folder = out / name
+    if (folder / "results.json").exists():
+        print(f"{name}: done before, kept", flush=True)
+        return 0
+    cmd = [
+        sys.executable, "-m", "experiments.run", "--algo", ",".join(algos),
+        "--env", args.env, "--preset", args.preset, "--split", "validation",
+        "--val-tasks", str(args.val_tasks), "--seeds", str(args.seeds),
+        "--experts", args.experts, "--out", str(folder), "--overwrite",
+    ]  # fmt: skip
+    if test_time:
+        cmd += ["--meta-from", str(out / "base")]
+    from envs import make
+
+    episodes100 = str(100 * make(args.env).episode_length)
+    for item in (*args.set, *sets):
+        cmd += ["--set", item.replace("EPISODES100", episodes100)]
+    print(f"{name}: {' '.join(cmd[1:])}", flush=True)
+    with open(out / f"{name}.log", "w") as log:
+        return subprocess.call(cmd, cwd=ROOT, stdout=log, stderr=subprocess.STDOUT)
+
+
+def _cells(summary: dict, k: int) -> dict:
+    e = summary.get(str(k), {})
+    out = {}
+    if "score" in e:
+        out["score"] = e["score"]
+    if "score_iqm" in e:
+        out["iqm"] = e["score_iqm"]
+    if "reopt_loss" in e:
+        out["reopt_loss"] = e["reopt_loss"]
+    return out
+
+
+def table(out: Path, names) -> list[dict]:
+    """One record per option × algorithm × k (k = 1 and the largest) of the finished runs."""
+    recs = []
+    for name in names:
+        path = out / name / "results.json"
+        if not path.exists():
+            continue
+        res = json.loads(path.read_text())
+        shots = res["config"]["shots"]
+        for algo in res["algos"]:
+            for k in sorted({shots[0], shots[-1]}):
+                rec = {"option": name, "group": OPTIONS[name][0], "algo": algo, "k": k}
+                rec.update(_cells(res["summary"][algo], k))
+                recs.append(rec)
+    return recs
+
+
+def _fmt(rec: dict) -> str:
+    s, i = rec.get("score"), rec.get("iqm")
+    score = "—" if s is None else f"{s['mean']:.3f} ± {s['std']:.3f}"
+    iqm = "—" if i is None else f"{i['iqm']:.3f} [{i['low']:.3f}, {i['high']:.3f}]"
+    r = rec.get("reopt_loss")
+    reopt = "—" if r is None else f"{r['mean']:.1f} ± {r['std']:.1f}"
+    return f"{score} | {iqm} | {reopt}"
+
+
+def write_table(out: Path, recs: list[dict], header: str) -> str:
+    lines = [
+        header,
+        "",
+        "| option | algorithm | k | score mean ± std | score IQM [95 % interval] | "
+        "reoptimised loss |",
+        "|---|---|---|---|---|---|",
+    ]
+    for r in recs:
+        lines.append(f"| {r['option']} | {r['algo']} | {r['k']} | {_fmt(r)} |")
+    text = "\n".join(lines) + "\n"
+    (out / "table.md").write_text(text)
+    with open(out / "table.jsonl", "w") as f:
+        for r in recs:
+            f.write(json.dumps(r) + "\n")
+    return text
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    p.add_argument("--env", default="point_mass")
+    p.add_argument("--preset", default="quick")
+    p.add_argument("--experts", required=True, help="a run folder with trained experts")
+    p.add_argument("--out", required=True)
+    p.add_argument("--options", nargs="*", default=list(OPTIONS), choices=list(OPTIONS))
+    p.add_argument("--seeds", type=int, default=5)
+    p.add_argument("--val-tasks", type=int, default=3)
+    p.add_argument("--set", action="append", default=[], help="applied to every option")
+    p.add_argument("--table-only", action="store_true", help="rebuild the table from OUT")
+    p.add_argument(
+        "--keep-state",
+        action="store_true",
+        help="keep the checkpoints, experts and demos (removed after a finished sweep)",
+    )
+    args = p.parse_args(argv)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    names = list(args.options)
+    if any(OPTIONS[n][3] for n in names) and "base" not in names:
+        names.insert(0, "base")  # test-time options adapt from its meta-training
+    failed = []
+    if not args.table_only:
+        for name in names:
+            if _run(args, name, out) != 0:
+                failed.append(name)
+                print(f"{name}: failed, see {out / (name + '.log')}", flush=True)
+    header = (
+        f"Validation tasks ({args.val_tasks}), {args.env}, {args.preset} preset, {args.seeds} "
+        f"seeds; experts of {args.experts}. `python benchmarks/validate.py` (this file's "
+        "docstring)."
+    )
+    print(write_table(out, table(out, names), header))
+    if not args.keep_state and not failed:
+        _slim(out, names)
+    return 1 if failed else 0
+
+
+def _slim(out: Path, names) -> None:
+    """What a commit of the sweep keeps: reports, results and configs, not the checkpoints,
+    experts and demos (``--experts`` regenerates those)."""
+    import shutil
+
+    for name in names:
+        for part in ("checkpoints", "experts", "demos.npz", "curves.csv"):
+            path = out / name / part
+            if path.is_dir():
+                shutil.rmtree(path)
+            elif path.exists():
+                path.unlink()
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
