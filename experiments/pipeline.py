@@ -205,6 +205,18 @@ class Data:
     test_demos: Demos
     meta: dict
     eval_start: int  # index of test_tasks[0] in the task list of ``meta``
+    # the demos carry a leading seed axis ([S, n_tasks, K, T]): each seed its own draw
+    seed_demos: bool = False
+
+    def seed_train_demos(self, s):
+        """Training demos of the run's seed indices ``s`` (``[..., n_tasks, K, T]``)."""
+        return _take(self.train_demos, s) if self.seed_demos else self.train_demos
+
+    def run_test_demos(self, s_i, p_i):
+        """Test demos of the flattened runs (seed index ``s_i``, task ``p_i``)."""
+        if self.seed_demos:
+            return _take(self.test_demos, (s_i, p_i))
+        return _take(self.test_demos, p_i)
 
     def test_reference(self) -> tuple[np.ndarray, np.ndarray]:
         """(zero-action loss, reference loss) per adaptation task: the analytic optimum where
@@ -312,6 +324,23 @@ def expert_demos(
         jax.vmap(lambda pv, t, k: collect_demos(policy, pv, env, t, k, n_demos, det)), 3, mesh
     )
     return fn(policy_vars, tasks, jax.random.split(key, n_tasks))
+
+
+def demo_keys(cfg: ExperimentConfig) -> jax.Array:
+    """``[seeds, 2]``: the demo key of each learning seed — seed 0 the shared set's
+    (``data_key(cfg, 2)``, what demos.npz holds), seed s ≥ 1 folded in by its number."""
+    base = data_key(cfg, 2)
+    seeds = range(cfg.first_seed, cfg.first_seed + cfg.seeds)
+    return jnp.stack([base if s == 0 else jax.random.fold_in(base, s) for s in seeds])
+
+
+def seed_expert_demos(cfg: ExperimentConfig, env, policy_vars, tasks, n_demos: int, mesh=None):
+    """Every learning seed's own demos of every task, ``[S, n_tasks, K, T, ...]``."""
+    keys = demo_keys(cfg)
+    return jax.tree.map(
+        lambda *xs: jnp.stack(xs),
+        *[expert_demos(cfg, env, policy_vars, tasks, n_demos, k, mesh) for k in keys],
+    )
 
 
 def demo_meta(cfg: ExperimentConfig, env, tasks, expert_loss, zero, ref) -> dict:
@@ -505,18 +534,42 @@ def make_data(
     save_demos(out / "demos", demos, meta)
     quality = expert_quality(env, expert_loss, zero, ref)
     log(f"experts: {quality}, demos saved to {out / 'demos.npz'}")
+    if cfg.seed_demos and cfg.seeds > 1:
+        demos = seed_expert_demos(cfg, env, policy_vars, tasks, cfg.demos_per_task, mesh)
+        for i, seed in enumerate(range(cfg.first_seed, cfg.first_seed + cfg.seeds)):
+            if seed:  # seed 0's are demos.npz
+                save_demos(out / f"demos_seed{seed}", _take(demos, i), meta)
+        log(f"each of the {cfg.seeds} seeds draws its own demos from the experts (demos_seedS.npz)")
+        return split_data(cfg, tasks, demos, meta, seed_axis=True)
     return split_data(cfg, tasks, demos, meta)
 
 
-def split_data(cfg: ExperimentConfig, tasks, demos: Demos, meta: dict) -> Data:
+def _seed_demo_files(cfg: ExperimentConfig, path: str) -> list[Path] | None:
+    """Each seed's demo file beside ``path`` (seed 0: ``path`` itself), or None when one is
+    missing (a demo set from elsewhere, or a run written before seeds drew their own)."""
+    base = Path(path).with_suffix("")
+    files = [
+        base if s == 0 else base.with_name(f"{base.name}_seed{s}")
+        for s in range(cfg.first_seed, cfg.first_seed + cfg.seeds)
+    ]
+    ok = all(f.with_suffix(".npz").is_file() for f in files)
+    return files if ok and cfg.seed_demos and cfg.seeds > 1 else None
+
+
+def split_data(
+    cfg: ExperimentConfig, tasks, demos: Demos, meta: dict, seed_axis: bool = False
+) -> Data:
+    """``demos``: ``[n_tasks, K, T]``, or with ``seed_axis`` ``[S, n_tasks, K, T]``."""
     n, e = cfg.n_train_tasks, slice(cfg.eval_start, cfg.eval_start + cfg.n_eval_tasks)
+    lead = (slice(None),) if seed_axis else ()
     return Data(
         train_tasks=_take(tasks, slice(0, n)),
         test_tasks=_take(tasks, e),
-        train_demos=_take(demos, (slice(0, n), slice(0, cfg.train_demos))),
-        test_demos=_take(demos, (e, slice(0, cfg.test_demos))),
+        train_demos=_take(demos, (*lead, slice(0, n), slice(0, cfg.train_demos))),
+        test_demos=_take(demos, (*lead, e, slice(0, cfg.test_demos))),
         meta=meta,
         eval_start=cfg.eval_start,
+        seed_demos=seed_axis,
     )
 
 
@@ -540,6 +593,11 @@ def read_data(cfg: ExperimentConfig, env, path: str) -> Data:
     for key in ("reference_loss", "zero_action_loss"):
         if not isinstance(meta.get(key), list) or len(meta[key]) != meta["n_tasks"]:
             raise ConfigError(f"demo metadata of {path} lacks {key!r} for every task")
+    files = _seed_demo_files(cfg, path)
+    if files is not None:  # a run folder's own demos: every seed's draw
+        sets = [demos if f == Path(path).with_suffix("") else load_demos(f, env)[0] for f in files]
+        stacked = jax.tree.map(lambda *xs: np.stack(xs), *sets)
+        return split_data(cfg, tasks, stacked, meta, seed_axis=True)
     return split_data(cfg, tasks, demos, meta)
 
 
@@ -586,6 +644,7 @@ def fit_contexts(
     progress=None,
     ckpt_dir=None,
     per_seed: bool = False,
+    seed_demos: bool = False,
 ):
     """The separate single-task AIRL runs behind ``meta.context_source="airl"``, all vmapped
     (sharded over ``mesh``) and run ``eval_every`` iterations a piece, so ``progress(done,
@@ -595,7 +654,8 @@ def fit_contexts(
 
     One run per key along ``keys``' leading axis with its own ``tasks``, ``demos`` and
     ``n_demos`` — or, ``per_seed``, ``keys [S, n_tasks]`` on the one training set (``tasks``,
-    ``demos [n_tasks, K, T]``, scalar ``n_demos``), so it is not copied per seed.
+    ``demos [n_tasks, K, T]``, scalar ``n_demos``), so it is not copied per seed
+    (``seed_demos``: each seed's own ``demos [S, n_tasks, K, T]``).
 
     Returns the fitted rewards (leading axes those of ``keys``).
     """
@@ -605,13 +665,15 @@ def fit_contexts(
 
     def piece(n: int):
         if n not in pieces:
-
-            def run(state, key, task, demo, k, start):
+            # demos before tasks: the arguments sharded over seeds come first
+            def run(state, key, demo, task, k, start):
                 return fitter.run(state, task, demo, k, key, start, n)
 
             if per_seed:  # over training tasks, then seeds (the training set shared)
                 f = jax.vmap(run, in_axes=(0, 0, 0, 0, None, None))
-                f, n_batched = jax.vmap(f, in_axes=(0, 0, None, None, None, None)), 2
+                demo_axis = 0 if seed_demos else None
+                f = jax.vmap(f, in_axes=(0, 0, demo_axis, None, None, None))
+                n_batched = 3 if seed_demos else 2
             else:
                 f, n_batched = jax.vmap(run, in_axes=(0, 0, 0, 0, 0, None)), 5
             pieces[n] = sharded(f, n_batched, mesh)
@@ -621,7 +683,7 @@ def fit_contexts(
 
     def step(state, start, n):
         t0 = time.perf_counter()
-        state = piece(n)(state, keys, tasks, demos, n_demos, jnp.asarray(start))
+        state = piece(n)(state, keys, demos, tasks, n_demos, jnp.asarray(start))
         return state, n_runs * n * fitter.steps_per_iteration / (time.perf_counter() - t0)
 
     def report(done, sps, dt):
@@ -647,7 +709,8 @@ class MetaTrainer:
                 self.spec, cfg.meta, env, k, n_tasks, tasks, demos, context
             )
 
-        self._init = jax.jit(jax.vmap(init, in_axes=(0, None, None, 0)))
+        demo_axis = 0 if data.seed_demos else None
+        self._init = jax.jit(jax.vmap(init, in_axes=(0, None, demo_axis, 0)))
         self._chunks: dict[int, Any] = {}
 
     def _init_args(self):
@@ -668,11 +731,12 @@ class MetaTrainer:
                 jax.vmap(lambda k: algorithms.context_keys(k, n_tasks))(keys),
                 tasks,
                 demos,
-                demos.obs.shape[1],
+                demos.obs.shape[-3],
                 self.mesh,
                 progress,
                 ckpt_dir,
                 per_seed=True,
+                seed_demos=self.data.seed_demos,
             )
         return self._init(keys, tasks, demos, context)
 
@@ -683,7 +747,12 @@ class MetaTrainer:
     def chunk_fn(self, n: int):
         if n not in self._chunks:
             fn = algorithms.make_meta_chunk(self.spec, self.cfg.meta, self.env, n)
-            self._chunks[n] = sharded(jax.vmap(fn, in_axes=(0, 0, None, None)), 2, self.mesh)
+            if self.data.seed_demos:  # (ms, keys, demos, tasks): the first three per seed
+                f = jax.vmap(lambda m, k, d, t: fn(m, k, t, d), in_axes=(0, 0, 0, None))
+                self._chunks[n] = sharded(f, 3, self.mesh)
+            else:
+                f = jax.vmap(fn, in_axes=(0, 0, None, None))
+                self._chunks[n] = sharded(f, 2, self.mesh)
         return self._chunks[n]
 
     def chunk_keys(self, chunk_index: int) -> jax.Array:
@@ -691,9 +760,14 @@ class MetaTrainer:
         return jax.vmap(lambda k: jax.random.fold_in(k, chunk_index))(base)
 
     def run_chunk(self, ms, chunk_index: int, n: int):
-        return self.chunk_fn(n)(
-            ms, self.chunk_keys(chunk_index), self.data.train_tasks, self.data.train_demos
+        keys, tasks, demos = (
+            self.chunk_keys(chunk_index),
+            self.data.train_tasks,
+            self.data.train_demos,
         )
+        if self.data.seed_demos:
+            return self.chunk_fn(n)(ms, keys, demos, tasks)
+        return self.chunk_fn(n)(ms, keys, tasks, demos)
 
 
 def _runs_index(cfg: ExperimentConfig, n_inner: int):
@@ -780,7 +854,7 @@ def adapt_all(
     s_i, p_i, k_i = _runs_index(cfg, len(cfg.shots))
     run_ms = _take(meta_states, s_i)
     run_tasks = _take(data.test_tasks, p_i)
-    run_demos = _take(data.test_demos, p_i)
+    run_demos = data.run_test_demos(s_i, p_i)
     run_shots = jnp.asarray(cfg.shots)[k_i]
     keys = adapt_keys(cfg, algo)
     if algorithms.uses_airl_context(spec, cfg.meta):  # r̂: first the k demos' own AIRL
@@ -913,6 +987,6 @@ def epic_all(algo: str, cfg: ExperimentConfig, env, data: Data, airl_states, mes
         return epic.ground_truth_distance(env, task, demos, g, acfg.ppo.gamma, key)
 
     out = sharded(jax.vmap(one), 4, mesh)(
-        keys, _take(data.test_tasks, p_i), _take(data.test_demos, p_i), rvars
+        keys, _take(data.test_tasks, p_i), data.run_test_demos(s_i, p_i), rvars
     )
     return np.asarray(_unflat(cfg, len(cfg.shots), out))

@@ -60,6 +60,10 @@ class ExperimentConfig:
     # population-irl sample their experts), so k demos are k samples of its behaviour;
     # "deterministic" rolls out the mean action instead. Recorded in the demo metadata.
     demo_policy: str = "stochastic"
+    # Every learning seed draws its own demos from the experts (the tasks stay shared), so the
+    # spread over seeds covers the demos too; seed 0's are the shared set of demos.npz. False:
+    # every seed on the one set. Needs experts (a --demos file has one set only).
+    seed_demos: bool = True
     expert: ExpertConfig = ExpertConfig()
     meta: MetaConfig = MetaConfig()
     reoptimize: bool = True
@@ -408,13 +412,19 @@ def _rebuild(cls, data: dict):
 
 
 def _legacy(data: dict) -> dict:
-    """Stored configs of earlier versions in today's fields: ``meta.airl.entropy_in_reward``
-    became ``generator_reward`` ("f_log_pi" when true)."""
-    airl = data.get("meta", {}).get("airl", {})
+    """Stored configs of earlier versions in today's fields, as they ran: ``meta.airl.
+    entropy_in_reward`` became ``generator_reward`` ("f_log_pi" when true); a config without
+    ``seed_demos`` or ``meta.pooled_policy_stats`` ran before they existed (shared demos, the
+    last task's normaliser)."""
+    if "meta" not in data:
+        return data
+    meta = dict(data["meta"])
+    airl = dict(meta.get("airl", {}))
     if "entropy_in_reward" in airl and "generator_reward" not in airl:
-        airl = {**airl, "generator_reward": "f_log_pi" if airl["entropy_in_reward"] else "f"}
-        data = {**data, "meta": {**data["meta"], "airl": airl}}
-    return data
+        airl["generator_reward"] = "f_log_pi" if airl["entropy_in_reward"] else "f"
+    meta["airl"] = airl
+    meta.setdefault("pooled_policy_stats", False)
+    return {**data, "meta": meta, "seed_demos": data.get("seed_demos", False)}
 
 
 def from_dict(data: dict) -> ExperimentConfig:

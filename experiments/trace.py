@@ -112,7 +112,9 @@ def trace(args) -> list[dict]:
         cfg.seeds, cfg.n_eval_tasks, len(cfg.shots), 2
     )[args.seed, args.task, ki]
     task = jax.tree.map(lambda x: x[args.task], data.test_tasks)
-    all_demos = jax.tree.map(lambda x: x[args.task], data.test_demos)  # as adapt_all passes
+    all_demos = jax.tree.map(  # as adapt_all passes
+        lambda x: x[0], data.run_test_demos(np.array([args.seed]), np.array([args.task]))
+    )
     demos = jax.tree.map(lambda x: x[: args.k], all_demos)
     m = jax.tree.map(lambda x: x[args.seed], ms)
     m = _fresh(m, args.fresh, acfg, policy, env, jax.random.fold_in(key, 7))

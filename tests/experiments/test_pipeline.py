@@ -103,3 +103,34 @@ def test_friction_range_on_another_env_is_one_config_error(cfg):
     )
     kappa = np.asarray(jax.tree.leaves(env.sample_tasks(jax.random.PRNGKey(0), 64))[-1])
     assert kappa.min() >= 0.5 and kappa.max() <= 1.0
+
+
+def test_each_seed_draws_its_own_demos_and_a_run_folder_reads_them_back(tiny_pma_run):
+    """A run of 2 seeds writes seed 1's demos beside demos.npz (seed 0's), drawn from the same
+    experts with another key: same tasks, other trajectories. Read back (as a resume does),
+    the data carries a seed axis; without the seed files, or with ``seed_demos=False``, the one
+    set is shared."""
+    from experiments.presets import from_dict
+    from experiments.rundir import RunDir
+    from metairl_jax.demos import load_demos
+
+    run = tiny_pma_run
+    assert (run / "demos_seed1.npz").is_file() and not (run / "demos_seed0.npz").exists()
+    d0, m0 = load_demos(run / "demos")
+    d1, m1 = load_demos(run / "demos_seed1")
+    assert m0["tasks"] == m1["tasks"] and d0.obs.shape == d1.obs.shape
+    assert not np.allclose(d0.action, d1.action)
+    cfg = from_dict(RunDir(run).stored()["config"])
+    env = pipeline.build_env(cfg)
+    data = pipeline.read_data(cfg, env, str(run / "demos"))
+    assert data.seed_demos and data.train_demos.obs.shape[0] == 2
+    np.testing.assert_array_equal(data.train_demos.action[1], d1.action[: cfg.n_train_tasks])
+    np.testing.assert_array_equal(data.train_demos.action[0], d0.action[: cfg.n_train_tasks])
+    s_i, p_i = np.array([1, 0]), np.array([0, 1])
+    runs = data.run_test_demos(s_i, p_i)
+    np.testing.assert_array_equal(runs.action[0], data.test_demos.action[1, 0])
+    shared = pipeline.read_data(dataclasses.replace(cfg, seed_demos=False), env, str(run / "demos"))
+    assert not shared.seed_demos and shared.train_demos.obs.ndim == d0.obs.ndim
+    np.testing.assert_array_equal(
+        shared.run_test_demos(s_i, p_i).action[0], shared.test_demos.action[0]
+    )

@@ -52,3 +52,21 @@ def test_each_config_checks_its_own_fields():
     odd.check(recurrent=False)  # only a GRU algorithm minibatches whole trials
     with pytest.raises(ValueError, match="meta.rnn_trials=5 is not divisible"):
         odd.check(recurrent=True)
+
+
+def test_a_stored_config_of_an_earlier_version_loads_as_it_ran():
+    """Fields added since a run was stored take the values the run had: shared demos, the
+    last task's normaliser, and entropy_in_reward as the generator reward it meant; a config
+    written today round-trips unchanged."""
+    from experiments.presets import from_dict, preset, to_dict
+
+    now = preset("paper", "point_mass")
+    d = to_dict(now)
+    assert from_dict(d) == now and now.seed_demos and now.meta.pooled_policy_stats
+    old = {k: v for k, v in d.items() if k != "seed_demos"}
+    old["meta"] = {k: v for k, v in d["meta"].items() if k != "pooled_policy_stats"}
+    airl = {k: v for k, v in d["meta"]["airl"].items() if k != "generator_reward"}
+    old["meta"]["airl"] = {**airl, "entropy_in_reward": True}
+    cfg = from_dict(old)
+    assert not cfg.seed_demos and not cfg.meta.pooled_policy_stats
+    assert cfg.meta.airl.generator_reward == "f_log_pi"
