@@ -162,4 +162,56 @@ def claims_table(rows: list, env: str, shots, labels: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
-__all__ = ["CLAIMS", "Claim", "claims_table", "decide", "evaluate"]
+def summary_table(runs: list[dict], labels: dict) -> str:
+    """Markdown: one row per claim and reading, one column per run (env): its verdict at each
+    k, e.g. ``1 ✓ · 2 ? · 4 ✗`` (✓ reproduced, ✗ refuted, ? undecided)."""
+    mark = {"reproduced": "✓", "refuted": "✗", "undecided": "?"}
+    cells: dict = {}
+    for res in runs:
+        for d in evaluate(res["rows"], res["env"], res["config"]["shots"]):
+            key = (d["claim"], d["reading"])
+            cells.setdefault(key, {}).setdefault(res["env"], []).append(
+                f"{d['k']} {mark[d['verdict']]}"
+            )
+    envs = [r["env"] for r in runs]
+    lines = [
+        "| claim | reading | " + " | ".join(labels.get(e, e) for e in envs) + " |",
+        "|---|---|" + "---|" * len(envs),
+    ]
+    for (claim, reading), by_env in cells.items():
+        row = [" · ".join(by_env.get(e, ["—"])) for e in envs]
+        lines.append(f"| {claim} | {reading} | " + " | ".join(row) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def main(argv=None) -> int:
+    """``python -m experiments.claims RUN_DIR ...``: every claim's verdict per k in each run
+    (✓ reproduced, ✗ refuted, ? undecided), then each run's full table."""
+    import argparse
+    import json
+    from pathlib import Path
+
+    from experiments.report import ENV_LABELS, LABELS
+
+    p = argparse.ArgumentParser(description=main.__doc__.split("\n")[0])
+    p.add_argument("runs", nargs="+", help="run folders holding results.json")
+    args = p.parse_args(argv)
+    runs = []
+    for run in args.runs:
+        path = Path(run) / "results.json"
+        if not path.is_file():
+            print(f"error: {path} not found (not a finished run folder)")
+            return 2
+        runs.append(json.loads(path.read_text()))
+    print(summary_table(runs, ENV_LABELS))
+    for run, res in zip(args.runs, runs, strict=True):
+        table = claims_table(res["rows"], res["env"], res["config"]["shots"], LABELS)
+        print(f"{run} ({len({r['seed'] for r in res['rows']})} seeds)\n\n{table}")
+    return 0
+
+
+__all__ = ["CLAIMS", "Claim", "claims_table", "decide", "evaluate", "summary_table"]
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -194,9 +194,9 @@ MJX_ENVS = ("half_cheetah_vel", "ant_vel")
 
 def _mjx_ppo(n_envs: int, minibatches: int, lr: float = 1e-3) -> PPOConfig:
     # clip 0.2 and 10 epochs (SB3's MuJoCo settings) give more updates per sample than the
-    # paper's 0.1 and 4: a CPU HalfCheetahVel expert (v_g 1.5, 16 envs, 480k env steps,
-    # zero-action loss 226) ends at loss 94 with these, 143 with the paper's
-    # (benchmarks/mjx_expert_cpu.py; records in benchmarks/results/mjx_expert_cpu.jsonl).
+    # paper's clip 0.1: a CPU HalfCheetahVel expert (v_g 1.5, 16 envs, 480k env steps,
+    # zero-action loss 226) ends at loss 98 with clip 0.2, 120 with 0.1 at the same 10 epochs
+    # (benchmarks/mjx_expert_cpu.py --clip; docs/fidelity.md, "MuJoCo PPO's clip").
     return PPOConfig(
         n_envs=n_envs,
         lr=lr,
@@ -248,7 +248,13 @@ def _mjx_presets(name: str, env: str) -> ExperimentConfig:
         shots=(1, 10, 100),
         expert=_MJX_EXPERT_ENV[env],
         reoptimize_shots=(1, 100),  # the paper's Table 1 is Ant 100-shot
-        reopt=dataclasses.replace(_MJX_EXPERT, iterations=100),
+        # Table 1's planner at the paper's clip 0.1 (its Appendix: "a PPO planner with an
+        # entropy coefficient of 0.01 and a clip range of 0.1"); the experts keep 0.2 (above)
+        reopt=dataclasses.replace(
+            _MJX_EXPERT,
+            iterations=100,
+            ppo=dataclasses.replace(_MJX_EXPERT.ppo, clip_eps=0.1, ent_coef=0.01),
+        ),
     )
     if name == "gpu":
         # Sized for one ≤ 10-minute device call per env with the four algorithms as four

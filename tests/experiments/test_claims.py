@@ -87,3 +87,21 @@ def test_meta_rnn_is_decided_under_both_readings():
     assert "Meta-RNN" not in claims_table(rows, "point_mass", (1,), {})  # a Friction claim
     table = claims_table(rows, "point_mass_friction", (1,), {})
     assert table.count("| Meta-RNN worst on PointMassFriction | 1 |") == 2
+
+
+def test_the_claims_command_marks_each_k_and_refuses_a_missing_run(tmp_path, capsys):
+    import json
+
+    from experiments.claims import main
+
+    rng = np.random.default_rng(5)
+    base = rng.normal(0.8, 0.05, size=(6, 3))
+    rows = _rows({"meta_airl": base - 0.4, "airl": base, "policy_meta_airl": base})
+    rows += _rows({"meta_airl": base - 0.4, "airl": base, "policy_meta_airl": base}, k=2)
+    res = {"env": "point_mass", "rows": rows, "config": {"shots": [1, 2]}}
+    (tmp_path / "results.json").write_text(json.dumps(res))
+    assert main([str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert "| Meta-AIRL's fine-tuning degrades on the test task | fine-tuned | 1 ✓ · 2 ✓ |" in out
+    assert main([str(tmp_path / "none")]) == 2
+    assert "not found" in capsys.readouterr().out
