@@ -165,3 +165,30 @@ def test_reward_conditioned_policy_reads_the_reward(kind):
     np.testing.assert_allclose(traj.prev_reward[0], 0.0)
     expect = -jnp.sum((traj.next_obs[:-1] - traj.obs[:-1]) ** 2, -1)
     np.testing.assert_allclose(traj.prev_reward[1:], expect, rtol=1e-5, atol=1e-6)
+
+
+@pytest.mark.parametrize(
+    ("flags", "reads"),
+    [
+        ((True, True, False), {"obs", "action"}),  # g(s, a): the default
+        ((True, False, False), {"obs"}),  # g(s): inverse_rl's state_only
+        ((True, False, True), {"obs", "next_obs"}),  # g(s, s'): action-free
+    ],
+)
+def test_reward_inputs_are_the_ones_asked_for(flags, reads):
+    """g reads exactly the inputs its flags name (the lineage's state-only reward ignores the
+    action); h reads the state alone whatever the flags."""
+    from metairl_jax.networks import RewardNet
+
+    net = RewardNet((8,), *flags)
+    o, a, o2 = jnp.ones((3, 2)), jnp.ones((3, 2)), jnp.ones((3, 2))
+    params = net.init(jax.random.PRNGKey(0), o, a, o2)
+    g0, h0, _ = net.apply(params, o, a, o2)
+    for name, args in (
+        ("obs", (o * 2, a, o2)),
+        ("action", (o, a * 2, o2)),
+        ("next_obs", (o, a, o2 * 2)),
+    ):
+        g, h, _ = net.apply(params, *args)
+        assert (not np.allclose(g, g0)) == (name in reads), name
+        assert (not np.allclose(h, h0)) == (name == "obs"), name
