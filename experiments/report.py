@@ -42,17 +42,27 @@ def _mean(xs):
     return float(np.mean(xs))
 
 
-def _algo_rows(res: dict, shots, metric: str, fmt: str) -> list[str]:
-    """One table row per algorithm: ``fmt`` of the summary's ``metric`` at each k (— if absent)."""
-    rows = []
-    for algo in res["algos"]:
+def _algo_rows(res: dict, shots, metric: str, fmt: str, theta_fixed: str = "") -> list[str]:
+    """One table row per algorithm: ``fmt`` of the summary's ``metric`` at each k (— if absent).
+    ``theta_fixed``: the metric of the contextual policies' θ-fixed (RL²-style) reading, given
+    as a second row for each of them where the summary has it."""
+    from experiments.presets import TRIAL_ALGOS
+
+    def row(algo, field, label):
         cells = []
         for k in shots:
-            e = res["summary"][algo].get(str(k), {}).get(metric)
+            e = res["summary"][algo].get(str(k), {}).get(field)
             if e is not None and "best5" in e:  # "best": the expected best of 5 seeds
                 e = {**e, "best": e["best5"]}
             cells.append("—" if e is None else fmt.format(**e))
-        rows.append(f"| {LABELS.get(algo, algo)} | " + " | ".join(cells) + " |")
+        return f"| {label} | " + " | ".join(cells) + " |"
+
+    rows = []
+    for algo in res["algos"]:
+        rows.append(row(algo, metric, LABELS.get(algo, algo)))
+        summ = res["summary"][algo].values()
+        if theta_fixed and algo in TRIAL_ALGOS and any(theta_fixed in e for e in summ):
+            rows.append(row(algo, theta_fixed, f"{LABELS.get(algo, algo)}, θ fixed"))
     return rows
 
 
@@ -62,7 +72,9 @@ def loss_table(res: dict) -> str:
     ref = _mean(_eval_slice(res, res["experts"]["reference_loss"]))
     head = "| algorithm | " + " | ".join(f"k={k}" for k in shots) + " |"
     lines = [head, "|---|" + "---|" * len(shots)]
-    lines += _algo_rows(res, shots, "loss", "{mean:.2f} ± {std:.2f} (best {best:.2f})")
+    lines += _algo_rows(
+        res, shots, "loss", "{mean:.2f} ± {std:.2f} (best {best:.2f})", "zero_shot_loss"
+    )
     lines.append(
         "| reference (optimum / expert) | " + " | ".join(f"{ref:.2f}" for _ in shots) + " |"
     )
@@ -75,7 +87,9 @@ def score_table(res: dict) -> str:
         "| algorithm | " + " | ".join(f"k={k}" for k in shots) + " |",
         "|---|" + "---|" * len(shots),
     ]
-    lines += _algo_rows(res, shots, "score", "{mean:.3f} ± {std:.3f} (best {best:.3f})")
+    lines += _algo_rows(
+        res, shots, "score", "{mean:.3f} ± {std:.3f} (best {best:.3f})", "zero_shot_score"
+    )
     return "\n".join(lines) + "\n"
 
 
@@ -471,8 +485,12 @@ def report_md(res: dict, timing: dict | None) -> str:
         f"{cfg['n_train_tasks']} training tasks, results on {n_eval} {where}, "
         f"{cfg['seeds']} seeds, test-task interaction {cfg['meta']['adapt_timesteps']:,} "
         f"steps; IRL generator {cfg['meta']['airl'].get('optimizer', 'ppo').upper()}; demos "
-        f"from the {res['experts'].get('demo_policy', 'deterministic')} expert. Mean ± std: "
-        "over seeds of each seed's mean over tasks (sample std).",
+        f"from the {res['experts'].get('demo_policy', 'deterministic')} expert"
+        f"{', each seed its own draw' if cfg.get('seed_demos') else ', shared by the seeds'}. "
+        "Mean ± std: over seeds of each seed's mean over tasks (sample std); best: the "
+        "expected best of 5 seeds (the best seed when there are at most 5). Contextual "
+        "policies also under the θ-fixed reading (RL²-style: before any gradient step on "
+        "the test task).",
         "",
         *_overrides_lines(res),
         *_late_start_lines(res),
