@@ -26,6 +26,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from experiments.claims import CONTEXTUAL, zero_shot_score  # noqa: E402
+
 REWARD_ALGOS = ("airl", "policy_meta_airl")
 
 # name: (group, algorithms, --set items, test-time only). Lineage values cited in
@@ -122,13 +124,35 @@ def table(out: Path, names) -> list[dict]:
             for k in sorted({shots[0], shots[-1]}):
                 rec = {"option": name, "group": OPTIONS[name][0], "algo": algo, "k": k}
                 rec.update(_cells(res["summary"][algo], k))
+                if algo in CONTEXTUAL:
+                    rec["theta_fixed"] = _theta_fixed(res["rows"], algo, k)
                 recs.append(rec)
     return recs
+
+
+def _theta_fixed(rows: list, algo: str, k: int) -> dict:
+    """A contextual policy's θ-fixed score (before any gradient step on the task), mean ± std
+    over seeds of the task mean, from rows (derived from ``zero_shot_loss`` where older rows
+    lack ``zero_shot_score``)."""
+    import numpy as np
+
+    from experiments.stats import sample_std
+
+    sel = [r for r in rows if r["algo"] == algo and r["k"] == k]
+    seeds = sorted({r["seed"] for r in sel})
+    per_seed = np.array([
+        np.mean([r.get("zero_shot_score", zero_shot_score(r)) for r in sel if r["seed"] == s])
+        for s in seeds
+    ])  # fmt: skip
+    return {"mean": float(per_seed.mean()), "std": sample_std(per_seed)}
 
 
 def _fmt(rec: dict) -> str:
     s, i = rec.get("score"), rec.get("iqm")
     score = "—" if s is None else f"{s['mean']:.3f} ± {s['std']:.3f}"
+    t = rec.get("theta_fixed")
+    if t is not None:
+        score += f" (θ fixed {t['mean']:.3f} ± {t['std']:.3f})"
     iqm = "—" if i is None else f"{i['iqm']:.3f} [{i['low']:.3f}, {i['high']:.3f}]"
     r = rec.get("reopt_loss")
     reopt = "—" if r is None else f"{r['mean']:.1f} ± {r['std']:.1f}"
@@ -139,8 +163,8 @@ def write_table(out: Path, recs: list[dict], header: str) -> str:
     lines = [
         header,
         "",
-        "| option | algorithm | k | score mean ± std | score IQM [95 % interval] | "
-        "reoptimised loss |",
+        "| option | algorithm | k | score mean ± std (contextual: θ fixed too) | "
+        "score IQM [95 % interval] | reoptimised loss |",
         "|---|---|---|---|---|---|",
     ]
     for r in recs:

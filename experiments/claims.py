@@ -67,7 +67,7 @@ CLAIMS = (
 )
 
 
-def _zero_shot_score(row: dict) -> float:
+def zero_shot_score(row: dict) -> float:
     """``zero_shot_score`` of a row written before it was stored: the same normalisation
     (evaluate.normalized_score) of its ``zero_shot_loss``."""
     zero, ref = row["zero_action_loss"], row["reference_loss"]
@@ -77,7 +77,7 @@ def _zero_shot_score(row: dict) -> float:
 def _matrix(rows: list, algo: str, k: int, field: str):
     sel = [r for r in rows if r["algo"] == algo and r["k"] == k]
     if field == "zero_shot_score":
-        sel = [r if field in r else {**r, field: _zero_shot_score(r)} for r in sel]
+        sel = [r if field in r else {**r, field: zero_shot_score(r)} for r in sel]
     return seed_task_matrix(sel, field) if sel else None
 
 

@@ -1,0 +1,47 @@
+"""The validation sweep's table (benchmarks/validate.py) from hand-made finished runs, and the
+command each option runs."""
+
+from __future__ import annotations
+
+import json
+
+from benchmarks import validate
+
+
+def _result(path, algo, scores, zero_shot=None):
+    path.mkdir(parents=True)
+    rows = [
+        {"algo": algo, "k": k, "seed": s, "test_task": 0, "zero_action_loss": 10.0,
+         "reference_loss": 0.0, "zero_shot_loss": 10.0 * (1 - (zero_shot or 0.0))}
+        for s in range(len(scores)) for k in (1, 4)
+    ]  # fmt: skip
+    e = {"score": {"mean": sum(scores) / len(scores), "std": 0.1}}
+    res = {"algos": [algo], "config": {"shots": [1, 2, 4]}, "rows": rows,
+           "summary": {algo: {"1": e, "4": e}}}  # fmt: skip
+    (path / "results.json").write_text(json.dumps(res))
+
+
+def test_table_rows_per_option_algorithm_and_k_with_meta_rnn_s_theta_fixed(tmp_path):
+    _result(tmp_path / "base", "meta_rnn", [0.9, 0.8], zero_shot=0.5)
+    _result(tmp_path / "generator_g", "airl", [0.7, 0.6])
+    recs = validate.table(tmp_path, ["base", "generator_g", "reward_s"])  # reward_s not run
+    assert [(r["option"], r["algo"], r["k"]) for r in recs] == [
+        ("base", "meta_rnn", 1), ("base", "meta_rnn", 4),
+        ("generator_g", "airl", 1), ("generator_g", "airl", 4),
+    ]  # fmt: skip
+    assert recs[0]["theta_fixed"]["mean"] == 0.5 and "theta_fixed" not in recs[2]
+    text = validate.write_table(tmp_path, recs, "header")
+    assert "| base | meta_rnn | 1 | 0.850 ± 0.100 (θ fixed 0.500 ± 0.000) | — | — |" in text
+    assert (tmp_path / "table.jsonl").read_text().count("\n") == 4
+
+
+def test_a_finished_option_is_kept_and_test_time_options_adapt_from_base(tmp_path, monkeypatch):
+    calls = []
+    monkeypatch.setattr(validate.subprocess, "call", lambda cmd, **kw: calls.append(cmd) or 0)
+    _result(tmp_path / "generator_g", "airl", [0.7])
+    assert validate.main(["--experts", "runs/x", "--out", str(tmp_path),
+                          "--options", "generator_g", "frozen_0.9", "replay"]) == 0  # fmt: skip
+    ran = {c[c.index("--out") + 1].rsplit("/", 1)[-1]: c for c in calls}
+    assert set(ran) == {"base", "frozen_0.9", "replay"}  # base added, generator_g kept
+    assert ran["frozen_0.9"][ran["frozen_0.9"].index("--meta-from") + 1].endswith("base")
+    assert "meta.airl.disc_replay=10000" in ran["replay"]  # 100 PointMass episodes
