@@ -144,7 +144,9 @@ def test_adapt_disc_anneal_spans_the_learning_iterations(setup):
     ``airl.disc_anneal_iterations=3`` and not 4; meta-training keeps the constant rate."""
     env, _, _, te_t, te_d = setup
     spec = algorithms.get("meta_airl")
-    cfg = dataclasses.replace(SMALL, adapt_timesteps=3200, eval_every=1)
+    cfg = dataclasses.replace(
+        SMALL, adapt_timesteps=3200, eval_every=1, meta_airl_frozen_fraction=0.25
+    )
     ms = algorithms.init_meta_state(spec, cfg, env, jax.random.PRNGKey(0), 4)
     key = jax.random.PRNGKey(1)
 
