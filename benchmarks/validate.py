@@ -11,8 +11,11 @@ differ in nothing else. Each finished folder is skipped on a rerun, so a cut swe
 
 The table (``OUT/table.md``, and one JSON line per option × algorithm × k in
 ``OUT/table.jsonl``) gives each option's normalised score at k = 1 and the largest k: mean ±
-std over seeds, IQM [95 % stratified-bootstrap interval], and the reoptimised loss at k = 1
-where the run has it; ``--rule`` picks per option group the higher mean score at k = 1.
+std over seeds, IQM [95 % stratified-bootstrap interval], the paired IQM difference to the
+preset's run on the same seeds, tasks and demos (bold: its interval excludes 0), and the
+reoptimised loss at k = 1 where the run has it. The rule the docs apply: an option that is
+the lineage's value is taken unless its paired interval at k = 1 is decidedly below the
+preset's for one of its algorithms (docs/protocol.md).
 """
 
 from __future__ import annotations
@@ -111,8 +114,37 @@ def _cells(summary: dict, k: int) -> dict:
     return out
 
 
+def _reference(out: Path, algo: str) -> dict | None:
+    """The run an option of ``algo`` is compared with: ``base`` where it ran ``algo``, else
+    ``previous`` (the algorithms whose defaults did not move)."""
+    for name in ("base", "previous"):
+        path = out / name / "results.json"
+        if path.exists():
+            res = json.loads(path.read_text())
+            if algo in res["algos"]:
+                return res
+    return None
+
+
+def _paired(rows: list, ref: dict | None, algo: str, k: int) -> dict | None:
+    """The option against its reference on the same seeds, tasks and demos: the paired IQM
+    difference of the scores with its 95 % interval (experiments/stats.py)."""
+    from experiments.stats import paired_comparison, seed_task_matrix
+
+    if ref is None:
+        return None
+    mine = seed_task_matrix([r for r in rows if r["algo"] == algo and r["k"] == k], "score")
+    theirs = seed_task_matrix(
+        [r for r in ref["rows"] if r["algo"] == algo and r["k"] == k], "score"
+    )
+    if mine is None or theirs is None or mine.shape != theirs.shape:
+        return None
+    return paired_comparison(mine, theirs)
+
+
 def table(out: Path, names) -> list[dict]:
-    """One record per option × algorithm × k (k = 1 and the largest) of the finished runs."""
+    """One record per option × algorithm × k (k = 1 and the largest) of the finished runs,
+    with the paired difference to the reference run (``_reference``) for the other options."""
     recs = []
     for name in names:
         path = out / name / "results.json"
@@ -121,11 +153,13 @@ def table(out: Path, names) -> list[dict]:
         res = json.loads(path.read_text())
         shots = res["config"]["shots"]
         for algo in res["algos"]:
+            ref = None if name in ("base", "previous") else _reference(out, algo)
             for k in sorted({shots[0], shots[-1]}):
                 rec = {"option": name, "group": OPTIONS[name][0], "algo": algo, "k": k}
                 rec.update(_cells(res["summary"][algo], k))
                 if algo in CONTEXTUAL:
                     rec["theta_fixed"] = _theta_fixed(res["rows"], algo, k)
+                rec["vs_reference"] = _paired(res["rows"], ref, algo, k)
                 recs.append(rec)
     return recs
 
@@ -156,7 +190,11 @@ def _fmt(rec: dict) -> str:
     iqm = "—" if i is None else f"{i['iqm']:.3f} [{i['low']:.3f}, {i['high']:.3f}]"
     r = rec.get("reopt_loss")
     reopt = "—" if r is None else f"{r['mean']:.1f} ± {r['std']:.1f}"
-    return f"{score} | {iqm} | {reopt}"
+    c = rec.get("vs_reference")
+    vs = "—" if c is None else f"{c['iqm_diff']:+.3f} [{c['diff_low']:+.3f}, {c['diff_high']:+.3f}]"
+    if c is not None and c["decided"]:
+        vs = f"**{vs}**"
+    return f"{score} | {iqm} | {vs} | {reopt}"
 
 
 def write_table(out: Path, recs: list[dict], header: str) -> str:
@@ -164,8 +202,9 @@ def write_table(out: Path, recs: list[dict], header: str) -> str:
         header,
         "",
         "| option | algorithm | k | score mean ± std (contextual: θ fixed too) | "
-        "score IQM [95 % interval] | reoptimised loss |",
-        "|---|---|---|---|---|---|",
+        "score IQM [95 % interval] | IQM Δ vs the preset [paired 95 % interval] | "
+        "reoptimised loss |",
+        "|---|---|---|---|---|---|---|",
     ]
     for r in recs:
         lines.append(f"| {r['option']} | {r['algo']} | {r['k']} | {_fmt(r)} |")

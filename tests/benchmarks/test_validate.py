@@ -31,7 +31,7 @@ def test_table_rows_per_option_algorithm_and_k_with_meta_rnn_s_theta_fixed(tmp_p
     ]  # fmt: skip
     assert recs[0]["theta_fixed"]["mean"] == 0.5 and "theta_fixed" not in recs[2]
     text = validate.write_table(tmp_path, recs, "header")
-    assert "| base | meta_rnn | 1 | 0.850 ± 0.100 (θ fixed 0.500 ± 0.000) | — | — |" in text
+    assert "| base | meta_rnn | 1 | 0.850 ± 0.100 (θ fixed 0.500 ± 0.000) | — | — | — |" in text
     assert (tmp_path / "table.jsonl").read_text().count("\n") == 4
 
 
