@@ -43,9 +43,14 @@ OPTIONS = {
         ("meta.meta_airl_frozen_fraction=0.25", "meta.pooled_policy_stats=false"),
         False,
     ),
-    # the preset as it stands, for the two algorithms whose defaults moved ("previous" holds
-    # AIRL's and PolicyMetaAIRL's: nothing of theirs changed)
-    "base": ("", ("meta_airl", "meta_rnn"), (), False),
+    # the lineage's frozen half and the pooled normaliser, for the two algorithms they touch
+    # ("previous" holds AIRL's and PolicyMetaAIRL's: nothing of theirs changed)
+    "base": (
+        "",
+        ("meta_airl", "meta_rnn"),
+        ("meta.meta_airl_frozen_fraction=0.5", "meta.pooled_policy_stats=true"),
+        False,
+    ),
     "reward_s_next": (
         "reward inputs",
         REWARD_ALGOS,
@@ -153,7 +158,16 @@ def table(out: Path, names) -> list[dict]:
         res = json.loads(path.read_text())
         shots = res["config"]["shots"]
         for algo in res["algos"]:
-            ref = None if name in ("base", "previous") else _reference(out, algo)
+            if name == "previous":
+                ref = None
+            elif name == "base":  # the moved defaults against the ones before
+                ref = (
+                    json.loads((out / "previous" / "results.json").read_text())
+                    if (out / "previous" / "results.json").exists()
+                    else None
+                )
+            else:
+                ref = _reference(out, algo)
             for k in sorted({shots[0], shots[-1]}):
                 rec = {"option": name, "group": OPTIONS[name][0], "algo": algo, "k": k}
                 rec.update(_cells(res["summary"][algo], k))

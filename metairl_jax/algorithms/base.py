@@ -69,10 +69,10 @@ class MetaConfig:
     eval_episodes: int = 8
     meta_airl_policy: str = "task_specific"  # or "random"
     # Meta-AIRL's test-time policy-only phase (reward frozen at the meta-reward), as a fraction
-    # of the adaptation iterations. population-irl's finetune runs pol_itr = it // 4 frozen,
-    # then irl_itr = it // 4 joint (pirl/config/config.py:253-254): half. 0 adapts both from
-    # the start.
-    meta_airl_frozen_fraction: float = 0.5
+    # of the adaptation iterations. population-irl's finetune freezes half (pol_itr = irl_itr
+    # = it // 4: pirl/config/config.py:253-254); on validation tasks half scored decidedly
+    # below a quarter, so a quarter (docs/fidelity.md, item 16). 0 adapts both from the start.
+    meta_airl_frozen_fraction: float = 0.25
     # Continuous (β = 1) policies: the meta-policy's observation normaliser pools every
     # training task's data (uncapped), instead of being ~the last task's after each
     # meta-iteration; the test-time start reads it (reptile.pool_stats).
