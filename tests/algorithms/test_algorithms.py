@@ -4,6 +4,7 @@ import dataclasses
 
 import chex
 import jax
+import jax.numpy as jnp
 import numpy as np
 import pytest
 
@@ -177,26 +178,26 @@ def test_meta_rnn_s_normaliser_pools_the_training_tasks(setup):
     """Meta-RNN (β = 1): after meta-training its normaliser holds every inner run's samples
     (count = meta_iterations × inner_iterations batches), not the last task's capped at one
     batch; the test-time start has the pooled mean and variance with the capped count. With
-    ``pooled_policy_stats=False`` the count is the cap (the old ~last-task normaliser)."""
+    ``pooled_policy_stats=False`` an update leaves the count at the cap and the mean the last
+    run's (the old ~last-task normaliser); the pooling's arithmetic: test_reptile.py."""
     env, tr_t, tr_d, te_t, te_d = setup
     spec = algorithms.get("meta_rnn")
     cap = algorithms.transfer_stats_count(spec, SMALL, env)
-
-    def trained(cfg):
-        return jax.jit(lambda k: algorithms.meta_train(spec, cfg, env, tr_t, tr_d, k))(
-            jax.random.PRNGKey(2)
-        )[0]
-
-    ms = trained(SMALL)
+    ms = jax.jit(lambda k: algorithms.meta_train(spec, SMALL, env, tr_t, tr_d, k))(
+        jax.random.PRNGKey(2)
+    )[0]
     runs = SMALL.meta_iterations * SMALL.meta_batch * SMALL.inner_iterations
     assert float(ms.policy.obs_stats.count) == pytest.approx(runs * cap, rel=1e-5)
     adapter = algorithms.make_adapter(spec, SMALL, env)
     st = adapter.init(ms, te_t, te_d, 2, jax.random.PRNGKey(5))
     assert float(st.policy.policy.obs_stats.count) == pytest.approx(cap)
     np.testing.assert_allclose(st.policy.policy.obs_stats.mean, ms.policy.obs_stats.mean)
-    old = trained(dataclasses.replace(SMALL, pooled_policy_stats=False))
-    assert float(old.policy.obs_stats.count) == pytest.approx(cap)
-    assert not np.allclose(old.policy.obs_stats.mean, ms.policy.obs_stats.mean)
+    last = ms.policy.replace(obs_stats=ms.policy.obs_stats.update(jnp.ones((50, 2)) * 3.0))
+    local = jax.tree.map(lambda x: x[None], last)
+    old_cfg = dataclasses.replace(SMALL, pooled_policy_stats=False)
+    old = spec.policy.update(ms.policy, local, jnp.zeros(1, int), old_cfg, cap)
+    assert float(old.obs_stats.count) == pytest.approx(cap)
+    np.testing.assert_allclose(old.obs_stats.mean, last.obs_stats.mean)
 
 
 # Meta-RNN transfers θ_G through the same global-policy branch as PolicyMetaAIRL (β = 1).
