@@ -174,6 +174,13 @@ def table(out: Path, names) -> list[dict]:
                 if algo in CONTEXTUAL:
                     rec["theta_fixed"] = _theta_fixed(res["rows"], algo, k)
                 rec["vs_reference"] = _paired(res["rows"], ref, algo, k)
+                reopt = [
+                    r["reopt_loss"] < r["zero_action_loss"]
+                    for r in res["rows"]
+                    if r["algo"] == algo and r["k"] == k and r.get("reopt_loss") is not None
+                ]
+                if reopt:  # Table 1's question: does the learned reward beat the zero action?
+                    rec["reopt_below_zero_action"] = [sum(reopt), len(reopt)]
                 recs.append(rec)
     return recs
 
@@ -204,6 +211,9 @@ def _fmt(rec: dict) -> str:
     iqm = "—" if i is None else f"{i['iqm']:.3f} [{i['low']:.3f}, {i['high']:.3f}]"
     r = rec.get("reopt_loss")
     reopt = "—" if r is None else f"{r['mean']:.1f} ± {r['std']:.1f}"
+    below = rec.get("reopt_below_zero_action")
+    if below is not None:
+        reopt += f" ({below[0]}/{below[1]} below the zero action)"
     c = rec.get("vs_reference")
     vs = "—" if c is None else f"{c['iqm_diff']:+.3f} [{c['diff_low']:+.3f}, {c['diff_high']:+.3f}]"
     if c is not None and c["decided"]:
