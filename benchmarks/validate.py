@@ -80,6 +80,17 @@ OPTIONS = {
         ("meta.airl.generator_reward=f_log_pi", "meta.airl.ppo.ent_coef=0.0"),
         False,
     ),
+    # the same for the two algorithms that share the setting in a run (compared with "base")
+    "generator_f_log_pi_meta": (
+        "generator reward",
+        ("meta_airl", "meta_rnn"),
+        (
+            "meta.airl.generator_reward=f_log_pi",
+            "meta.airl.ppo.ent_coef=0.0",
+            "meta.meta_airl_frozen_fraction=0.5",
+        ),
+        False,
+    ),
 }
 
 
