@@ -471,6 +471,17 @@ def _finished_so_far(out: Path, resume: bool) -> tuple[list, dict]:
     return prev["rows"], extras
 
 
+def _checked_env(cfg: ExperimentConfig, algos) -> tuple:
+    """``(env, notes)``: the env built and the budgets checked against it (ConfigError)."""
+    try:
+        env = pipeline.build_env(cfg)
+    except ValueError as e:
+        raise ConfigError(str(e)) from None
+    pipeline.check_budget_divisible(cfg, env)
+    notes = pipeline.check_adaptation_budget(cfg, env, algos)
+    return env, notes + pipeline.check_context_settings(cfg, algos)
+
+
 def run_experiment(
     cfg: ExperimentConfig,
     algos: tuple[str, ...],
@@ -505,13 +516,7 @@ def run_experiment(
         hosts_mod.initialize(hosts)
     pipeline.validate(cfg, algos)
     check_sinks(tensorboard, wandb_project)
-    try:
-        env = pipeline.build_env(cfg)
-    except ValueError as e:
-        raise ConfigError(str(e)) from None
-    pipeline.check_budget_divisible(cfg, env)
-    budget_notes = pipeline.check_adaptation_budget(cfg, env, algos)
-    budget_notes += pipeline.check_context_settings(cfg, algos)
+    env, budget_notes = _checked_env(cfg, algos)
     # A user's demo file and experts are checked before anything is written or compiled.
     data = None if sources.demos is None else pipeline.read_data(cfg, env, sources.demos)
     experts = None if sources.experts is None else pipeline.load_experts(cfg, env, sources.experts)
@@ -549,15 +554,22 @@ def run_experiment(
     finally:
         run_dir.unlock()
     if hosts.multi:
-        hosts_mod.mark_done(top, hosts.process_id)
-        if hosts.process_id == 0:
-            log = Log(run_dir.path / "run.log")
-            log(f"waiting for {hosts.num_processes - 1} other host(s) to finish")
-            hosts_mod.wait_for(top, hosts.num_processes, merge_timeout)
-            hosts_mod.merge(top, report=make_report)
-            log(f"merged {hosts.num_processes} hosts into {top / 'results.json'}")
-            log.close()
+        _merge_hosts(top, run_dir, hosts, merge_timeout, make_report)
     return top
+
+
+def _merge_hosts(top: Path, run_dir: RunDir, hosts, merge_timeout: float, report: bool) -> None:
+    """A multi-host run's end: this host marks its folder done; host 0 waits for the others
+    and merges every host's folder into ``top``."""
+    hosts_mod.mark_done(top, hosts.process_id)
+    if hosts.process_id != 0:
+        return
+    log = Log(run_dir.path / "run.log")
+    log(f"waiting for {hosts.num_processes - 1} other host(s) to finish")
+    hosts_mod.wait_for(top, hosts.num_processes, merge_timeout)
+    hosts_mod.merge(top, report=report)
+    log(f"merged {hosts.num_processes} hosts into {top / 'results.json'}")
+    log.close()
 
 
 def _run_in(

@@ -317,13 +317,17 @@ def expert_demos(
     ``[n, K, T, ...]``. Sampled from the stochastic expert unless ``cfg.demo_policy`` is
     ``"deterministic"`` (the mean action: on a deterministic env every demo of a task is then
     nearly the same, and k demos carry little more than one)."""
-    policy = expert_policy(cfg.expert, env)
     n_tasks = jax.tree.leaves(tasks)[0].shape[0]
+    return _demo_fn(cfg, env, n_demos, mesh)(policy_vars, tasks, jax.random.split(key, n_tasks))
+
+
+def _demo_fn(cfg: ExperimentConfig, env, n_demos: int, mesh=None):
+    """``(policy_vars, tasks, keys) -> demos``, vmapped over its leading axis and sharded."""
+    policy = expert_policy(cfg.expert, env)
     det = cfg.demo_policy == "deterministic"
-    fn = sharded(
+    return sharded(
         jax.vmap(lambda pv, t, k: collect_demos(policy, pv, env, t, k, n_demos, det)), 3, mesh
     )
-    return fn(policy_vars, tasks, jax.random.split(key, n_tasks))
 
 
 def demo_keys(cfg: ExperimentConfig) -> jax.Array:
@@ -335,12 +339,15 @@ def demo_keys(cfg: ExperimentConfig) -> jax.Array:
 
 
 def seed_expert_demos(cfg: ExperimentConfig, env, policy_vars, tasks, n_demos: int, mesh=None):
-    """Every learning seed's own demos of every task, ``[S, n_tasks, K, T, ...]``."""
-    keys = demo_keys(cfg)
-    return jax.tree.map(
-        lambda *xs: jnp.stack(xs),
-        *[expert_demos(cfg, env, policy_vars, tasks, n_demos, k, mesh) for k in keys],
+    """Every learning seed's own demos of every task, ``[S, n_tasks, K, T, ...]``: one vmapped
+    call over seeds × tasks, each seed's task keys those ``expert_demos`` splits from its key."""
+    S, n_tasks = cfg.seeds, jax.tree.leaves(tasks)[0].shape[0]
+    rep = lambda x: jnp.concatenate([x] * S, 0)  # noqa: E731
+    keys = jax.vmap(lambda k: jax.random.split(k, n_tasks))(demo_keys(cfg)).reshape(-1, 2)
+    flat = _demo_fn(cfg, env, n_demos, mesh)(
+        jax.tree.map(rep, policy_vars), jax.tree.map(rep, tasks), keys
     )
+    return jax.tree.map(lambda x: x.reshape(S, n_tasks, *x.shape[1:]), flat)
 
 
 def demo_meta(cfg: ExperimentConfig, env, tasks, expert_loss, zero, ref) -> dict:
@@ -819,6 +826,42 @@ def adapt_group(cfg: ExperimentConfig, adapter, args, mesh=None) -> int | None:
     return run_group(adapter.block, one, n_runs, mesh)[0]
 
 
+def _adapt_report(progress, n_points: int):
+    """The Stage's report as ``progress(block, n_blocks, steps/s, mean loss)`` (``steps/s``
+    None for a restored block count)."""
+
+    def report(done, info, dt):
+        if progress is None:
+            return
+        if dt is None:  # restored
+            progress(done, n_points, None, float(np.mean(info["evals"][:, -1, -1])))
+        else:
+            progress(done, n_points, *info)
+
+    return report
+
+
+def _adapt_starts(algo, cfg, env, adapter, args, mesh, context_progress, context_ckpt_dir):
+    """Every flattened run's starting state (``args``: meta-states, tasks, demos, shots,
+    keys); with ``context_source="airl"`` the k demos' own single-task AIRL runs first."""
+    _, run_tasks, run_demos, run_shots, keys = args
+    if not algorithms.uses_airl_context(algorithms.get(algo), cfg.meta):
+        return sharded(jax.vmap(adapter.init), 5, mesh)(*args)
+    context = fit_contexts(
+        f"{algo} single-task AIRL on the k demos",
+        cfg,
+        env,
+        jax.vmap(lambda k: algorithms.context_keys(k, None))(keys),
+        run_tasks,
+        run_demos,
+        run_shots,
+        mesh,
+        context_progress,
+        context_ckpt_dir,
+    )
+    return sharded(jax.vmap(adapter.init), 6, mesh)(*args, context)
+
+
 def adapt_all(
     algo: str,
     cfg: ExperimentConfig,
@@ -857,25 +900,8 @@ def adapt_all(
     run_demos = data.run_test_demos(s_i, p_i)
     run_shots = jnp.asarray(cfg.shots)[k_i]
     keys = adapt_keys(cfg, algo)
-    if algorithms.uses_airl_context(spec, cfg.meta):  # r̂: first the k demos' own AIRL
-        context = fit_contexts(
-            f"{algo} single-task AIRL on the k demos",
-            cfg,
-            env,
-            jax.vmap(lambda k: algorithms.context_keys(k, None))(keys),
-            run_tasks,
-            run_demos,
-            run_shots,
-            mesh,
-            context_progress,
-            context_ckpt_dir,
-        )
-        init = sharded(jax.vmap(adapter.init), 6, mesh)
-        states = init(run_ms, run_tasks, run_demos, run_shots, keys, context)
-    else:
-        states = sharded(jax.vmap(adapter.init), 5, mesh)(
-            run_ms, run_tasks, run_demos, run_shots, keys
-        )
+    args = (run_ms, run_tasks, run_demos, run_shots, keys)
+    states = _adapt_starts(algo, cfg, env, adapter, args, mesh, context_progress, context_ckpt_dir)
     n_runs = len(s_i)
     args = (states, run_tasks, run_demos, run_shots, keys, jnp.asarray(0))
     group = adapt_group(cfg, adapter, args, mesh)
@@ -906,16 +932,8 @@ def adapt_all(
         sps = n_runs * adapter.steps_per_block / (time.perf_counter() - t0)
         return out, (sps, float(np.mean(ev[:, -1])))
 
-    def report(done, info, dt):
-        if progress is None:
-            return
-        if dt is None:  # restored
-            progress(done, adapter.n_points, None, float(np.mean(info["evals"][:, -1, -1])))
-        else:
-            progress(done, adapter.n_points, *info)
-
     stage = Stage(f"{algo} adaptation", adapter.n_points, 1, ckpt_dir, ADAPT_SAVE_EVERY_S)
-    carry = stage.run(like(0), step, like, report)
+    carry = stage.run(like(0), step, like, _adapt_report(progress, adapter.n_points))
     states, evals, trains = carry["states"], carry["evals"], carry["trains"]
     res = algorithms.adapt_results(adapter, loss0, evals, trains)
     return _unflat(cfg, len(cfg.shots), states), _unflat(cfg, len(cfg.shots), res)

@@ -82,6 +82,22 @@ def _fresh(m, parts: str, acfg, policy, env, key):
         raise ConfigError(str(e)) from None
 
 
+def _meta_state(algo: str, run, cfg, env, data):
+    """``(spec, meta-state)``: the run's latest meta-training checkpoint of ``algo``, or the
+    initial state of an algorithm without meta-training."""
+    from experiments import pipeline
+    from metairl_jax.checkpoint import Checkpointer
+
+    trainer = pipeline.MetaTrainer(algo, cfg, env, data)
+    if not trainer.spec.meta_trains:
+        return trainer.spec, trainer.init()
+    ckpt = Checkpointer(run / "checkpoints" / algo)
+    step = ckpt.latest_step()
+    if step is None:
+        raise ConfigError(f"{run}: no {algo} meta-training checkpoint")
+    return trainer.spec, ckpt.restore(step, trainer.like())
+
+
 def trace(args) -> list[dict]:
     import jax
     import jax.numpy as jnp
@@ -90,20 +106,10 @@ def trace(args) -> list[dict]:
     from experiments import pipeline
     from metairl_jax import algorithms
     from metairl_jax.airl import context_reward_fn, make_airl_policy, shaped_reward
-    from metairl_jax.checkpoint import Checkpointer
     from metairl_jax.rollout import rollout
 
     run, cfg, env, data = _load(args)
-    trainer = pipeline.MetaTrainer(args.algo, cfg, env, data)
-    spec = trainer.spec
-    if spec.meta_trains:
-        ckpt = Checkpointer(run / "checkpoints" / args.algo)
-        step = ckpt.latest_step()
-        if step is None:
-            raise ConfigError(f"{run}: no {args.algo} meta-training checkpoint")
-        ms = ckpt.restore(step, trainer.like())
-    else:
-        ms = trainer.init()
+    spec, ms = _meta_state(args.algo, run, cfg, env, data)
     acfg = algorithms.airl_config_for(spec, cfg.meta)
     policy = make_airl_policy(acfg, env)
     adapter = algorithms.make_adapter(spec, cfg.meta, env)

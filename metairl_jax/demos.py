@@ -114,22 +114,46 @@ def load_demos(path: str | os.PathLike, env=None) -> tuple[Demos, dict]:
     for p in (npz, js):
         if not p.is_file():
             raise DemoFileError(f"demo file {p} not found (a demo set is NAME.npz + NAME.json)")
+    meta = _read_meta(js, npz, env)
+    stored = _ARRAYS + (_OPTIONAL if meta["format_version"] >= 2 else ())
+    arrays = _read_arrays(npz, stored)
+    _check_arrays(npz, arrays, stored, meta)
+    n, k, t = meta["n_tasks"], meta["n_demos"], meta["episode_length"]
+    if "reward" not in arrays:  # version 1
+        arrays["reward"] = np.full((n, k, t), np.nan, np.float32)
+        arrays["truncated"] = derived_truncation(arrays["terminated"])
+        meta = {**meta, "has_rewards": False}
+    demos = Demos(
+        jnp.asarray(arrays["obs"], jnp.float32),
+        jnp.asarray(arrays["action"], jnp.float32),
+        jnp.asarray(arrays["next_obs"], jnp.float32),
+        jnp.asarray(arrays["terminated"]),
+        jnp.asarray(arrays["reward"], jnp.float32),
+        jnp.asarray(arrays["truncated"]),
+    )
+    return demos, meta
+
+
+_META_KEYS = (
+    "format_version",
+    "env",
+    "n_tasks",
+    "n_demos",
+    "episode_length",
+    "observation_size",
+    "action_size",
+)
+
+
+def _read_meta(js: Path, npz: Path, env) -> dict:
+    """The metadata of a demo file pair, checked for its keys, version and ``env``."""
     try:
         meta = json.loads(js.read_text())
     except (json.JSONDecodeError, UnicodeDecodeError) as e:
         raise DemoFileError(f"demo metadata {js} is not valid JSON: {e}") from None
     if not isinstance(meta, dict):
         raise DemoFileError(f"demo metadata {js} must be a JSON object")
-    need = (
-        "format_version",
-        "env",
-        "n_tasks",
-        "n_demos",
-        "episode_length",
-        "observation_size",
-        "action_size",
-    )
-    missing = [k for k in need if k not in meta]
+    missing = [k for k in _META_KEYS if k not in meta]
     if missing:
         raise DemoFileError(f"demo metadata {js} lacks keys: {', '.join(missing)}")
     if meta["format_version"] not in READS:
@@ -137,7 +161,6 @@ def load_demos(path: str | os.PathLike, env=None) -> tuple[Demos, dict]:
             f"demo file {npz} has format version {meta['format_version']}, "
             f"this version reads {', '.join(map(str, READS))}"
         )
-    stored = _ARRAYS + (_OPTIONAL if meta["format_version"] >= 2 else ())
     if env is not None:
         if meta["env"] != env.name:
             raise DemoFileError(f"demo file {npz} is for env {meta['env']!r}, not {env.name!r}")
@@ -148,6 +171,11 @@ def load_demos(path: str | os.PathLike, env=None) -> tuple[Demos, dict]:
         ):
             if meta[key] != want:
                 raise DemoFileError(f"demo file {npz}: {key} is {meta[key]}, env has {want}")
+    return meta
+
+
+def _read_arrays(npz: Path, stored) -> dict:
+    """The ``stored`` arrays of ``npz``, never unpickled."""
     if not zipfile.is_zipfile(npz):
         raise DemoFileError(f"demo file {npz} is not a readable .npz archive")
     try:
@@ -163,6 +191,11 @@ def load_demos(path: str | os.PathLike, env=None) -> tuple[Demos, dict]:
         raise DemoFileError(f"demo file {npz} holds a non-numeric (pickled) array: {e}") from None
     except (OSError, zipfile.BadZipFile, EOFError) as e:
         raise DemoFileError(f"demo file {npz} is not a readable .npz archive: {e}") from None
+    return arrays
+
+
+def _check_arrays(npz: Path, arrays: dict, stored, meta: dict) -> None:
+    """Every array of the shape the metadata states, of its dtype, and finite."""
     n, k, t = meta["n_tasks"], meta["n_demos"], meta["episode_length"]
     shapes = {
         "obs": (n, k, t, meta["observation_size"]),
@@ -186,19 +219,6 @@ def load_demos(path: str | os.PathLike, env=None) -> tuple[Demos, dict]:
             continue  # NaN by design: a source without rewards
         if not np.all(np.isfinite(a)):
             raise DemoFileError(f"demo file {npz}: {name} has NaN or inf values")
-    if "reward" not in arrays:  # version 1
-        arrays["reward"] = np.full((n, k, t), np.nan, np.float32)
-        arrays["truncated"] = derived_truncation(arrays["terminated"])
-        meta = {**meta, "has_rewards": False}
-    demos = Demos(
-        jnp.asarray(arrays["obs"], jnp.float32),
-        jnp.asarray(arrays["action"], jnp.float32),
-        jnp.asarray(arrays["next_obs"], jnp.float32),
-        jnp.asarray(arrays["terminated"]),
-        jnp.asarray(arrays["reward"], jnp.float32),
-        jnp.asarray(arrays["truncated"]),
-    )
-    return demos, meta
 
 
 def tasks_from_meta(env, meta: dict):

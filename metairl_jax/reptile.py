@@ -54,18 +54,14 @@ def _own_data(end: RunningStats, start: RunningStats) -> RunningStats:
     return RunningStats(mean, jnp.maximum(m2 / n, 0.0), n)
 
 
-def _merge(a: RunningStats, b: RunningStats) -> RunningStats:
-    n = a.count + b.count
-    delta = b.mean - a.mean
-    m2 = a.var * a.count + b.var * b.count + delta**2 * a.count * b.count / n
-    return RunningStats(a.mean + delta * b.count / n, m2 / n, n)
-
-
 def pool_stats(pooled: RunningStats, start: RunningStats, ends: RunningStats) -> RunningStats:
     """``pooled`` with the data of B inner runs merged in: each run started from ``start`` (a
     capped copy of ``pooled``) and ended at ``ends[b]``, so its own samples are the difference.
     The result is the moments of every sample of every run so far, uncapped."""
     own = jax.vmap(_own_data, in_axes=(0, None))(ends, start)
-    for b in range(own.count.shape[0]):  # B is static and small (the meta-batch)
-        pooled = _merge(pooled, jax.tree.map(lambda x, b=b: x[b], own))
-    return pooled
+    # the B runs' samples as one set: total count, weighted mean, within + between variance
+    n = own.count.sum()
+    w = own.count[:, None] / n
+    mean = (w * own.mean).sum(0)
+    var = (w * (own.var + (own.mean - mean) ** 2)).sum(0)
+    return pooled.merge(RunningStats(mean, var, n))

@@ -183,6 +183,41 @@ def gaussian_kl(mean0, log_std0, mean1, log_std1) -> jax.Array:
     return jnp.sum(log_std1 - log_std0 + (var0 + (mean0 - mean1) ** 2) / (2 * var1) - 0.5, axis=-1)
 
 
+def _fit_value(cfg: PPOConfig, policy, obs_stats, pol_part, value_part, opt_state, traj, target,
+               key):  # fmt: skip
+    """``update_epochs`` epochs of minibatch Adam on the value head under the policy part
+    ``pol_part``: ``(value_part, opt_state, losses [epochs, minibatches])``."""
+    data = {
+        "obs": traj.obs,
+        "prev_action": traj.prev_action,
+        "prev_done": traj.prev_done,
+        "prev_reward": traj.prev_reward,
+        "target": target,
+    }
+    opt = value_optimizer(cfg)
+
+    def v_loss(vp, mb):
+        params = merge_value_params(pol_part, vp)
+        _, _, value = policy.distribution(
+            params, obs_stats, mb["obs"], mb["prev_action"], mb["prev_done"], mb["prev_reward"]
+        )
+        return 0.5 * ((value - mb["target"]) ** 2).mean()
+
+    def mb_step(c, mb):
+        vp, o = c
+        loss, grads = jax.value_and_grad(v_loss)(vp, mb)
+        updates, o = opt.update(grads, o, vp)
+        return (optax.apply_updates(vp, updates), o), loss
+
+    def epoch(c, k):
+        return jax.lax.scan(mb_step, c, _minibatches(policy, k, data, cfg.num_minibatches))
+
+    (value_part, opt_state), v_losses = jax.lax.scan(
+        epoch, (value_part, opt_state), jax.random.split(key, cfg.update_epochs)
+    )
+    return value_part, opt_state, v_losses
+
+
 def trpo_update(
     cfg: PPOConfig,
     tcfg: TRPOConfig,
@@ -247,33 +282,8 @@ def trpo_update(
     new_pol_part = unravel(x_new)
 
     # Value fit on the new trunk (the GRU's value head reads the shared hidden state).
-    data = {
-        "obs": traj.obs,
-        "prev_action": traj.prev_action,
-        "prev_done": traj.prev_done,
-        "prev_reward": traj.prev_reward,
-        "target": target,
-    }
-    opt = value_optimizer(cfg)
-
-    def v_loss(vp, mb):
-        params = merge_value_params(new_pol_part, vp)
-        _, _, value = policy.distribution(
-            params, obs_stats, mb["obs"], mb["prev_action"], mb["prev_done"], mb["prev_reward"]
-        )
-        return 0.5 * ((value - mb["target"]) ** 2).mean()
-
-    def mb_step(c, mb):
-        vp, opt_state = c
-        loss, grads = jax.value_and_grad(v_loss)(vp, mb)
-        updates, opt_state = opt.update(grads, opt_state, vp)
-        return (optax.apply_updates(vp, updates), opt_state), loss
-
-    def epoch(c, k):
-        return jax.lax.scan(mb_step, c, _minibatches(policy, k, data, cfg.num_minibatches))
-
-    (value_part, opt_state), v_losses = jax.lax.scan(
-        epoch, (value_part, state.opt_state), jax.random.split(key, cfg.update_epochs)
+    value_part, opt_state, v_losses = _fit_value(
+        cfg, policy, obs_stats, new_pol_part, value_part, state.opt_state, traj, target, key
     )
     params = merge_value_params(new_pol_part, value_part)
     new_policy = PolicyVars(params, obs_stats.update(traj.obs))

@@ -65,7 +65,11 @@ class RunningStats:
     def update(self, x: jax.Array) -> RunningStats:
         """Merges the moments of ``x`` (``[..., size]``) into the running ones."""
         x = x.reshape(-1, x.shape[-1])
-        b_mean, b_var, b_n = x.mean(0), x.var(0), x.shape[0]
+        return self.merge(RunningStats(x.mean(0), x.var(0), x.shape[0]))
+
+    def merge(self, other: RunningStats) -> RunningStats:
+        """The moments of both sets of samples (the parallel-Welford merge)."""
+        b_mean, b_var, b_n = other.mean, other.var, other.count
         n = self.count + b_n
         delta = b_mean - self.mean
         mean = self.mean + delta * b_n / n
