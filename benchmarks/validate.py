@@ -91,6 +91,37 @@ OPTIONS = {
         ),
         False,
     ),
+    # The hyperparameters the lineage does not fix ("open" in docs/protocol.md). Every option
+    # keeps base's frozen fraction, so that Meta-AIRL is paired with base and AIRL and
+    # PolicyMetaAIRL with previous (the fraction touches only Meta-AIRL).
+    # rllab's GaussianMLPPolicy starts at std 1 (init_std=1.0): log std 0
+    "init_log_std_0": (
+        "initial log std",
+        ("airl", "meta_airl", "policy_meta_airl", "meta_rnn"),
+        ("meta.airl.init_log_std=0.0", "meta.meta_airl_frozen_fraction=0.5"),
+        False,
+    ),
+    # a transferred normaliser counted as ten batches: the meta-learned statistics weigh more
+    "transfer_stats_10": (
+        "normaliser transfer",
+        ("meta_airl", "policy_meta_airl", "meta_rnn"),
+        ("meta.transfer_stats_batches=10", "meta.meta_airl_frozen_fraction=0.5"),
+        False,
+    ),
+    # the generator's learning rate (PPO's at the quick preset, TRPO's value fit at the paper's)
+    "generator_lr_1e-3": (
+        "generator lr",
+        ("airl", "meta_airl", "policy_meta_airl", "meta_rnn"),
+        ("meta.airl.ppo.lr=0.001", "meta.meta_airl_frozen_fraction=0.5"),
+        False,
+    ),
+    # Meta-RNN's Reptile step for φ, the paper preset's 0.1 (the quick preset has 0.5)
+    "meta_rnn_step_0.1": (
+        "Meta-RNN reward step",
+        ("meta_rnn",),
+        ("meta.reward_step=0.1", "meta.policy_step=0.1"),
+        False,
+    ),
 }
 
 

@@ -36,11 +36,34 @@ _REGISTRY: dict[str, Callable[..., Any]] = {
     "half_cheetah_vel": _half_cheetah_vel,
     "ant_vel": _ant_vel,
 }
+# the names tables and figures show
+_LABELS = {
+    "point_mass": "PointMass",
+    "point_mass_friction": "PointMassFriction",
+    "half_cheetah_vel": "HalfCheetahVel",
+    "ant_vel": "AntVel",
+}
+
+
+def register(name: str, make_fn: Callable[..., Any], label: str | None = None) -> None:
+    """Adds a task family: ``make_fn(**kwargs)`` builds it (a plug-in module's import calls
+    this; the CLI's ``--import MODULE`` loads one)."""
+    if not name.isidentifier():
+        raise ValueError(f"env name {name!r} must be an identifier")
+    if name in _REGISTRY:
+        raise ValueError(f"env {name!r} is already registered")
+    _REGISTRY[name] = make_fn
+    _LABELS[name] = label or name
 
 
 def names() -> list[str]:
     """Every registered env name."""
     return list(_REGISTRY)
+
+
+def label(name: str) -> str:
+    """The name tables and figures show (the name itself for an env this install lacks)."""
+    return _LABELS.get(name, name)
 
 
 def make(name: str, **kwargs: Any):

@@ -131,20 +131,20 @@ def evaluate(rows: list, env: str, shots) -> list[dict]:
     return out
 
 
-def _evidence(d: dict, labels: dict) -> str:
+def _evidence(d: dict, labels) -> str:
     if not d["against"]:
         return f"IQM {d['iqm']:.3f} [{d['low']:.3f}, {d['high']:.3f}] vs {1 - NEAR_OPTIMAL_TOL}"
     parts = []
     for other, c in d["against"].items():
         parts.append(
-            f"vs {labels.get(other, other)}: Δ {c['iqm_diff']:+.3f} "
+            f"vs {labels(other)}: Δ {c['iqm_diff']:+.3f} "
             f"[{c['diff_low']:+.3f}, {c['diff_high']:+.3f}], "
             f"P(better) {c['poi']:.2f} [{c['poi_low']:.2f}, {c['poi_high']:.2f}]"
         )
     return "; ".join(parts)
 
 
-def claims_table(rows: list, env: str, shots, labels: dict) -> str:
+def claims_table(rows: list, env: str, shots, labels=str) -> str:
     """Markdown: one line per claim, k and reading (empty when no claim applies)."""
     found = evaluate(rows, env, shots)
     if not found:
@@ -162,7 +162,7 @@ def claims_table(rows: list, env: str, shots, labels: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
-def summary_table(runs: list[dict], labels: dict) -> str:
+def summary_table(runs: list[dict], labels=str) -> str:
     """Markdown: one row per claim and reading, one column per run (env): its verdict at each
     k, e.g. ``1 ✓ · 2 ? · 4 ✗`` (✓ reproduced, ✗ refuted, ? undecided)."""
     mark = {"reproduced": "✓", "refuted": "✗", "undecided": "?"}
@@ -175,7 +175,7 @@ def summary_table(runs: list[dict], labels: dict) -> str:
             )
     envs = [r["env"] for r in runs]
     lines = [
-        "| claim | reading | " + " | ".join(labels.get(e, e) for e in envs) + " |",
+        "| claim | reading | " + " | ".join(labels(e) for e in envs) + " |",
         "|---|---|" + "---|" * len(envs),
     ]
     for (claim, reading), by_env in cells.items():
@@ -191,7 +191,8 @@ def main(argv=None) -> int:
     import json
     from pathlib import Path
 
-    from experiments.report import ENV_LABELS, LABELS
+    from envs import label as env_label
+    from metairl_jax.algorithms import label as algo_label
 
     p = argparse.ArgumentParser(description=main.__doc__.split("\n")[0])
     p.add_argument("runs", nargs="+", help="run folders holding results.json")
@@ -203,9 +204,9 @@ def main(argv=None) -> int:
             print(f"error: {path} not found (not a finished run folder)")
             return 2
         runs.append(json.loads(path.read_text()))
-    print(summary_table(runs, ENV_LABELS))
+    print(summary_table(runs, env_label))
     for run, res in zip(args.runs, runs, strict=True):
-        table = claims_table(res["rows"], res["env"], res["config"]["shots"], LABELS)
+        table = claims_table(res["rows"], res["env"], res["config"]["shots"], algo_label)
         print(f"{run} ({len({r['seed'] for r in res['rows']})} seeds)\n\n{table}")
     return 0
 

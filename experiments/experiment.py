@@ -107,15 +107,15 @@ def meta_train(ctx: Context, algo: str, data, meta_from: str | None = None):
         ms = trainer.like()  # restored below: the initial state (maybe costly) is not needed
     else:
         context = ContextProgress(log, f"{algo} single-task AIRL (training tasks)")
-        if algorithms.uses_airl_context(spec, m):
-            steps = algorithms.context_airl_steps(spec, m, env)
+        steps = pipeline.budget(spec, cfg, env).context_run
+        if steps:
             log(
                 f"{algo}: single-task AIRL on each of {cfg.n_train_tasks} training tasks "
                 f"({steps:,} steps each, {cfg.seeds} seeds) for the frozen r̂"
             )
         ms = trainer.init(context, pipeline.context_ckpt(out, algo, "train"))
         context_run = context.ran()
-    steps_per_it = pipeline.inner_train_steps(spec, cfg, env) / max(m.meta_iterations, 1)
+    steps_per_it = pipeline.budget(spec, cfg, env).inner / max(m.meta_iterations, 1)
     shown = bar(m.meta_iterations, f"{algo} meta-train")
 
     def step(ms, c, _):
@@ -168,11 +168,8 @@ def adapt(ctx: Context, algo: str, data, ms):
     """k-shot adaptation of every seed × evaluation task × k (``pipeline.adapt_all``), with its
     progress; returns ``(states, results, blocks restored, env steps timed, seconds)``."""
     cfg, env, log = ctx.cfg, ctx.env, ctx.log
-    spec, m = algorithms.get(algo), cfg.meta
-    n_adapt = algorithms.adapt_iterations(spec, m, env)
-    block_steps = n_adapt * algorithms.airl_config_for(spec, m).steps_per_iteration(env)
-    before = algorithms.context_airl_steps(spec, m, env)
-    adapt_steps = before + block_steps
+    budget = pipeline.budget(algorithms.get(algo), cfg, env)
+    adapt_steps = budget.adapt
     n_runs = cfg.seeds * cfg.n_eval_tasks * len(cfg.shots)
     log(f"{algo}: adapting {n_runs} runs (seeds × test tasks × k) × {adapt_steps:,} steps")
     t0 = time.perf_counter()
@@ -210,9 +207,11 @@ def adapt(ctx: Context, algo: str, data, ms):
     shown.close()
     res = jax.tree.map(np.asarray, res)
     adapt_s = time.perf_counter() - t0
-    n_blocks = n_adapt // m.eval_every
+    n_blocks, block_steps = budget.adapt_blocks, budget.adapt - budget.context_run
     # this process's steps: the blocks and single-task AIRL iterations not restored
-    timed = n_runs * (before * context.ran() + block_steps * (n_blocks - restored[0]) / n_blocks)
+    timed = n_runs * (
+        budget.context_run * context.ran() + block_steps * (n_blocks - restored[0]) / n_blocks
+    )
     log(f"{algo}: adapted in {adapt_s:.1f}s ({timed / adapt_s:,.0f} env steps/s)")
     return states, res, restored[0], timed, adapt_s, adapt_steps
 
@@ -234,14 +233,15 @@ def run_algo(ctx: Context, algo: str, data, meta_from: str | None = None):
     epic = pipeline.epic_all(algo, cfg, env, data, states, ctx.mesh)
     if epic is not None:
         ctx.log(f"{algo}: EPIC distances to the true reward in {time.perf_counter() - t0:.1f}s")
-    meta_steps = pipeline.meta_train_steps(spec, cfg, env)
+    budget = pipeline.budget(spec, cfg, env)
+    meta_steps = budget.meta_train
     rows = build_rows(
         algo, cfg, env, data, res, reopt, meta_steps=meta_steps, adapt_steps=adapt_steps, epic=epic
     )
     n_chunks = meta_chunks(spec, cfg)
     # the times and env steps of this process: a resumed run does not count what it restored
-    inner = pipeline.inner_train_steps(spec, cfg, env) * (n_chunks - start) / max(n_chunks, 1)
-    this_meta = inner + pipeline.context_train_steps(spec, cfg, env) * context_run
+    inner = budget.inner * (n_chunks - start) / max(n_chunks, 1)
+    this_meta = inner + budget.context_train * context_run
     timing = {
         "meta_train_s": meta_s,
         "adapt_s": adapt_s,

@@ -211,8 +211,9 @@ def merge_algos(out: Path, parts: list[Path], report: bool = True) -> dict:
     losses must be identical, the algorithms disjoint, and the configs identical but for
     ``meta.*`` hyperparameters (e.g. a Reptile step chosen per algorithm on validation tasks),
     which the merged file records per algorithm under ``algo_overrides``."""
-    from experiments.presets import ALL_ALGOS, from_dict, to_dict
+    from experiments.presets import from_dict, to_dict
     from experiments.results import summarize
+    from metairl_jax import algorithms as registry
     from metairl_jax.fileio import atomic_write_json
 
     out = Path(out)
@@ -241,7 +242,8 @@ def merge_algos(out: Path, parts: list[Path], report: bool = True) -> dict:
     algos = [a for r in res for a in r["algos"]]
     if len(set(algos)) != len(algos):
         raise ConfigError(f"the folders share algorithms ({', '.join(algos)}); cannot merge")
-    algos = sorted(algos, key=ALL_ALGOS.index)
+    order = registry.names()
+    algos = sorted(algos, key=lambda a: order.index(a) if a in order else len(order))
     cfg = from_dict(first["config"])
     rows = sorted(
         (row for r in res for row in r["rows"]),

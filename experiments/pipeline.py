@@ -9,7 +9,7 @@ RNG scheme (documented so results can be reproduced by hand):
     training under ``--algo expert``, ``fold_in(·, 11)`` meta-training init, ``fold_in(·, 12)``
     meta-training iterations (split into one key per chunk), ``fold_in(·, 13)`` adaptation,
     ``fold_in(·, 14)`` reoptimisation, ``fold_in(·, 15)`` its ground-truth PPO reference.
-    Each algorithm folds in its index in ``ALL_ALGOS`` too;
+    Each algorithm folds in its registry index too (``AlgorithmSpec.rng_index``);
   * data key ``fold_in(·, 4)``, then the adaptation task's index: EPIC's coverage samples
     (the same for every algorithm, seed and k).
 """
@@ -27,7 +27,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from envs import make as make_env
-from experiments.presets import ALL_ALGOS, ConfigError, ExperimentConfig, flat_fields, to_dict
+from experiments.presets import ConfigError, ExperimentConfig, flat_fields, to_dict
 from experiments.stage import Stage
 from metairl_jax import algorithms, epic
 from metairl_jax.airl import base_reward, shaped_reward
@@ -37,7 +37,11 @@ from metairl_jax.expert import expert_policy, make_expert
 from metairl_jax.parallel import make_mesh, map_runs, run_group, sharded
 from metairl_jax.types import Demos
 
-ALGO_CHOICES = ("expert", *ALL_ALGOS, "all", "extended")
+
+def algo_choices() -> tuple[str, ...]:
+    """What ``--algo`` takes: the registry's names (a plug-in's too), ``expert``, ``all`` and
+    ``extended``."""
+    return ("expert", *algorithms.names(), "all", "extended")
 
 
 def data_key(cfg: ExperimentConfig, stream: int) -> jax.Array:
@@ -142,27 +146,18 @@ def check_adaptation_budget(cfg: ExperimentConfig, env, algos: tuple[str, ...]) 
     iterations) into ``meta.adapt_timesteps``; found before meta-training, not after it.
     Returns a note for each algorithm whose budget is rounded down to whole blocks (the run
     logs them), since the steps beyond the last whole block are not used."""
-    m = cfg.meta
     notes = []
     for algo in algos:
         if algo == "expert":
             continue
-        spec = algorithms.get(algo)
-        per_iter = algorithms.airl_config_for(spec, m).steps_per_iteration(env)
-        iters = algorithms.adapt_iterations(spec, m, env)
-        if iters <= 0:
-            raise ConfigError(
-                f"meta.adapt_timesteps={m.adapt_timesteps} is below one evaluation block of "
-                f"{algo} on {cfg.env} (meta.eval_every={m.eval_every} AIRL iterations × "
-                f"{per_iter} steps = {m.eval_every * per_iter}): raise it or lower "
-                "meta.eval_every"
-            )
-        if iters * per_iter != m.adapt_timesteps:
-            notes.append(
-                f"{algo}: meta.adapt_timesteps={m.adapt_timesteps:,} rounds down to "
-                f"{iters * per_iter:,} steps ({iters} AIRL iterations of {per_iter:,} steps in "
-                f"whole blocks of meta.eval_every={m.eval_every})"
-            )
+        budget = algorithms.make_budget(algorithms.get(algo), cfg.meta, env)
+        try:
+            budget.check(f"{algo} on {cfg.env}")
+        except ValueError as e:
+            raise ConfigError(str(e)) from None
+        note = budget.rounding_note(algo)
+        if note:
+            notes.append(note)
     return notes
 
 
@@ -611,26 +606,10 @@ def read_data(cfg: ExperimentConfig, env, path: str) -> Data:
 # ----------------------------------------------------------------------------- algorithms
 
 
-def context_train_steps(spec, cfg: ExperimentConfig, env) -> int:
-    """Env steps one seed spends before meta-training on the single-task AIRL runs behind
-    ``context_source="airl"`` (one per training task; 0 otherwise)."""
-    if not spec.meta_trains:
-        return 0
-    return cfg.n_train_tasks * algorithms.context_airl_steps(spec, cfg.meta, env)
-
-
-def inner_train_steps(spec, cfg: ExperimentConfig, env) -> int:
-    """Env steps one seed spends in the meta-iterations' inner AIRL loops."""
-    if not spec.meta_trains:
-        return 0
-    m = cfg.meta
-    acfg = algorithms.airl_config_for(spec, m)
-    return m.meta_iterations * m.meta_batch * m.inner_iterations * acfg.steps_per_iteration(env)
-
-
-def meta_train_steps(spec, cfg: ExperimentConfig, env) -> int:
-    """Env steps one seed spends in meta-training, ``context_train_steps`` included."""
-    return inner_train_steps(spec, cfg, env) + context_train_steps(spec, cfg, env)
+def budget(spec, cfg: ExperimentConfig, env) -> algorithms.Budget:
+    """The algorithm's env steps under this run's config, its training tasks' separate AIRL
+    runs counted."""
+    return algorithms.make_budget(spec, cfg.meta, env, cfg.n_train_tasks)
 
 
 def context_ckpt(out: Path, algo: str, part: str) -> Path:
@@ -708,7 +687,7 @@ class MetaTrainer:
     def __init__(self, algo: str, cfg: ExperimentConfig, env, data: Data, mesh=None):
         self.algo, self.cfg, self.env, self.data, self.mesh = algo, cfg, env, data, mesh
         self.spec = algorithms.get(algo)
-        self.index = ALL_ALGOS.index(algo)
+        self.index = self.spec.rng_index
         n_tasks = cfg.n_train_tasks
 
         def init(k, tasks, demos, context):
@@ -784,15 +763,15 @@ def _runs_index(cfg: ExperimentConfig, n_inner: int):
     return grid[0], grid[1], grid[2]
 
 
-def _run_keys(cfg: ExperimentConfig, stream: int, algo: str, n_inner: int) -> jax.Array:
-    keys = seed_keys(cfg, stream, ALL_ALGOS.index(algo))
+def _run_keys(cfg: ExperimentConfig, stream: int, index: int, n_inner: int) -> jax.Array:
+    keys = seed_keys(cfg, stream, index)
     P = cfg.n_eval_tasks
     return jax.vmap(lambda k: jax.random.split(k, P * n_inner))(keys).reshape(-1, 2)
 
 
 def adapt_keys(cfg: ExperimentConfig, algo: str) -> jax.Array:
     """The key of every flattened adaptation run (seed-major, then test task, then k)."""
-    return _run_keys(cfg, 13, algo, len(cfg.shots))
+    return _run_keys(cfg, 13, algorithms.get(algo).rng_index, len(cfg.shots))
 
 
 def _unflat(cfg: ExperimentConfig, n_inner: int, tree):
@@ -954,7 +933,7 @@ def reoptimize_ground_truth(cfg: ExperimentConfig, env, data: Data, mesh=None) -
         state, _ = chunk(init(k1), task, k2, cfg.reopt.iterations)
         return final_loss(state, task, k3)
 
-    keys = _run_keys(cfg, 15, ALL_ALGOS[0], 1)
+    keys = _run_keys(cfg, 15, 0, 1)  # one reference for every algorithm: index 0's keys
     out = sharded(jax.vmap(one), 2, mesh)(keys, _take(data.test_tasks, p_i))
     return np.asarray(out).reshape(cfg.seeds, cfg.n_eval_tasks)
 
@@ -980,7 +959,7 @@ def reoptimize_all(algo: str, cfg: ExperimentConfig, env, data: Data, airl_state
         state, _ = chunk(init(k1), task, k2, cfg.reopt.iterations, rv)
         return final_loss(state, task, k3)
 
-    keys = _run_keys(cfg, 14, algo, R)
+    keys = _run_keys(cfg, 14, algorithms.get(algo).rng_index, R)
     out = sharded(jax.vmap(one), 3, mesh)(keys, _take(data.test_tasks, p_i), rvars)
     return np.asarray(_unflat(cfg, R, out))
 

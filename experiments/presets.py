@@ -20,15 +20,7 @@ from metairl_jax.algorithms import MetaConfig
 from metairl_jax.algorithms import get as get_algorithm
 from metairl_jax.checks import positive
 from metairl_jax.expert import ExpertConfig
-from metairl_jax.policy import RECURRENT_KINDS
 from metairl_jax.ppo import PPOConfig
-
-# The paper's four (``--algo all``), then its two future-work ideas (``--algo extended`` runs
-# all six). Appended, never reordered: an algorithm's seeds fold in its index here.
-PAPER_ALGOS = ("airl", "meta_airl", "policy_meta_airl", "meta_rnn")
-ALL_ALGOS = (*PAPER_ALGOS, "meta_rnn_reward", "meta_attention")
-# Contextual policies evaluated on a trial's last episode (GRU or attention), from the specs.
-TRIAL_ALGOS = tuple(a for a in ALL_ALGOS if get_algorithm(a).policy_kind in RECURRENT_KINDS)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -115,7 +107,7 @@ class ExperimentConfig:
             check_model(self.env, self.env_model)
         self.expert.check("expert")
         self.reopt.check("reopt")
-        self.meta.check(recurrent=any(a in TRIAL_ALGOS for a in algos))
+        self.meta.check(recurrent=any(get_algorithm(a).contextual for a in algos if a != "expert"))
         if self.n_val_tasks < 0:
             raise ValueError(f"validation tasks must be >= 0, got {self.n_val_tasks}")
         if self.eval_split not in ("test", "validation"):

@@ -15,20 +15,23 @@ import numpy as np
 
 from metairl_jax.fileio import atomic_write, atomic_write_text
 
-LABELS = {
-    "airl": "AIRL (single task)",
-    "meta_airl": "Meta-AIRL",
-    "policy_meta_airl": "PolicyMetaAIRL",
-    "meta_rnn": "Meta-RNN",
-    "meta_rnn_reward": "Meta-RNN-reward",
-    "meta_attention": "Meta-Attention",
-}
-ENV_LABELS = {
-    "point_mass": "PointMass",
-    "point_mass_friction": "PointMassFriction",
-    "half_cheetah_vel": "HalfCheetahVel",
-    "ant_vel": "AntVel",
-}
+
+def algo_label(name: str) -> str:
+    from metairl_jax.algorithms import label
+
+    return label(name)
+
+
+def env_label(name: str) -> str:
+    from envs import label
+
+    return label(name)
+
+
+def _contextual(name: str) -> bool:
+    from metairl_jax.algorithms import ALGORITHMS
+
+    return name in ALGORITHMS and ALGORITHMS[name].contextual
 
 
 def load(run_dir: str | Path) -> dict:
@@ -46,7 +49,6 @@ def _algo_rows(res: dict, shots, metric: str, fmt: str, theta_fixed: str = "") -
     """One table row per algorithm: ``fmt`` of the summary's ``metric`` at each k (— if absent).
     ``theta_fixed``: the metric of the contextual policies' θ-fixed (RL²-style) reading, given
     as a second row for each of them where the summary has it."""
-    from experiments.presets import TRIAL_ALGOS
 
     def row(algo, field, label):
         cells = []
@@ -59,10 +61,10 @@ def _algo_rows(res: dict, shots, metric: str, fmt: str, theta_fixed: str = "") -
 
     rows = []
     for algo in res["algos"]:
-        rows.append(row(algo, metric, LABELS.get(algo, algo)))
+        rows.append(row(algo, metric, algo_label(algo)))
         summ = res["summary"][algo].values()
-        if theta_fixed and algo in TRIAL_ALGOS and any(theta_fixed in e for e in summ):
-            rows.append(row(algo, theta_fixed, f"{LABELS.get(algo, algo)}, θ fixed"))
+        if theta_fixed and _contextual(algo) and any(theta_fixed in e for e in summ):
+            rows.append(row(algo, theta_fixed, f"{algo_label(algo)}, θ fixed"))
     return rows
 
 
@@ -123,7 +125,7 @@ def table1(res: dict) -> str:
             "`--set reoptimize=true` adds it).\n"
         )
     shots = list(res["config"]["reoptimize_shots"])
-    env = ENV_LABELS.get(res["env"], res["env"])
+    env = env_label(res["env"])
     gt = res.get("reopt_ground_truth")
     if gt is not None:
         cell = f"{gt['mean']:.2f} ± {gt['std']:.2f} ({gt['best']:.2f})"
@@ -181,7 +183,7 @@ def epic_table(res: dict) -> str:
     if not any(r.get("epic") is not None for r in res.get("rows", [])):
         return ""
     shots = list(res["config"]["shots"])
-    env = ENV_LABELS.get(res["env"], res["env"])
+    env = env_label(res["env"])
     lines = [
         f"EPIC distance of the learned reward g to the true reward on {env} (0 = the same "
         "reward up to potential shaping and positive scale, 1 = its negation; mean ± std over "
@@ -228,7 +230,7 @@ def figure3(results: list[dict], path: Path) -> None:
                 m = np.array([s[str(k)][metric]["mean"] for k in shots])
                 sd = np.array([s[str(k)][metric]["std"] for k in shots])
                 best = np.array([s[str(k)][metric]["best"] for k in shots])
-                (line,) = ax.plot(shots, m, marker="o", label=LABELS.get(algo, algo))
+                (line,) = ax.plot(shots, m, marker="o", label=algo_label(algo))
                 low = np.maximum(m - sd, floor)
                 ax.fill_between(shots, low, m + sd, alpha=0.2, color=line.get_color())
                 ax.plot(shots, best, ls="none", marker="*", ms=9, color=line.get_color())
@@ -244,8 +246,7 @@ def figure3(results: list[dict], path: Path) -> None:
         bottom.set_xticks(shots, [str(k) for k in shots])
         bottom.set_xlabel("k (expert trajectories on the test task)")
         top.set_title(
-            f"{ENV_LABELS.get(res['env'], res['env'])}: mean ± std over "
-            f"{res['config']['seeds']} seeds, ★ best"
+            f"{env_label(res['env'])}: mean ± std over {res['config']['seeds']} seeds, ★ best"
         )
         for ax in (top, bottom):
             ax.grid(alpha=0.3)
@@ -269,7 +270,7 @@ def curves_figure(res: dict, path: Path) -> None:
     for ax, k in zip(axes[0], shots, strict=True):
         for algo in res["algos"]:
             c = res["curves"][algo]
-            ax.plot(c["steps"], c["loss"][str(k)], label=LABELS.get(algo, algo))
+            ax.plot(c["steps"], c["loss"][str(k)], label=algo_label(algo))
         ax.set_title(f"k = {k}")
         ax.set_xlabel("test-task env steps")
         ax.set_yscale("log")
@@ -312,7 +313,7 @@ def curve_table(res: dict, fractions=(0.0, 0.1, 0.3, 1.0)) -> str:
                 "—" if t < c["steps"][0] else f"{loss[nearest(c['steps'], t)]:.2f}" for t in targets
             ]
             late = late or "—" in cells
-            lines.append(f"| {LABELS.get(algo, algo)} | " + " | ".join(cells) + " |")
+            lines.append(f"| {algo_label(algo)} | " + " | ".join(cells) + " |")
         lines.append("")
     if late:
         lines += [
@@ -383,7 +384,7 @@ def experts_figure(results: list[dict], path: Path) -> None:
         ax.set_xlabel(c["name"])
         ax.set_ylabel("loss (− ground-truth return)")
         seeds = len(res["experts"][0]["expert_loss"])
-        ax.set_title(f"{ENV_LABELS.get(res['env'], res['env'])}: experts ({seeds} seed(s))")
+        ax.set_title(f"{env_label(res['env'])}: experts ({seeds} seed(s))")
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8)
         ax = axes[1][col]
@@ -416,7 +417,7 @@ def _per_algo_k_tables(res: dict, algos, columns, cells) -> list[str]:
     out: list[str] = []
     for a in algos:
         table = _k_table(res["config"]["shots"], res["summary"][a], columns, cells)
-        out += [f"**{LABELS[a]}**", "", *table, ""]
+        out += [f"**{algo_label(a)}**", "", *table, ""]
     return out
 
 
@@ -425,7 +426,7 @@ def _overrides_lines(res: dict) -> list[str]:
     if not res.get("algo_overrides"):
         return []
     each = (
-        f"{LABELS.get(a, a)} " + ", ".join(f"{k}={v}" for k, v in sorted(d.items()))
+        f"{algo_label(a)} " + ", ".join(f"{k}={v}" for k, v in sorted(d.items()))
         for a, d in res["algo_overrides"].items()
     )
     return ["Per-algorithm settings (the rest as above): " + "; ".join(each) + ".", ""]
@@ -438,7 +439,7 @@ def _late_start_lines(res: dict) -> list[str]:
     if not late:
         return []
     each = (
-        f"{LABELS.get(a, a)} {s[-1]:,} in all, of them {s[0]:,} on a separate single-task "
+        f"{algo_label(a)} {s[-1]:,} in all, of them {s[0]:,} on a separate single-task "
         "AIRL for its r̂ before its adaptation"
         for a, s in late.items()
     )
@@ -446,7 +447,7 @@ def _late_start_lines(res: dict) -> list[str]:
 
 
 def report_md(res: dict, timing: dict | None) -> str:
-    env = ENV_LABELS.get(res["env"], res["env"])
+    env = env_label(res["env"])
     cfg = res["config"]
     epic = epic_table(res)
     parts = [f"# {env}: meta-IRL results ({res['preset']} preset)", ""]
@@ -466,7 +467,7 @@ def report_md(res: dict, timing: dict | None) -> str:
         for algo, t in algos_t.items():
             mark = " *" if t.get("resumed_after") else ""
             parts.append(
-                f"| {LABELS.get(algo, algo)}{mark} | {t['meta_train_s']:.1f} | "
+                f"| {algo_label(algo)}{mark} | {t['meta_train_s']:.1f} | "
                 f"{t['adapt_s']:.1f} | {t['reopt_s']:.1f} | {t['env_steps']:,} | "
                 f"{t['env_steps'] / max(t['wall_s'], 1e-9):,.0f} |"
             )
@@ -529,9 +530,7 @@ def report_md(res: dict, timing: dict | None) -> str:
 
 def _contextual_lines(res: dict) -> list[str]:
     """The contextual policies' first vs last trial episode and their two readings."""
-    from experiments.presets import TRIAL_ALGOS
-
-    contextual = [a for a in TRIAL_ALGOS if a in res["algos"]]
+    contextual = [a for a in res["algos"] if _contextual(a)]
     if not contextual:
         return []
     parts: list[str] = []
@@ -572,7 +571,7 @@ def _claims_lines(res: dict) -> list[str]:
     """The paper's claims decided by paired intervals (experiments/claims.py)."""
     from experiments.claims import NEAR_OPTIMAL_TOL, claims_table
 
-    table = claims_table(res["rows"], res["env"], res["config"]["shots"], LABELS)
+    table = claims_table(res["rows"], res["env"], res["config"]["shots"], algo_label)
     if not table:
         return []
     seeds = len({r["seed"] for r in res["rows"]})

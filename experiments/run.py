@@ -16,15 +16,44 @@ import signal
 import sys
 
 
+def _import_arg(p) -> None:
+    p.add_argument(
+        "--import",
+        dest="imports",
+        action="append",
+        default=[],
+        metavar="MODULE",
+        help="import MODULE first (repeatable): a plug-in whose import registers algorithms "
+        "(metairl_jax.algorithms.register) or envs (envs.register); docs/add-an-algorithm.md",
+    )
+
+
+def import_plugins(argv) -> None:
+    """Imports the ``--import`` modules of ``argv`` before the parser lists the registered
+    algorithms and envs, so a plug-in's names are valid choices."""
+    import importlib
+
+    from experiments.errors import ConfigError
+
+    pre = argparse.ArgumentParser(add_help=False)
+    _import_arg(pre)
+    for name in pre.parse_known_args(argv)[0].imports:
+        try:
+            importlib.import_module(name)
+        except Exception as e:  # a plug-in's own error too: one line, not its traceback
+            raise ConfigError(f"--import {name}: {type(e).__name__}: {e}") from None
+
+
 def build_parser() -> argparse.ArgumentParser:
-    from experiments.pipeline import ALGO_CHOICES
+    from experiments.pipeline import algo_choices
 
     p = argparse.ArgumentParser(
         prog="python -m experiments.run",
         description="Meta-IRL experiments: expert demos, meta-training, k-shot adaptation, "
         "reoptimisation; results.json/csv, figure and tables in the run folder.",
     )
-    _what_args(p, ALGO_CHOICES)
+    _what_args(p, algo_choices())
+    _import_arg(p)
     _data_args(p.add_argument_group("tasks, demos and config"))
     _run_args(p.add_argument_group("run folder and devices"))
     _host_args(p.add_argument_group("several hosts"))
@@ -226,31 +255,27 @@ def _int_list(text: str, name: str) -> tuple[int, ...]:
 
 def config_from_args(args):
     """Preset + flags + ``--set`` overrides → (ExperimentConfig, algos, demo path or None)."""
-    from experiments.pipeline import ALGO_CHOICES
-    from experiments.presets import (
-        ALL_ALGOS,
-        PAPER_ALGOS,
-        TRIAL_ALGOS,
-        ConfigError,
-        apply_sets,
-        preset,
-    )
+    from experiments.pipeline import algo_choices
+    from experiments.presets import ConfigError, apply_sets, preset
+    from metairl_jax import algorithms
 
     names_given = tuple(a.strip() for a in args.algo.split(","))
+    choices = algo_choices()
     for a in names_given:
-        if a not in ALGO_CHOICES:
-            raise ConfigError(f"unknown algo {a!r}; valid: {', '.join(ALGO_CHOICES)}")
+        if a not in choices:
+            raise ConfigError(f"unknown algo {a!r}; valid: {', '.join(choices)}")
     if len(names_given) > 1 and {"all", "extended", "expert"} & set(names_given):
         raise ConfigError(
             "--algo: 'all', 'extended' and 'expert' cannot be combined with other algorithms"
         )
     if names_given == ("all",):
-        algos = PAPER_ALGOS
+        algos = algorithms.names("paper")
     elif names_given == ("extended",):
-        algos = ALL_ALGOS
-    else:  # in ALL_ALGOS order, so a subset shares the full run's seeds and report order
-        algos = tuple(a for a in (*ALL_ALGOS, "expert") if a in names_given)
-    env = args.env or ("point_mass_friction" if args.algo in TRIAL_ALGOS else "point_mass")
+        algos = algorithms.names()
+    else:  # in registry order, so a subset has the full run's report order
+        algos = tuple(a for a in (*algorithms.names(), "expert") if a in names_given)
+    contextual = args.algo in algorithms.ALGORITHMS and algorithms.get(args.algo).contextual
+    env = args.env or ("point_mass_friction" if contextual else "point_mass")
     from envs import names
 
     if env not in names():
@@ -332,6 +357,14 @@ def run(args) -> int:
 
 
 def main(argv=None) -> int:
+    from experiments.errors import ConfigError
+
+    argv = sys.argv[1:] if argv is None else list(argv)
+    try:
+        import_plugins(argv)
+    except ConfigError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
     args = build_parser().parse_args(argv)
     from experiments.runtime import quiet, use_all_cpu_cores, use_compile_cache
 

@@ -49,7 +49,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 def _load(args):
     from experiments import pipeline
-    from experiments.presets import ALL_ALGOS, apply_sets, from_dict
+    from experiments.presets import apply_sets, from_dict
+    from metairl_jax import algorithms
 
     run = Path(args.run_dir)
     try:
@@ -58,8 +59,10 @@ def _load(args):
     except (OSError, json.JSONDecodeError, KeyError, TypeError) as e:
         raise ConfigError(f"{run}: no readable config.json ({e})") from None
     cfg = apply_sets(cfg, args.set)
-    if args.algo not in ALL_ALGOS:
-        raise ConfigError(f"unknown algo {args.algo!r}; choose from {', '.join(ALL_ALGOS)}")
+    if args.algo not in algorithms.ALGORITHMS:
+        raise ConfigError(
+            f"unknown algo {args.algo!r}; choose from {', '.join(algorithms.names())}"
+        )
     if not 0 <= args.seed < cfg.seeds:
         raise ConfigError(f"--seed {args.seed} out of range: the run has {cfg.seeds} seeds")
     if not 0 <= args.task < cfg.n_eval_tasks:

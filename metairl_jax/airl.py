@@ -38,10 +38,8 @@ class AIRLConfig:
     paper's, ``metairl_jax.trpo``; its value fit and GAE take their settings from ``ppo``) or
     ``"ppo"``."""
 
-    # PPO2's value clipping is kept for the quick preset's PPO generator: without it
-    # PolicyMetaAIRL fell from 0.905 to 0.709 (PointMass) and 0.837 to 0.637 (Friction) at
-    # k = 1, while Meta-RNN rose (0.911 → 0.960, 0.915 → 0.943): docs/fidelity.md, item 3.
-    # The paper presets' generator (TRPO) fits its value unclipped.
+    # PPO2's value clipping stays for the quick preset's PPO generator: without it
+    # PolicyMetaAIRL scored worse (docs/fidelity.md, item 3). TRPO fits its value unclipped.
     ppo: PPOConfig = PPOConfig(n_envs=20, lr=3e-3, update_epochs=4, num_minibatches=8)
     optimizer: str = "ppo"
     trpo: TRPOConfig = TRPOConfig()

@@ -22,9 +22,9 @@ from metairl_jax.rollout import episode_returns, rollout
 class ExpertConfig:
     """PPO expert: ``iterations`` batches of ``ppo.n_envs`` whole episodes each."""
 
-    # Cheap enough for the quick preset on a laptop CPU; over 3 seeds × 8 tasks it scores a
-    # median 0.999 on PointMass but as low as 0.93 on Friction's low κ, so the paper presets
-    # use a wider batch (experiments/presets.py). lr decays linearly to 0 over the budget.
+    # Cheap enough for the quick preset on a laptop CPU; short of the optimum on Friction's
+    # low κ, so the paper presets use a wider batch (docs/protocol.md, the experts). lr decays
+    # linearly to 0 over the budget.
     ppo: PPOConfig = PPOConfig(n_envs=32, lr=3e-3, update_epochs=4, num_minibatches=8)
     iterations: int = 300
     eval_episodes: int = 8

@@ -130,7 +130,7 @@ def xla_bytes(mem) -> int:
 
 
 # Resident memory per run of a vmapped group over XLA's estimate for one unbatched run, on
-# the CPU: 2.4–3.5 measured (benchmarks/adapt_memory.py, docs/design.md); with margin.
+# the CPU, with margin over what was measured (docs/design.md, "Adaptation in groups").
 CPU_MEMORY_SCALE = 4.0
 
 

@@ -188,7 +188,7 @@ def _anchors(md: str) -> set[str]:
         "README.md",
         "benchmarks/README.md",
         "benchmarks/results/gpu/README.md",
-        *sorted(p.relative_to(ROOT).as_posix() for p in (ROOT / "docs").glob("*.md")),
+        *sorted(p.relative_to(ROOT).as_posix() for p in (ROOT / "docs").rglob("*.md")),
     ],
 )
 def test_relative_links_resolve(page):
@@ -202,6 +202,25 @@ def test_relative_links_resolve(page):
         assert dest.exists(), (page, target)
         if anchor and dest.suffix == ".md":
             assert anchor in _anchors(dest.read_text()), (page, target)
+
+
+@pytest.mark.parametrize(
+    "name",
+    ["airl", "meta_airl", "policy_meta_airl", "meta_rnn", "meta_rnn_reward", "meta_attention"],
+)
+def test_each_algorithm_page_holds_its_files_pseudo_code(name):
+    """docs/algorithms/NAME.md's text block is the pseudo-code its file opens with, and the
+    docs index links the page."""
+    import importlib
+    import textwrap
+
+    doc = importlib.import_module(f"metairl_jax.algorithms.{name}").__doc__
+    code = re.search(r"\n\n((?:    .*\n|[ ]*\n)+)", doc)
+    assert code, f"metairl_jax/algorithms/{name}.py opens with no indented pseudo-code"
+    page = (ROOT / "docs" / "algorithms" / f"{name}.md").read_text()
+    block = re.search(r"```text\n(.*?)\n```", page, re.S).group(1)
+    assert block == textwrap.dedent(code.group(1)).strip("\n")
+    assert f"algorithms/{name}.md" in (ROOT / "docs" / "index.md").read_text()
 
 
 def test_readme_python_quickstart_is_the_example():

@@ -1,4 +1,7 @@
-"""The meta-IRL algorithms, by name."""
+"""The meta-IRL algorithms, by name: one registry."""
+
+import dataclasses
+import zlib
 
 from metairl_jax.algorithms import (
     airl,
@@ -10,33 +13,58 @@ from metairl_jax.algorithms import (
 )
 from metairl_jax.algorithms.base import (
     Adapter,
-    AlgorithmSpec,
-    ContextFit,
-    FreshPolicy,
-    GlobalPolicy,
-    MetaConfig,
     MetaState,
-    PolicyTransfer,
-    TaskSpecificPolicy,
-    adapt_iterations,
     adapt_results,
-    airl_config_for,
-    context_airl_steps,
-    context_keys,
     init_meta_state,
     make_adapt,
     make_adapter,
-    make_context_airl,
     make_meta_chunk,
     meta_train,
     transfer_stats_count,
+)
+from metairl_jax.algorithms.budget import Budget, make_budget
+from metairl_jax.algorithms.config import MetaConfig
+from metairl_jax.algorithms.context import ContextFit, context_keys, make_context_airl
+from metairl_jax.algorithms.meta_airl import TaskSpecificPolicy
+from metairl_jax.algorithms.meta_rnn import ContinuousPolicy
+from metairl_jax.algorithms.policy_meta_airl import GlobalPolicy
+from metairl_jax.algorithms.spec import (
+    AlgorithmSpec,
+    FreshPolicy,
+    PolicyTransfer,
+    airl_config_for,
     uses_airl_context,
 )
 
-ALGORITHMS: dict[str, AlgorithmSpec] = {
-    m.SPEC.name: m.SPEC
-    for m in (airl, meta_airl, policy_meta_airl, meta_rnn, meta_rnn_reward, meta_attention)
-}
+FAMILIES = ("paper", "future_work", "extension")
+
+# Every algorithm by name, in registration order: the one list of them. The CLI's choices,
+# the presets' ``--algo all`` / ``extended``, the reports' labels and each run's RNG index
+# all come from here.
+ALGORITHMS: dict[str, AlgorithmSpec] = {}
+
+
+def register(spec: AlgorithmSpec) -> AlgorithmSpec:
+    """Adds ``spec`` to the registry (a plug-in module's import calls it; the CLI's
+    ``--import MODULE`` loads one) and returns it with its label and RNG index filled in.
+    ``rng_index=-1`` derives the index from the name alone, so an extension's seeds depend
+    on no other registration."""
+    if not spec.name.isidentifier():
+        raise ValueError(f"algorithm name {spec.name!r} must be an identifier")
+    if spec.family not in FAMILIES:
+        raise ValueError(f"{spec.name}: family {spec.family!r} not in {FAMILIES}")
+    if spec.name in ALGORITHMS or spec.name in ("expert", "all", "extended"):
+        raise ValueError(f"algorithm {spec.name!r} is already registered or reserved")
+    index = spec.rng_index
+    if index < 0:
+        index = 1000 + zlib.crc32(spec.name.encode()) % 1_000_000
+    taken = {s.rng_index: s.name for s in ALGORITHMS.values()}
+    if index in taken:
+        raise ValueError(f"{spec.name}: RNG index {index} is {taken[index]}'s")
+    if index != spec.rng_index or not spec.label:
+        spec = dataclasses.replace(spec, label=spec.label or spec.name, rng_index=index)
+    ALGORITHMS[spec.name] = spec
+    return spec
 
 
 def get(name: str) -> AlgorithmSpec:
@@ -45,26 +73,46 @@ def get(name: str) -> AlgorithmSpec:
     return ALGORITHMS[name]
 
 
+def names(*families: str) -> tuple[str, ...]:
+    """Registered names (of ``families``, or all), in registration order."""
+    return tuple(n for n, s in ALGORITHMS.items() if not families or s.family in families)
+
+
+def label(name: str) -> str:
+    """The report label of ``name`` (the name itself when it is not registered: an old run
+    folder may hold an algorithm this install lacks)."""
+    return ALGORITHMS[name].label if name in ALGORITHMS else name
+
+
+for _m in (airl, meta_airl, policy_meta_airl, meta_rnn, meta_rnn_reward, meta_attention):
+    register(_m.SPEC)
+
+
 __all__ = [
     "ALGORITHMS",
+    "FAMILIES",
     "AlgorithmSpec",
     "ContextFit",
+    "ContinuousPolicy",
     "FreshPolicy",
     "GlobalPolicy",
     "MetaConfig",
     "PolicyTransfer",
     "TaskSpecificPolicy",
     "Adapter",
+    "Budget",
     "MetaState",
     "adapt_results",
     "make_adapter",
-    "adapt_iterations",
     "airl_config_for",
-    "context_airl_steps",
     "context_keys",
     "get",
+    "label",
+    "names",
+    "register",
     "init_meta_state",
     "make_adapt",
+    "make_budget",
     "make_context_airl",
     "make_meta_chunk",
     "meta_train",

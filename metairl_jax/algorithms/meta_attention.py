@@ -1,18 +1,19 @@
 """Meta-Attention (the paper's future-work "Meta IRL with Attention"): Meta-RNN with its GRU
 replaced by a SNAIL-style causal attention over the trial so far
-(``metairl_jax.policy.AttentionPolicy``), trained the same way: θ continuously by the AIRL
-generator, φ by Reptile. ``MetaConfig.attention_reward`` adds r̂_{t−1} to its inputs, as
-Meta-RNN-reward does for the GRU."""
+(``metairl_jax.policy.AttentionPolicy``).
+
+    meta-iteration, task i drawn:          as Meta-RNN's (θ continuously, φ by Reptile),
+        the policy attending over the trial's past (s, a, d) (and r̂ with
+        MetaConfig.attention_reward, as Meta-RNN-reward reads it)
+    adaptation:                            as Meta-RNN's
+"""
 
 import dataclasses
 
-from metairl_jax.algorithms.base import (
-    AlgorithmSpec,
-    GlobalPolicy,
-    MetaConfig,
-    make_adapt,
-    meta_train,
-)
+from metairl_jax.algorithms.base import make_adapt, meta_train
+from metairl_jax.algorithms.config import MetaConfig
+from metairl_jax.algorithms.meta_rnn import ContinuousPolicy
+from metairl_jax.algorithms.spec import AlgorithmSpec
 
 
 def configure(spec: AlgorithmSpec, cfg: MetaConfig) -> AlgorithmSpec:
@@ -22,8 +23,11 @@ def configure(spec: AlgorithmSpec, cfg: MetaConfig) -> AlgorithmSpec:
 SPEC = AlgorithmSpec(
     "meta_attention",
     policy_kind="attention",
-    policy=GlobalPolicy(continuous=True),
+    policy=ContinuousPolicy(),
     configure=configure,
+    label="Meta-Attention",
+    rng_index=5,
+    family="future_work",
 )
 
 __all__ = ["SPEC", "configure", "make_adapt", "meta_train"]

@@ -1,9 +1,54 @@
 """Meta-RNN (the paper's Algorithm 2): an RL²-style GRU policy on (s_t, a_{t−1}, d_{t−1}),
-its hidden state carried across the episodes of a trial; θ trained continuously across tasks
-by AIRL (β = 1), the reward φ by Reptile. Evaluated on the trial's last episode."""
+its hidden state carried across the episodes of a trial.
 
-from metairl_jax.algorithms.base import AlgorithmSpec, GlobalPolicy, make_adapt, meta_train
+    meta-iteration, task i drawn:
+        θ_i ← θ                                φ_i ← φ_G
+        (θ_i, φ_i) ← M AIRL iterations on task i, on trials of episodes_per_trial episodes
+        θ ← θ_i  (β = 1: θ trained continuously across tasks)
+        φ_G ← φ_G + α (φ_i − φ_G)
+    adaptation:
+        θ ← θ                                  φ ← φ_G
+        zero-shot: θ fixed, the loss of a trial's last episode (RL²'s reading);
+        fine-tuned: AIRL on both for the interaction cap
 
-SPEC = AlgorithmSpec("meta_rnn", policy_kind="gru", policy=GlobalPolicy(continuous=True))
+The GRU's observation normaliser pools every training task's data
+(``MetaConfig.pooled_policy_stats``), so the test-time start does not read the last task's
+statistics alone.
+"""
 
-__all__ = ["SPEC", "make_adapt", "meta_train"]
+import dataclasses
+
+from metairl_jax.algorithms.base import make_adapt, meta_train
+from metairl_jax.algorithms.config import MetaConfig
+from metairl_jax.algorithms.policy_meta_airl import GlobalPolicy
+from metairl_jax.algorithms.spec import AlgorithmSpec
+from metairl_jax.policy import PolicyVars
+from metairl_jax.reptile import meta_batch_mean, pool_stats, transfer_stats
+
+
+@dataclasses.dataclass(frozen=True)
+class ContinuousPolicy(GlobalPolicy):
+    """θ carried from task to task (Reptile with β = 1); with ``pooled_policy_stats`` the
+    normaliser pools each inner run's own data into the meta one instead of being replaced."""
+
+    def update(self, meta_policy, local, ids, cfg: MetaConfig, prior: float):
+        if not cfg.pooled_policy_stats:
+            return super().update(meta_policy, local, ids, cfg, prior)
+        params = meta_batch_mean(local.params)
+        start = transfer_stats(meta_policy.obs_stats, prior)
+        return PolicyVars(params, pool_stats(meta_policy.obs_stats, start, local.obs_stats))
+
+    def step(self, cfg: MetaConfig) -> float:
+        return 1.0
+
+
+SPEC = AlgorithmSpec(
+    "meta_rnn",
+    policy_kind="gru",
+    policy=ContinuousPolicy(),
+    label="Meta-RNN",
+    rng_index=3,
+    family="paper",
+)
+
+__all__ = ["SPEC", "ContinuousPolicy", "make_adapt", "meta_train"]

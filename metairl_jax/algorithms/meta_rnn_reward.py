@@ -1,21 +1,29 @@
-"""Meta-RNN conditioned on approximate rewards (the paper's future-work "Utilizing Past
-Rewards"): Meta-RNN whose GRU also reads r̂_{t−1}, the current learned reward of the previous
-transition (``MetaConfig.context_reward``: f, or the base reward g). Everything else is
-Meta-RNN's: θ trained continuously across tasks by AIRL, φ by Reptile, evaluated on the
-trial's last episode. In meta-training and at test time r̂ comes from the reward the AIRL
-iteration starts with; the GRU can then tell tasks apart by how their transitions are
-rewarded, not only by their dynamics (on PointMass the dynamics say nothing about v_g).
-``MetaConfig.context_source="airl"`` takes r̂ instead from a separate single-task AIRL run on
-the task's demos, frozen, so the input does not move while the GRU learns to read it
-(``base.make_context_airl``)."""
+"""Meta-RNN-reward (the paper's future-work "Utilizing Past Rewards"): Meta-RNN whose GRU also
+reads r̂_{t−1}, a learned reward of the previous transition.
 
-from metairl_jax.algorithms.base import AlgorithmSpec, GlobalPolicy, make_adapt, meta_train
+    meta-iteration, task i drawn:          as Meta-RNN's, the GRU's input (s_t, a_{t−1},
+        d_{t−1}, r̂_{t−1}) with r̂ = f (or g: MetaConfig.context_reward) of
+        the reward the AIRL iteration starts with (context_source="learned"), or of a
+        separate AIRL run's on task i, frozen (context_source="airl": context.py)
+    adaptation:                            as Meta-RNN's, r̂ from the adapted reward (or
+        from a separate AIRL run on the k demos)
+
+The GRU can then tell tasks apart by how their transitions are rewarded, not only by their
+dynamics (on PointMass the dynamics say nothing about v_g).
+"""
+
+from metairl_jax.algorithms.base import make_adapt, meta_train
+from metairl_jax.algorithms.meta_rnn import ContinuousPolicy
+from metairl_jax.algorithms.spec import AlgorithmSpec
 
 SPEC = AlgorithmSpec(
     "meta_rnn_reward",
     policy_kind="gru",
-    policy=GlobalPolicy(continuous=True),
+    policy=ContinuousPolicy(),
     context_reward=True,
+    label="Meta-RNN-reward",
+    rng_index=4,
+    family="future_work",
 )
 
 __all__ = ["SPEC", "make_adapt", "meta_train"]

@@ -102,9 +102,8 @@ def test_the_run_in_pieces_is_the_whole_run(setup, fit):
     fitter = algorithms.make_context_airl(CFG, env)
     key = jax.random.PRNGKey(8)
     n = fitter.n_iterations
-    assert n >= 3 and fitter.steps_per_iteration * n == algorithms.context_airl_steps(
-        SPEC, CFG, env
-    )
+    budget = algorithms.make_budget(SPEC, CFG, env)
+    assert n >= 3 and fitter.steps_per_iteration * n == budget.context_run
     run = jax.jit(fitter.run, static_argnums=6)
     state = fitter.init(key)
     for start, size in ((0, 1), (1, n - 2), (n - 1, 1)):

@@ -220,14 +220,15 @@ def test_mjx_presets_fill_their_adaptation_budget(env, preset):
     paper's 100 (≤ 1e6 steps) must come out for both envs, whose episodes differ (AntVel's
     384,000 steps once gave only 10)."""
     from experiments.pipeline import check_adaptation_budget
-    from experiments.presets import ALL_ALGOS
     from experiments.presets import preset as get_preset
     from metairl_jax import algorithms
+
+    ALL_ALGOS = algorithms.names()
 
     cfg = get_preset(preset, env.name)
     notes = check_adaptation_budget(cfg, env, ALL_ALGOS)
     for algo in ALL_ALGOS:
-        n = algorithms.adapt_iterations(algorithms.get(algo), cfg.meta, env)
+        n = algorithms.make_budget(algorithms.get(algo), cfg.meta, env).adapt_iterations
         assert n == {"gpu": 20, "paper": 100}[preset], (algo, n)
     assert cfg.meta.adapt_timesteps <= 1_000_000
     # the gpu preset's budget is whole blocks; the paper's 1e6 is a cap (100 of ~104 iterations)

@@ -84,8 +84,8 @@ def test_meta_rnn_is_decided_under_both_readings():
     found = evaluate(rows, "point_mass_friction", (1,))
     worst = {d["reading"]: d["verdict"] for d in found if d["claim"].startswith("Meta-RNN")}
     assert worst["θ fixed"] == "reproduced" and worst["fine-tuned"] != "reproduced"
-    assert "Meta-RNN" not in claims_table(rows, "point_mass", (1,), {})  # a Friction claim
-    table = claims_table(rows, "point_mass_friction", (1,), {})
+    assert "Meta-RNN" not in claims_table(rows, "point_mass", (1,))  # a Friction claim
+    table = claims_table(rows, "point_mass_friction", (1,))
     assert table.count("| Meta-RNN worst on PointMassFriction | 1 |") == 2
 
 

@@ -238,7 +238,7 @@ def test_experts_reused_give_identical_results(tmp_path, capsys, tiny_cli_args):
     assert hosts.main([str(merged_dir), "--algos", str(third), str(first)]) == 0
     merged = json.loads((merged_dir / "results.json").read_text())
     c = json.loads((third / "results.json").read_text())
-    assert merged["algos"] == ["airl", "meta_rnn"]  # ALL_ALGOS order, whatever the order given
+    assert merged["algos"] == ["airl", "meta_rnn"]  # registry order, whatever the order given
     assert merged["rows"] == a["rows"] + c["rows"]
     assert merged["summary"] == {**a["summary"], **c["summary"]}
     assert (merged_dir / "figure3.png").is_file() and (merged_dir / "table1.md").is_file()

@@ -22,10 +22,11 @@ def _all_presets():
 
 @pytest.mark.parametrize("name, env", _all_presets())
 def test_every_preset_passes_its_checks_and_round_trips(name, env):
-    from experiments.presets import ALL_ALGOS, from_dict, preset, to_dict
+    from experiments.presets import from_dict, preset, to_dict
+    from metairl_jax.algorithms import names
 
     cfg = preset(name, env)
-    cfg.check(ALL_ALGOS)
+    cfg.check(names())
     assert from_dict(json.loads(json.dumps(to_dict(cfg)))) == cfg
 
 

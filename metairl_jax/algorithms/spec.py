@@ -1,0 +1,119 @@
+"""``AlgorithmSpec``: what one algorithm is (its policy network, how θ and φ cross tasks, the
+label, RNG index and family the registry reads), and ``PolicyTransfer``, the policy's four
+hooks. The shared meta-trainer and adapter (base.py) read only these properties."""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable
+
+import jax
+import jax.numpy as jnp
+
+from metairl_jax.airl import AIRLConfig
+from metairl_jax.algorithms.config import MetaConfig
+from metairl_jax.policy import RECURRENT_KINDS
+
+
+def tree_take(tree, idx):
+    return jax.tree.map(lambda x: x[idx], tree)
+
+
+def broadcast(tree, n: int):
+    return jax.tree.map(lambda x: jnp.broadcast_to(x, (n, *x.shape)), tree)
+
+
+class PolicyTransfer:
+    """How an algorithm's policy θ crosses tasks (the hooks each algorithm's file picks):
+    ``init`` its meta-learned form, ``starts`` the B inner runs' starting policies in a
+    meta-iteration, ``update`` the meta-policy from the B adapted ones, ``test_start`` the
+    test-time start. The base class is "no meta-learned policy": fresh everywhere."""
+
+    meta_trains = False  # whether meta-training changes the policy at all
+
+    def init(self, policy, key, n_tasks: int):
+        return policy.init(key)
+
+    def starts(self, meta_policy, policy, ids, key, prior: float):
+        return jax.vmap(policy.init)(jax.random.split(key, ids.shape[0]))
+
+    def update(self, meta_policy, local, ids, cfg: MetaConfig, prior: float):
+        return meta_policy
+
+    def test_start(self, meta_policy, policy, key, prior: float):
+        return policy.init(key)
+
+
+@dataclasses.dataclass(frozen=True)
+class FreshPolicy(PolicyTransfer):
+    """A fresh θ for every task, in meta-training and at test time (AIRL; Meta-AIRL's
+    ``random`` variant)."""
+
+
+@dataclasses.dataclass(frozen=True)
+class AlgorithmSpec:
+    """What one algorithm is: its policy network, how its policy and reward cross tasks, and
+    (``configure``) the choices it takes from ``MetaConfig``."""
+
+    name: str
+    policy_kind: str = "mlp"
+    policy: PolicyTransfer = FreshPolicy()
+    transfer_reward: bool = True
+    frozen_reward_fraction: float = 0.0  # test time: a policy-only phase first (Meta-AIRL)
+    context_reward: bool = False  # its contextual policy reads r̂_{t−1} (MetaConfig's f or g)
+    configure: Callable[[AlgorithmSpec, MetaConfig], AlgorithmSpec] | None = None
+    # What the registry (metairl_jax/algorithms/__init__.py) and the reports read: the name
+    # shown in tables and figures; the index every one of its RNG streams folds in (fixed
+    # once results exist: reordering the registry must not move a seed; -1 lets ``register``
+    # derive one from the name); "paper" (``--algo all``), "future_work" (the paper's two
+    # ideas; ``--algo extended`` adds them) or "extension" (anything registered later).
+    label: str = ""
+    rng_index: int = -1
+    family: str = "extension"
+
+    @property
+    def meta_trains(self) -> bool:
+        return self.transfer_reward or self.policy.meta_trains
+
+    @property
+    def contextual(self) -> bool:
+        """A GRU or attention policy, evaluated on the last episode of a trial."""
+        return self.policy_kind in RECURRENT_KINDS
+
+
+def resolve_spec(spec: AlgorithmSpec, cfg: MetaConfig) -> AlgorithmSpec:
+    """The spec with the algorithm's config-dependent choices made (``spec.configure``)."""
+    return spec if spec.configure is None else spec.configure(spec, cfg)
+
+
+def airl_config_for(spec: AlgorithmSpec, cfg: MetaConfig) -> AIRLConfig:
+    """Contextual policies run trials (``cfg.episodes_per_trial`` episodes each); the others
+    episodes."""
+    spec = resolve_spec(spec, cfg)
+    a = dataclasses.replace(
+        cfg.airl,
+        policy_kind=spec.policy_kind,
+        episodes_per_trial=1,
+        context_reward=cfg.context_reward if spec.context_reward else "none",
+    )
+    if spec.policy_kind in RECURRENT_KINDS:
+        ppo = dataclasses.replace(a.ppo, n_envs=cfg.rnn_trials, num_minibatches=cfg.rnn_minibatches)
+        a = dataclasses.replace(a, ppo=ppo, episodes_per_trial=cfg.episodes_per_trial)
+    return a
+
+
+def uses_airl_context(spec: AlgorithmSpec, cfg: MetaConfig) -> bool:
+    """Whether the algorithm's r̂ comes from a separate single-task AIRL run."""
+    return resolve_spec(spec, cfg).context_reward and cfg.context_source == "airl"
+
+
+__all__ = [
+    "AlgorithmSpec",
+    "FreshPolicy",
+    "PolicyTransfer",
+    "airl_config_for",
+    "broadcast",
+    "resolve_spec",
+    "tree_take",
+    "uses_airl_context",
+]
