@@ -13,9 +13,9 @@ The table (``OUT/table.md``, and one JSON line per option × algorithm × k in
 ``OUT/table.jsonl``) gives each option's normalised score at k = 1 and the largest k: mean ±
 std over seeds, IQM [95 % stratified-bootstrap interval], the paired IQM difference to the
 preset's run on the same seeds, tasks and demos (bold: its interval excludes 0), and the
-reoptimised loss at k = 1 where the run has it. The rule the docs apply: an option that is
-the lineage's value is taken unless its paired interval at k = 1 is decidedly below the
-preset's for one of its algorithms (docs/protocol.md).
+reoptimised loss at k = 1 where the run has it. The rule the docs apply (docs/protocol.md):
+the preset keeps its value unless an option's paired interval at k = 1 is decidedly above
+for one of the algorithms it concerns and decidedly below for none.
 """
 
 from __future__ import annotations
@@ -32,6 +32,10 @@ sys.path.insert(0, str(ROOT))
 from experiments.claims import CONTEXTUAL, zero_shot_score  # noqa: E402
 
 REWARD_ALGOS = ("airl", "policy_meta_airl")
+# What every option starts from: the generator the sweep's reference runs (base, previous)
+# had, f with PPO's entropy bonus, before the quick preset took f − log π from this sweep. An
+# option's own --set items come after, so the generator options still set theirs.
+SWEEP_BASE = ("meta.airl.generator_reward=f", "meta.airl.ppo.ent_coef=0.01")
 
 # name: (group, algorithms, --set items, test-time only). Lineage values cited in
 # docs/protocol.md's table; "base" is the preset as it stands.
@@ -142,7 +146,7 @@ def _run(args, name: str, out: Path) -> int:
     from envs import make
 
     episodes100 = str(100 * make(args.env).episode_length)
-    for item in (*args.set, *sets):
+    for item in (*SWEEP_BASE, *args.set, *sets):
         cmd += ["--set", item.replace("EPISODES100", episodes100)]
     print(f"{name}: {' '.join(cmd[1:])}", flush=True)
     with open(out / f"{name}.log", "w") as log:

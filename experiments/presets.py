@@ -135,8 +135,13 @@ class ExperimentConfig:
         return n + self.n_test_tasks if self.eval_split == "validation" else n
 
 
+# The quick preset's PPO generator optimises f − log π (the AIRL paper's; its entropy is the
+# −log π term, so PPO's bonus is off): on validation tasks it scored decidedly higher for
+# Meta-AIRL and PolicyMetaAIRL and level for AIRL and Meta-RNN (docs/protocol.md).
 _QUICK_META = MetaConfig(
-    airl=AIRLConfig(),
+    airl=AIRLConfig(
+        generator_reward="f_log_pi", ppo=dataclasses.replace(AIRLConfig().ppo, ent_coef=0.0)
+    ),
     meta_iterations=30,
     inner_iterations=10,
     meta_batch=1,

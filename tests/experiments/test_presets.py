@@ -71,3 +71,14 @@ def test_a_stored_config_of_an_earlier_version_loads_as_it_ran():
     cfg = from_dict(old)
     assert not cfg.seed_demos and not cfg.meta.pooled_policy_stats
     assert cfg.meta.airl.generator_reward == "f_log_pi"
+
+
+def test_the_quick_generator_optimises_f_minus_log_pi_without_a_second_entropy_bonus():
+    """The quick preset's choice on validation tasks (docs/protocol.md): f − log π, whose −log π
+    is the entropy term, so PPO's bonus is off; the paper presets' TRPO keeps f."""
+    from experiments.presets import preset
+
+    for env in ("point_mass", "point_mass_friction"):
+        airl = preset("quick", env).meta.airl
+        assert (airl.generator_reward, airl.ppo.ent_coef) == ("f_log_pi", 0.0)
+        assert preset("paper", env).meta.airl.generator_reward == "f"
