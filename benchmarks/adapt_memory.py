@@ -28,10 +28,10 @@ def measure(preset_name: str, env_name: str, algo: str, group: int) -> dict:
     import jax
     import jax.numpy as jnp
 
-    from envs import make as make_env
     from experiments.presets import preset
     from metairl_jax import algorithms
     from metairl_jax.demos import optimal_demos
+    from metairl_jax.envs import make as make_env
     from metairl_jax.parallel import xla_bytes
 
     cfg = preset(preset_name, env_name)

@@ -40,7 +40,6 @@ import jax  # noqa: E402
 import numpy as np  # noqa: E402
 
 from benchmarks._common import machine, timed  # noqa: E402
-from envs import make  # noqa: E402
 from metairl_jax.airl import (  # noqa: E402
     AIRLConfig,
     airl_iterations,
@@ -49,6 +48,7 @@ from metairl_jax.airl import (  # noqa: E402
     make_airl_policy,
 )
 from metairl_jax.demos import DemoFileError, load_demos, optimal_demos, tasks_from_meta  # noqa: E402
+from metairl_jax.envs import make  # noqa: E402
 from metairl_jax.evaluate import normalized_score, policy_loss  # noqa: E402
 from metairl_jax.ppo import PPOConfig  # noqa: E402
 from metairl_jax.rollout import rollout  # noqa: E402

@@ -67,7 +67,7 @@ def main() -> None:
     p.add_argument("--out", default=None, help="append JSON lines here")
     args = p.parse_args()
     base = preset(args.preset, "point_mass_friction")
-    from envs import make
+    from metairl_jax.envs import make
 
     meta = dataclasses.replace(base.meta, episodes_per_trial=args.episodes)
     cfg = dataclasses.replace(base, meta=meta)

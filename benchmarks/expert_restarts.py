@@ -16,9 +16,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 import numpy as np  # noqa: E402
 
-from envs import make  # noqa: E402
 from experiments import pipeline  # noqa: E402
 from experiments.presets import preset  # noqa: E402
+from metairl_jax.envs import make  # noqa: E402
 from metairl_jax.evaluate import normalized_score  # noqa: E402
 
 

@@ -25,9 +25,9 @@ import jax  # noqa: E402
 import jax.numpy as jnp  # noqa: E402
 
 from benchmarks._common import append_record  # noqa: E402
-from envs import make  # noqa: E402
-from envs.mjx_vel import VelTask  # noqa: E402
 from experiments.presets import _mjx_ppo  # noqa: E402
+from metairl_jax.envs import make  # noqa: E402
+from metairl_jax.envs.mjx_vel import VelTask  # noqa: E402
 from metairl_jax.expert import ExpertConfig, make_expert  # noqa: E402
 
 

@@ -33,7 +33,6 @@ import jax  # noqa: E402
 import numpy as np  # noqa: E402
 
 from benchmarks._common import timed  # noqa: E402
-from envs import make  # noqa: E402
 from experiments.presets import preset  # noqa: E402
 from metairl_jax.airl import (  # noqa: E402
     airl_iterations,
@@ -42,6 +41,7 @@ from metairl_jax.airl import (  # noqa: E402
     make_airl_policy,
 )
 from metairl_jax.demos import collect_demos  # noqa: E402
+from metairl_jax.envs import make  # noqa: E402
 from metairl_jax.expert import expert_policy, make_expert  # noqa: E402
 
 

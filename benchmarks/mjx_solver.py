@@ -22,7 +22,7 @@ import jax  # noqa: E402
 import numpy as np  # noqa: E402
 
 from benchmarks._common import append_record, timed  # noqa: E402
-from envs import make  # noqa: E402
+from metairl_jax.envs import make  # noqa: E402
 
 
 def measure(env, n_envs: int) -> dict:

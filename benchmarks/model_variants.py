@@ -34,7 +34,7 @@ import numpy as np  # noqa: E402
 from mujoco import mjx, rollout  # noqa: E402
 
 from benchmarks._common import append_record, timed  # noqa: E402
-from envs import make  # noqa: E402
+from metairl_jax.envs import make  # noqa: E402
 
 VARIANTS = {
     "half_cheetah_vel": {

@@ -28,7 +28,6 @@ import jax.numpy as jnp  # noqa: E402
 
 from benchmarks._common import append_record, timed  # noqa: E402
 from benchmarks.compare import MatchedConfig  # noqa: E402
-from envs import make  # noqa: E402
 from metairl_jax.airl import (  # noqa: E402
     airl_iteration,
     init_airl_state,
@@ -36,6 +35,7 @@ from metairl_jax.airl import (  # noqa: E402
     make_airl_policy,
 )
 from metairl_jax.demos import optimal_demos  # noqa: E402
+from metairl_jax.envs import make  # noqa: E402
 from metairl_jax.ppo import ppo_update  # noqa: E402
 from metairl_jax.rollout import rollout  # noqa: E402
 from metairl_jax.shuffle import permutation  # noqa: E402

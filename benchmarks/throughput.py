@@ -39,7 +39,6 @@ import jax  # noqa: E402
 import jax.numpy as jnp  # noqa: E402
 
 from benchmarks._common import timed as common_timed  # noqa: E402
-from envs import make  # noqa: E402
 from metairl_jax.airl import (  # noqa: E402
     AIRLConfig,
     airl_iterations,
@@ -47,6 +46,7 @@ from metairl_jax.airl import (  # noqa: E402
     init_reward,
     make_airl_policy,
 )
+from metairl_jax.envs import make  # noqa: E402
 from metairl_jax.expert import ExpertConfig, expert_policy, make_expert  # noqa: E402
 from metairl_jax.parallel import make_mesh, sharded  # noqa: E402
 from metairl_jax.rollout import rollout  # noqa: E402

@@ -139,7 +139,7 @@ def _run(args, name: str, out: Path) -> int:
     ]  # fmt: skip
     if test_time:
         cmd += ["--meta-from", str(out / "base")]
-    from envs import make
+    from metairl_jax.envs import make
 
     episodes100 = str(100 * make(args.env).episode_length)
     for item in (*args.set, *sets):

@@ -1,6 +1,6 @@
 """Task-parameterised environments (no learning code here)."""
 
-from envs.base import EnvState, TaskEnv, auto_reset_step
-from envs.registry import label, make, names, register
+from .base import EnvState, TaskEnv, auto_reset_step
+from .registry import label, make, names, register
 
 __all__ = ["EnvState", "TaskEnv", "auto_reset_step", "label", "make", "names", "register"]

@@ -1,15 +1,15 @@
 """A gymnasium ``Env`` over one task of a task family, so that SB3, imitation or any gymnasium
 code runs on our envs (one instance = one fixed task; the family's vmapped form stays ours).
 
-    from envs.gym_adapter import GymnasiumEnv
+    from metairl_jax.envs.gym_adapter import GymnasiumEnv
     genv = GymnasiumEnv("point_mass", task_index=3, seed=0)    # or task=a task pytree
     obs, info = genv.reset(seed=1)
     obs, reward, terminated, truncated, info = genv.step(genv.action_space.sample())
 
 ``gymnasium.make("metairl/PointMass-v0", task_index=3)`` works after ``import
-envs.gym_adapter`` (the ids: :data:`GYM_IDS`). Needs the ``gym`` extra (gymnasium). Reset and
-step are jitted once per env and shared by every instance and task (the task is an
-argument); ``info`` holds the task and, after a step, the velocity.
+metairl_jax.envs.gym_adapter`` (the ids: :data:`GYM_IDS`). Needs the ``gym`` extra
+(gymnasium). Reset and step are jitted once per env and shared by every instance and task
+(the task is an argument); ``info`` holds the task and, after a step, the velocity.
 """
 
 from __future__ import annotations
@@ -21,7 +21,7 @@ import jax
 import numpy as np
 from gymnasium import spaces
 
-from envs.registry import make
+from .registry import make
 
 GYM_IDS = {
     "metairl/PointMass-v0": "point_mass",

@@ -39,8 +39,8 @@ import mujoco
 from flax import struct
 from mujoco import mjx
 
-from envs.base import EnvState
-from envs.models import options as model_options
+from .base import EnvState
+from .models import options as model_options
 
 ASSETS = os.path.join(os.path.dirname(__file__), "assets")
 

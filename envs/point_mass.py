@@ -24,7 +24,7 @@ import jax
 import jax.numpy as jnp
 from flax import struct
 
-from envs.base import EnvState
+from .base import EnvState
 
 
 @struct.dataclass

@@ -7,25 +7,25 @@ from typing import Any
 
 
 def _point_mass(**kw: Any):
-    from envs.point_mass import PointMass
+    from .point_mass import PointMass
 
     return PointMass(**kw)
 
 
 def _point_mass_friction(**kw: Any):
-    from envs.point_mass import PointMassFriction
+    from .point_mass import PointMassFriction
 
     return PointMassFriction(**kw)
 
 
 def _half_cheetah_vel(**kw: Any):
-    from envs.mjx_vel import HalfCheetahVel
+    from .mjx_vel import HalfCheetahVel
 
     return HalfCheetahVel(**kw)
 
 
 def _ant_vel(**kw: Any):
-    from envs.mjx_vel import AntVel
+    from .mjx_vel import AntVel
 
     return AntVel(**kw)
 

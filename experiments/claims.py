@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import dataclasses
 
-from experiments.stats import paired_comparison, seed_task_matrix, stratified_bootstrap_ci
+from .stats import paired_comparison, seed_task_matrix, stratified_bootstrap_ci
 
 # "≈ optimal" read as a normalised score within 0.05 of the reference (1 = analytic optimum on
 # PointMass, the PPO expert on MuJoCo): our reading, the paper gives no tolerance.
@@ -191,8 +191,8 @@ def main(argv=None) -> int:
     import json
     from pathlib import Path
 
-    from envs import label as env_label
     from metairl_jax.algorithms import label as algo_label
+    from metairl_jax.envs import label as env_label
 
     p = argparse.ArgumentParser(description=main.__doc__.split("\n")[0])
     p.add_argument("runs", nargs="+", help="run folders holding results.json")

@@ -14,11 +14,11 @@ import importlib
 import sys
 
 COMMANDS = {
-    "run": ("experiments.run", "meta-train, adapt and report (the main job)"),
-    "report": ("experiments.report", "rebuild tables and figures from results.json"),
-    "trace": ("experiments.trace", "rerun one adaptation block by block"),
-    "merge": ("experiments.hosts", "merge host folders or per-algorithm run folders"),
-    "state": ("experiments.rundir", "print whether a run folder is new, cut or finished"),
+    "run": ("run", "meta-train, adapt and report (the main job)"),
+    "report": ("report", "rebuild tables and figures from results.json"),
+    "trace": ("trace", "rerun one adaptation block by block"),
+    "merge": ("hosts", "merge host folders or per-algorithm run folders"),
+    "state": ("rundir", "print whether a run folder is new, cut or finished"),
 }
 
 
@@ -37,7 +37,8 @@ def main(argv=None) -> int:
     if name not in COMMANDS:
         print(f"error: unknown command {name!r}\n{_usage()}", file=sys.stderr)
         return 2
-    module = importlib.import_module(COMMANDS[name][0])
+    # relative: the checkout's experiments package or the wheel's metairl_jax.experiments
+    module = importlib.import_module(f".{COMMANDS[name][0]}", __package__)
     return module.main(rest)
 
 

@@ -21,10 +21,17 @@ from pathlib import Path
 import jax
 import numpy as np
 
-from experiments import hosts as hosts_mod
-from experiments import pipeline, report
-from experiments.presets import ConfigError, ExperimentConfig, from_dict, to_dict
-from experiments.progress import (
+from metairl_jax import algorithms
+from metairl_jax.checkpoint import Checkpointer
+from metairl_jax.demos import save_demos, task_dict
+from metairl_jax.evaluate import normalized_score
+from metairl_jax.fileio import atomic_write_json
+from metairl_jax.parallel import make_mesh
+
+from . import hosts as hosts_mod
+from . import pipeline, report
+from .presets import ConfigError, ExperimentConfig, from_dict, to_dict
+from .progress import (
     ContextProgress,
     Log,
     Scalars,
@@ -32,7 +39,7 @@ from experiments.progress import (
     check_sinks,
     expert_progress,
 )
-from experiments.results import (
+from .results import (
     RESULTS_VERSION,
     build_rows,
     git_revision,
@@ -41,15 +48,9 @@ from experiments.results import (
     summarize,
     write_results,
 )
-from experiments.rundir import RunDir
-from experiments.stage import Stage, Stop
-from experiments.stats import sample_std
-from metairl_jax import algorithms
-from metairl_jax.checkpoint import Checkpointer
-from metairl_jax.demos import save_demos, task_dict
-from metairl_jax.evaluate import normalized_score
-from metairl_jax.fileio import atomic_write_json
-from metairl_jax.parallel import make_mesh
+from .rundir import RunDir
+from .stage import Stage, Stop
+from .stats import sample_std
 
 
 class RunError(RuntimeError):

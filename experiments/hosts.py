@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from experiments.presets import ConfigError, flat_fields
+from .presets import ConfigError, flat_fields
 
 
 @dataclasses.dataclass(frozen=True)
@@ -101,12 +101,12 @@ def wait_for(out: Path, n: int, timeout_s: float, poll_s: float = 2.0) -> None:
 
 def _write_csv_and_report(out: Path, merged: dict, algos_t: dict, report: bool) -> None:
     """The merged folder's results.csv, curves.csv and, if ``report``, its figure and tables."""
-    from experiments.results import write_curves_csv, write_results_csv
+    from .results import write_curves_csv, write_results_csv
 
     write_results_csv(out, merged["rows"], algos_t)
     write_curves_csv(out, merged["rows"], merged["curves"])
     if report:
-        from experiments import report as rep
+        from . import report as rep
 
         rep.build(out)
 
@@ -127,9 +127,10 @@ def merge_timing(parts: list[dict]) -> dict:
 
 def merge(out: Path, report: bool = True) -> dict:
     """Merges ``OUT/host-*/results.json`` into ``OUT/results.json`` (+ csv, timing, report)."""
-    from experiments.presets import from_dict, to_dict
-    from experiments.results import summarize
     from metairl_jax.fileio import atomic_write_json
+
+    from .presets import from_dict, to_dict
+    from .results import summarize
 
     out = Path(out)
     parts = sorted(out.glob("host-*/results.json"), key=lambda p: int(p.parent.name[5:]))
@@ -211,10 +212,11 @@ def merge_algos(out: Path, parts: list[Path], report: bool = True) -> dict:
     losses must be identical, the algorithms disjoint, and the configs identical but for
     ``meta.*`` hyperparameters (e.g. a Reptile step chosen per algorithm on validation tasks),
     which the merged file records per algorithm under ``algo_overrides``."""
-    from experiments.presets import from_dict, to_dict
-    from experiments.results import summarize
     from metairl_jax import algorithms as registry
     from metairl_jax.fileio import atomic_write_json
+
+    from .presets import from_dict, to_dict
+    from .results import summarize
 
     out = Path(out)
     res, timings = [], []

@@ -26,16 +26,17 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from envs import make as make_env
-from experiments.presets import ConfigError, ExperimentConfig, flat_fields, to_dict
-from experiments.stage import Stage
 from metairl_jax import algorithms, epic
 from metairl_jax.airl import base_reward, shaped_reward
 from metairl_jax.demos import collect_demos, load_demos, save_demos, task_dict, tasks_from_meta
+from metairl_jax.envs import make as make_env
 from metairl_jax.evaluate import normalized_score
 from metairl_jax.expert import expert_policy, make_expert
 from metairl_jax.parallel import make_mesh, map_runs, run_group, sharded
 from metairl_jax.types import Demos
+
+from .presets import ConfigError, ExperimentConfig, flat_fields, to_dict
+from .stage import Stage
 
 
 def algo_choices() -> tuple[str, ...]:
@@ -82,7 +83,7 @@ def build_env(cfg: ExperimentConfig):
 
 def env_model(cfg: ExperimentConfig) -> str | None:
     """The MuJoCo model a run simulates (its config's, else the env's default); None without."""
-    from envs.models import DEFAULT_MODEL
+    from metairl_jax.envs.models import DEFAULT_MODEL
 
     return cfg.env_model or DEFAULT_MODEL.get(cfg.env)
 
@@ -384,7 +385,7 @@ EXPERTS_VERSION = 1
 
 def _experts_identity(cfg: ExperimentConfig) -> dict:
     """What must match for stored experts to stand in for training them again."""
-    from experiments.presets import to_dict
+    from .presets import to_dict
 
     return {
         "env": cfg.env,

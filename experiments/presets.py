@@ -13,14 +13,15 @@ import json
 import typing
 from typing import Any
 
-from envs.models import check_model
-from experiments.errors import ConfigError
 from metairl_jax.airl import AIRLConfig
 from metairl_jax.algorithms import MetaConfig
 from metairl_jax.algorithms import get as get_algorithm
 from metairl_jax.checks import positive
+from metairl_jax.envs.models import check_model
 from metairl_jax.expert import ExpertConfig
 from metairl_jax.ppo import PPOConfig
+
+from .errors import ConfigError
 
 
 @dataclasses.dataclass(frozen=True)

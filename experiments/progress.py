@@ -11,7 +11,7 @@ from pathlib import Path
 
 from tqdm import tqdm
 
-from experiments.presets import ConfigError
+from .presets import ConfigError
 
 
 def _optional(module: str, flag: str, extra: str):

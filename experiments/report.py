@@ -23,7 +23,7 @@ def algo_label(name: str) -> str:
 
 
 def env_label(name: str) -> str:
-    from envs import label
+    from metairl_jax.envs import label
 
     return label(name)
 
@@ -569,7 +569,7 @@ def _contextual_lines(res: dict) -> list[str]:
 
 def _claims_lines(res: dict) -> list[str]:
     """The paper's claims decided by paired intervals (experiments/claims.py)."""
-    from experiments.claims import NEAR_OPTIMAL_TOL, claims_table
+    from .claims import NEAR_OPTIMAL_TOL, claims_table
 
     table = claims_table(res["rows"], res["env"], res["config"]["shots"], algo_label)
     if not table:

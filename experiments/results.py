@@ -126,7 +126,7 @@ def summarize(rows: list, cfg) -> dict:
     (``score_iqm``: experiments/stats.py)."""
     import numpy as np
 
-    from experiments.stats import (
+    from .stats import (
         expected_best_of,
         sample_std,
         seed_task_matrix,
@@ -175,8 +175,9 @@ def summarize(rows: list, cfg) -> dict:
 
 
 def write_results(out: Path, cfg, algos, data, rows, extras, timing_extra=None) -> None:
-    from experiments.presets import to_dict
     from metairl_jax.fileio import atomic_write_json
+
+    from .presets import to_dict
 
     zero, ref = data.test_reference()
     results = {

@@ -33,7 +33,7 @@ def import_plugins(argv) -> None:
     algorithms and envs, so a plug-in's names are valid choices."""
     import importlib
 
-    from experiments.errors import ConfigError
+    from .errors import ConfigError
 
     pre = argparse.ArgumentParser(add_help=False)
     _import_arg(pre)
@@ -45,7 +45,7 @@ def import_plugins(argv) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from experiments.pipeline import algo_choices
+    from .pipeline import algo_choices
 
     p = argparse.ArgumentParser(
         prog="python -m experiments.run",
@@ -242,7 +242,7 @@ def _host_args(g) -> None:
 
 
 def _int_list(text: str, name: str) -> tuple[int, ...]:
-    from experiments.presets import ConfigError
+    from .presets import ConfigError
 
     try:
         vals = tuple(int(v) for v in text.split(",") if v.strip())
@@ -255,9 +255,10 @@ def _int_list(text: str, name: str) -> tuple[int, ...]:
 
 def config_from_args(args):
     """Preset + flags + ``--set`` overrides → (ExperimentConfig, algos, demo path or None)."""
-    from experiments.pipeline import algo_choices
-    from experiments.presets import ConfigError, apply_sets, preset
     from metairl_jax import algorithms
+
+    from .pipeline import algo_choices
+    from .presets import ConfigError, apply_sets, preset
 
     names_given = tuple(a.strip() for a in args.algo.split(","))
     choices = algo_choices()
@@ -276,7 +277,7 @@ def config_from_args(args):
         algos = tuple(a for a in (*algorithms.names(), "expert") if a in names_given)
     contextual = args.algo in algorithms.ALGORITHMS and algorithms.get(args.algo).contextual
     env = args.env or ("point_mass_friction" if contextual else "point_mass")
-    from envs import names
+    from metairl_jax.envs import names
 
     if env not in names():
         raise ConfigError(f"unknown env {env!r}; valid envs: {', '.join(names())}")
@@ -324,14 +325,14 @@ def config_from_args(args):
 
 def config_listing(cfg) -> str:
     """``FIELD = VALUE`` for every (dotted) field of ``cfg``: the names ``--set`` takes."""
-    from experiments.presets import flat_fields, to_dict
+    from .presets import flat_fields, to_dict
 
     return "\n".join(f"{k} = {v!r}" for k, v in flat_fields(to_dict(cfg)).items())
 
 
 def run(args) -> int:
-    from experiments import hosts as hosts_mod
-    from experiments.experiment import Sources, run_experiment
+    from . import hosts as hosts_mod
+    from .experiment import Sources, run_experiment
 
     common = dict(
         make_report=not args.no_report,
@@ -357,7 +358,7 @@ def run(args) -> int:
 
 
 def main(argv=None) -> int:
-    from experiments.errors import ConfigError
+    from .errors import ConfigError
 
     argv = sys.argv[1:] if argv is None else list(argv)
     try:
@@ -366,15 +367,16 @@ def main(argv=None) -> int:
         print(f"error: {e}", file=sys.stderr)
         return 2
     args = build_parser().parse_args(argv)
-    from experiments.runtime import quiet, use_all_cpu_cores, use_compile_cache
+    from .runtime import quiet, use_all_cpu_cores, use_compile_cache
 
     use_all_cpu_cores()  # before any jax operation (building an env runs some)
     use_compile_cache()
-    from experiments.experiment import RunError
-    from experiments.presets import ConfigError
-    from experiments.stage import Stop
     from metairl_jax.checkpoint import CheckpointError
     from metairl_jax.demos import DemoFileError
+
+    from .experiment import RunError
+    from .presets import ConfigError
+    from .stage import Stop
 
     quiet()
     previous = Stop.install()

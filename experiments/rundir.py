@@ -20,8 +20,9 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from experiments.errors import ConfigError
 from metairl_jax.fileio import atomic_write_json
+
+from .errors import ConfigError
 
 NEW, CUT, FINISHED = "new", "cut", "finished"
 

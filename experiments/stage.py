@@ -19,8 +19,9 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from experiments.presets import ConfigError
 from metairl_jax.checkpoint import Checkpointer, CheckpointError
+
+from .presets import ConfigError
 
 
 class Stop:

@@ -21,9 +21,10 @@ import json
 import sys
 from pathlib import Path
 
-from experiments.presets import ConfigError
 from metairl_jax.ablation import PARTS as FRESH_PARTS
 from metairl_jax.ablation import reset_parts
+
+from .presets import ConfigError
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -48,9 +49,10 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _load(args):
-    from experiments import pipeline
-    from experiments.presets import apply_sets, from_dict
     from metairl_jax import algorithms
+
+    from . import pipeline
+    from .presets import apply_sets, from_dict
 
     run = Path(args.run_dir)
     try:
@@ -88,8 +90,9 @@ def _fresh(m, parts: str, acfg, policy, env, key):
 def _meta_state(algo: str, run, cfg, env, data):
     """``(spec, meta-state)``: the run's latest meta-training checkpoint of ``algo``, or the
     initial state of an algorithm without meta-training."""
-    from experiments import pipeline
     from metairl_jax.checkpoint import Checkpointer
+
+    from . import pipeline
 
     trainer = pipeline.MetaTrainer(algo, cfg, env, data)
     if not trainer.spec.meta_trains:
@@ -106,10 +109,11 @@ def trace(args) -> list[dict]:
     import jax.numpy as jnp
     import numpy as np
 
-    from experiments import pipeline
     from metairl_jax import algorithms
     from metairl_jax.airl import context_reward_fn, make_airl_policy, shaped_reward
     from metairl_jax.rollout import rollout
+
+    from . import pipeline
 
     run, cfg, env, data = _load(args)
     spec, ms = _meta_state(args.algo, run, cfg, env, data)
@@ -179,8 +183,8 @@ def trace(args) -> list[dict]:
 
 def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
-    from experiments.runtime import quiet as _quiet
-    from experiments.runtime import use_compile_cache
+    from .runtime import quiet as _quiet
+    from .runtime import use_compile_cache
 
     use_compile_cache()  # a trace recompiles the run's adaptation program
     _quiet()

@@ -18,9 +18,9 @@ import importlib
 __version__ = "0.1.0"
 
 _API = {
-    # environments (envs/): task families with analytic references where known
-    "make_env": ("envs", "make"),
-    "env_names": ("envs", "names"),
+    # environments (metairl_jax.envs: the checkout's envs/): task families, analytic optima
+    "make_env": ("metairl_jax.envs", "make"),
+    "env_names": ("metairl_jax.envs", "names"),
     # configs: frozen dataclasses
     "PPOConfig": ("metairl_jax.ppo", "PPOConfig"),
     "TRPOConfig": ("metairl_jax.trpo", "TRPOConfig"),
@@ -48,7 +48,7 @@ _API = {
     "from_imitation": ("metairl_jax.interop", "from_imitation"),
     "to_minari": ("metairl_jax.interop", "to_minari"),
     "from_minari": ("metairl_jax.interop", "from_minari"),
-    "GymnasiumEnv": ("envs.gym_adapter", "GymnasiumEnv"),
+    "GymnasiumEnv": ("metairl_jax.envs.gym_adapter", "GymnasiumEnv"),
     # evaluation
     "policy_loss": ("metairl_jax.evaluate", "policy_loss"),
     "normalized_score": ("metairl_jax.evaluate", "normalized_score"),

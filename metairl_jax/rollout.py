@@ -7,7 +7,7 @@ from typing import Any
 import jax
 import jax.numpy as jnp
 
-from envs.base import auto_reset_step
+from metairl_jax.envs.base import auto_reset_step
 from metairl_jax.policy import PolicyVars
 from metairl_jax.types import Transition
 

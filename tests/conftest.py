@@ -35,8 +35,8 @@ def pytest_sessionfinish(session, exitstatus):
         shutil.rmtree(_CACHE, ignore_errors=True)
 
 
-from envs import make  # noqa: E402
 from metairl_jax.demos import optimal_demos  # noqa: E402,F401  (re-exported to tests)
+from metairl_jax.envs import make  # noqa: E402
 
 
 @pytest.fixture(scope="session")
@@ -85,7 +85,7 @@ SMALL_META = _small_meta()
 
 def train_and_test_task(env_name: str, n_train: int, n_demos: int):
     """``(env, train tasks, their optimal demos, one test task, its demos)``."""
-    from envs import make
+    from metairl_jax.envs import make
 
     env = make(env_name)
     tasks = env.sample_tasks(jax.random.PRNGKey(0), n_train + 1)

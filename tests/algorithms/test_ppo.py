@@ -4,7 +4,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from conftest import take
-from envs import make
+from metairl_jax.envs import make
 from metairl_jax.evaluate import normalized_score
 from metairl_jax.expert import ExpertConfig, expert_policy, make_expert, make_expert_train
 from metairl_jax.ppo import PPOConfig, gae

@@ -14,8 +14,8 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from envs import make
-from envs.point_mass import PointMassTask
+from metairl_jax.envs import make
+from metairl_jax.envs.point_mass import PointMassTask
 
 pytest.importorskip("gymnasium")
 

@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from conftest import optimal_demos, take
-from envs import auto_reset_step, make, names
-from envs.point_mass import PointMassTask
+from metairl_jax.envs import auto_reset_step, make, names
+from metairl_jax.envs.point_mass import PointMassTask
 
 
 def test_registry_lists_and_rejects(point_mass):

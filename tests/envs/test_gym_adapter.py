@@ -9,7 +9,7 @@ import pytest
 
 gymnasium = pytest.importorskip("gymnasium")  # in the test extra; the `gym` extra for users
 
-from envs.gym_adapter import GYM_IDS, GymnasiumEnv  # noqa: E402
+from metairl_jax.envs.gym_adapter import GYM_IDS, GymnasiumEnv  # noqa: E402
 
 
 @pytest.mark.parametrize("name", ["point_mass", "point_mass_friction"])

@@ -8,8 +8,8 @@ import mujoco
 import numpy as np
 import pytest
 
-from envs import make
-from envs.mjx_vel import VelTask
+from metairl_jax.envs import make
+from metairl_jax.envs.mjx_vel import VelTask
 
 ENVS = ["half_cheetah_vel", "ant_vel"]
 
@@ -253,7 +253,7 @@ def test_zero_action_loss_is_one_compiled_program():
     """The zero-action loss (each run's score bound) equals the return of zero actions stepped
     one by one, and is one compiled program: run op by op it cost 43 s per run for 13
     HalfCheetah tasks on the 2-core CPU."""
-    from envs.mjx_vel import HalfCheetahVel
+    from metairl_jax.envs.mjx_vel import HalfCheetahVel
 
     env = HalfCheetahVel(episode_length=4)
     goals = jnp.asarray([0.3, 1.7])
@@ -307,7 +307,7 @@ def test_ant_contact_cost_against_forces_computed_by_mujoco():
 def test_named_models_are_the_lineages():
     """HalfCheetahVel's default is gym's model (every geom meets the floor; brax's XML lets the
     torso and shins through) and AntVel's is inverse_rl's; options set by hand name no model."""
-    from envs.models import DEFAULT_MODEL, MODELS
+    from metairl_jax.envs.models import DEFAULT_MODEL, MODELS
 
     names = lambda m: [mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, i) for i in range(m.ngeom)]  # noqa: E731
     gym, brax = make("half_cheetah_vel"), make("half_cheetah_vel", model="brax")

@@ -177,8 +177,8 @@ def test_expert_cli_writes_demos_and_results(tmp_path, capsys):
     for t in res["experts"]:
         assert t["optimal_loss"] < t["zero_action_loss"]
         assert all(s <= 1.01 for s in t["normalized_score"])
-    from envs import make
     from metairl_jax.demos import load_demos
+    from metairl_jax.envs import make
 
     demos, meta = load_demos(out / "demos", make("point_mass"))
     assert demos.obs.shape == (3, 4, 100, 2) and meta["n_train"] == 3
@@ -349,7 +349,7 @@ def test_the_metairl_console_script_dispatches(tiny_pma_run, capsys):
 
     root = Path(__file__).resolve().parents[2]
     scripts = tomllib.loads((root / "pyproject.toml").read_text())["project"]["scripts"]
-    assert scripts == {"metairl": "experiments.cli:main"}
+    assert scripts == {"metairl": "metairl_jax.experiments.cli:main"}  # the wheel's name
     assert cli.main(["state", str(tiny_pma_run)]) == 0
     assert capsys.readouterr().out.strip() == "finished"
     assert cli.main([]) == 2 and "usage: metairl COMMAND" in capsys.readouterr().out

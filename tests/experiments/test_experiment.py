@@ -188,9 +188,9 @@ def test_expert_only_run_feeds_algorithms(tmp_path, capsys, tiny_cli_args):
     assert (experts / "experts.md").read_text().count("\n| ") == 5  # one row per task
     assert (experts / "experts.png").is_file() and not (experts / "figure3.png").exists()
     # What `--algo airl --experts DIR` does first (the rest is test_experts_reused_...).
-    from envs import make
     from experiments.pipeline import load_experts
     from experiments.run import build_parser, config_from_args
+    from metairl_jax.envs import make
 
     cfg, _, _ = config_from_args(build_parser().parse_args(["--algo", "airl", *tiny_cli_args]))
     pv, loss = load_experts(cfg, make("point_mass"), experts)

@@ -85,8 +85,8 @@ def test_ground_truth_distance_on_point_mass_coverage():
     reward shaped and rescaled, ~1 for its negation, in between for a wrong goal; the coverage
     transitions follow the env's dynamics."""
     from conftest import take
-    from envs import make
     from metairl_jax.demos import optimal_demos
+    from metairl_jax.envs import make
     from metairl_jax.epic import coverage, ground_truth_distance
 
     env = make("point_mass")

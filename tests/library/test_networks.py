@@ -136,7 +136,7 @@ def test_attention_steps_equal_the_whole_trial(reward_input):
 def test_reward_conditioned_policy_reads_the_reward(kind):
     """With ``reward_input`` a different r̂ history changes the later actions; a rollout
     without a reward function is refused."""
-    from envs import make
+    from metairl_jax.envs import make
     from metairl_jax.policy import make_policy
 
     T = 8

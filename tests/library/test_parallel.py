@@ -39,7 +39,7 @@ def test_run_axis_is_sharded_over_8_devices():
         """
         import jax, jax.numpy as jnp
         from jax.sharding import PartitionSpec as P
-        from envs import make
+        from metairl_jax.envs import make
         from metairl_jax.expert import ExpertConfig, make_expert
         from metairl_jax.parallel import make_mesh, sharded
         from metairl_jax.ppo import PPOConfig
