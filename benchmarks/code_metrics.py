@@ -28,16 +28,31 @@ def _modules() -> dict[str, Path]:
     return out
 
 
-def _imports(tree: ast.AST, name: str, known: set[str]) -> set[str]:
+# the installed names of the checkout's folders (pyproject's package-dir)
+INSTALLED = {"metairl_jax.envs": "envs", "metairl_jax.experiments": "experiments"}
+
+
+def _checkout_name(module: str) -> str:
+    for installed, folder in INSTALLED.items():
+        if module == installed or module.startswith(installed + "."):
+            return folder + module[len(installed) :]
+    return module
+
+
+def _imports(tree: ast.AST, name: str, known: set[str], package: str) -> set[str]:
     deps = set()
     for node in ast.walk(tree):
         if isinstance(node, ast.Import):
             targets = [a.name for a in node.names]
-        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
-            targets = [node.module] + [f"{node.module}.{a.name}" for a in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            base = node.module or ""
+            if node.level:  # relative: from the module's package, up level − 1
+                parts = package.split(".")[: len(package.split(".")) - node.level + 1]
+                base = ".".join(p for p in (*parts, base) if p)
+            targets = [base] + [f"{base}.{a.name}" for a in node.names]
         else:
             continue
-        for t in targets:
+        for t in map(_checkout_name, targets):
             while t and t not in known:
                 t = t.rpartition(".")[0]
             if t and t != name and not name.startswith(t + "."):
@@ -83,7 +98,8 @@ def main() -> int:
     graph, long_fns, many_args, inner_imports = {}, [], [], 0
     for name, path in mods.items():
         tree = ast.parse(path.read_text())
-        graph[name] = _imports(tree, name, set(mods))
+        package = name if path.name == "__init__.py" else name.rpartition(".")[0]
+        graph[name] = _imports(tree, name, set(mods), package)
         for node in ast.walk(tree):
             if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
                 length = node.end_lineno - node.lineno + 1
