@@ -14,8 +14,17 @@ one submodule); each is also importable from the submodule named beside it.
 from __future__ import annotations
 
 import importlib
+import os
 
 __version__ = "0.1.0"
+
+# An uninstalled checkout (only PYTHONPATH=the repo root, as on a device machine): its envs/
+# and experiments/ folders are this package's envs and experiments, as the wheel installs them.
+_ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+if not os.path.isdir(os.path.join(__path__[0], "envs")) and os.path.isfile(
+    os.path.join(_ROOT, "envs", "__init__.py")
+):
+    __path__.append(_ROOT)
 
 _API = {
     # environments (metairl_jax.envs: the checkout's envs/): task families, analytic optima

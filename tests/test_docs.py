@@ -392,3 +392,29 @@ def test_beyond_the_paper_h200_grid_tables_are_the_stored_reports():
         got = [r[1 + i] for r in firsts]
         want = [" → ".join(r[1:]) for r in _table_after(fr, f"**{name}**")]
         assert got == want, name
+
+
+@pytest.mark.parametrize("env", ["point_mass", "point_mass_friction"])
+def test_the_quick_preset_tables_are_the_stored_reports(env):
+    """docs/results-point-mass.md's quick-preset score table of ENV is the score table of
+    benchmarks/results/quick-ENV/report.md, row for row."""
+    doc = (ROOT / "docs" / "results-point-mass.md").read_text()
+    section = doc[doc.index("## Results (quick preset") : doc.index("## Results (paper preset")]
+    part = section[section.index(f"benchmarks/results/quick-{env}/") :]
+    report = (ROOT / f"benchmarks/results/quick-{env}/report.md").read_text()
+    scores = report[report.index("## Normalised score") :]
+    rows = [r for r in scores.split("\n\n")[1].splitlines() if r.startswith("| ")][2:]
+    for row in rows:
+        assert row in part, (env, row)
+
+
+def test_the_options_table_in_fidelity_is_the_stored_sweep():
+    """docs/fidelity.md's full options table is benchmarks/results/validation/
+    quick_point_mass/table.md (what ``validate.py --table-only`` writes), row for row."""
+    doc = (ROOT / "docs" / "fidelity.md").read_text()
+    table = (ROOT / "benchmarks/results/validation/quick_point_mass/table.md").read_text()
+    rows = [r for r in table.splitlines() if r.startswith("| ") and not r.startswith("| option")]
+    assert len(rows) > 20
+    start = doc.index("The full table (`benchmarks/results/validation/quick_point_mass/table.md`")
+    copied = [r for r in doc[start:].split("\n\n## ")[0].splitlines() if r.startswith("| ")]
+    assert copied[2:] == rows[1:], "rerun validate.py --table-only and copy its table here"

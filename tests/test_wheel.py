@@ -35,3 +35,21 @@ def test_the_wheel_holds_one_top_level_name_and_its_assets(tmp_path):
     assert "metairl = metairl_jax.experiments.cli:main" in entry
     (record,) = [n for n in names if n.endswith("top_level.txt")]
     assert zipfile.ZipFile(wheel).read(record).decode().split() == ["metairl_jax"]
+
+
+def test_an_uninstalled_checkout_finds_its_envs_and_experiments_under_metairl_jax():
+    """With only the repo root on the path (a device machine's copy, no install and no
+    editable finder: ``python -S``), ``metairl_jax.envs`` and ``metairl_jax.experiments`` are
+    the checkout's folders."""
+    import site
+
+    code = (
+        "import sys; sys.path[:0] = sys.argv[1:]\n"
+        "import metairl_jax.envs, metairl_jax.experiments.errors as e\n"
+        "print(metairl_jax.envs.__file__); print(e.__file__)"
+    )
+    paths = [str(ROOT), *site.getsitepackages()]
+    out = subprocess.run(
+        [sys.executable, "-S", "-c", code, *paths], check=True, capture_output=True, text=True
+    ).stdout.split()
+    assert out == [str(ROOT / "envs" / "__init__.py"), str(ROOT / "experiments" / "errors.py")]
