@@ -11,7 +11,13 @@ test task, ``zero_shot_score``).
 
 from __future__ import annotations
 
+import argparse
 import dataclasses
+import json
+from pathlib import Path
+
+from metairl_jax.algorithms import label as algo_label
+from metairl_jax.envs import label as env_label
 
 from .stats import paired_comparison, seed_task_matrix, stratified_bootstrap_ci
 
@@ -187,12 +193,6 @@ def summary_table(runs: list[dict], labels=str) -> str:
 def main(argv=None) -> int:
     """``python -m experiments.claims RUN_DIR ...``: every claim's verdict per k in each run
     (✓ reproduced, ✗ refuted, ? undecided), then each run's full table."""
-    import argparse
-    import json
-    from pathlib import Path
-
-    from metairl_jax.algorithms import label as algo_label
-    from metairl_jax.envs import label as env_label
 
     p = argparse.ArgumentParser(description=main.__doc__.split("\n")[0])
     p.add_argument("runs", nargs="+", help="run folders holding results.json")

@@ -23,9 +23,14 @@ import sys
 import time
 from pathlib import Path
 
+import jax
 import numpy as np
 
-from .presets import ConfigError, flat_fields
+from metairl_jax import algorithms as registry
+from metairl_jax.fileio import atomic_write_json
+
+from .presets import ConfigError, flat_fields, from_dict, to_dict
+from .results import summarize, write_curves_csv, write_results_csv
 
 
 @dataclasses.dataclass(frozen=True)
@@ -69,8 +74,6 @@ def seed_block(seeds: int, n: int, p: int) -> tuple[int, int]:
 
 
 def initialize(h: Hosts) -> None:
-    import jax
-
     jax.distributed.initialize(
         h.coordinator, num_processes=h.num_processes, process_id=h.process_id
     )
@@ -81,8 +84,6 @@ def host_dir(out: Path, p: int) -> Path:
 
 
 def mark_done(out: Path, p: int) -> None:
-    from metairl_jax.fileio import atomic_write_json
-
     atomic_write_json(host_dir(out, p) / "done.json", {"process_id": p, "time": time.time()})
 
 
@@ -101,7 +102,6 @@ def wait_for(out: Path, n: int, timeout_s: float, poll_s: float = 2.0) -> None:
 
 def _write_csv_and_report(out: Path, merged: dict, algos_t: dict, report: bool) -> None:
     """The merged folder's results.csv, curves.csv and, if ``report``, its figure and tables."""
-    from .results import write_curves_csv, write_results_csv
 
     write_results_csv(out, merged["rows"], algos_t)
     write_curves_csv(out, merged["rows"], merged["curves"])
@@ -127,10 +127,6 @@ def merge_timing(parts: list[dict]) -> dict:
 
 def merge(out: Path, report: bool = True) -> dict:
     """Merges ``OUT/host-*/results.json`` into ``OUT/results.json`` (+ csv, timing, report)."""
-    from metairl_jax.fileio import atomic_write_json
-
-    from .presets import from_dict, to_dict
-    from .results import summarize
 
     out = Path(out)
     parts = sorted(out.glob("host-*/results.json"), key=lambda p: int(p.parent.name[5:]))
@@ -212,11 +208,6 @@ def merge_algos(out: Path, parts: list[Path], report: bool = True) -> dict:
     losses must be identical, the algorithms disjoint, and the configs identical but for
     ``meta.*`` hyperparameters (e.g. a Reptile step chosen per algorithm on validation tasks),
     which the merged file records per algorithm under ``algo_overrides``."""
-    from metairl_jax import algorithms as registry
-    from metairl_jax.fileio import atomic_write_json
-
-    from .presets import from_dict, to_dict
-    from .results import summarize
 
     out = Path(out)
     res, timings = [], []

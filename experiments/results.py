@@ -10,7 +10,22 @@ import json
 import os
 import platform
 import subprocess
+from importlib import metadata
 from pathlib import Path
+
+import jax
+import numpy as np
+
+from metairl_jax.evaluate import normalized_score
+from metairl_jax.fileio import atomic_write, atomic_write_json
+
+from .presets import to_dict
+from .stats import (
+    expected_best_of,
+    sample_std,
+    seed_task_matrix,
+    stratified_bootstrap_ci,
+)
 
 RESULTS_VERSION = 1
 
@@ -20,8 +35,6 @@ PACKAGES = ("jax", "jaxlib", "flax", "optax", "chex", "orbax-checkpoint", "mujoc
 
 
 def package_versions() -> dict:
-    from importlib import metadata
-
     out = {}
     for name in PACKAGES:
         try:
@@ -56,8 +69,6 @@ def git_revision() -> str | None:
 
 
 def machine_info() -> dict:
-    import jax
-
     return {
         "platform": platform.platform(),
         "python": platform.python_version(),
@@ -74,9 +85,6 @@ def machine_info() -> dict:
 def build_rows(
     algo, cfg, env, data, res, reopt, meta_steps: int, adapt_steps: int, epic=None
 ) -> list:
-
-    from metairl_jax.evaluate import normalized_score
-
     zero, ref = data.test_reference()
     rows = []
     for s in range(cfg.seeds):
@@ -124,14 +132,6 @@ def summarize(rows: list, cfg) -> dict:
     seed), best (lowest loss), best5 (the expected best of 5 seeds); and the normalised
     score's IQM over all seed × task runs with its stratified-bootstrap 95 % interval
     (``score_iqm``: experiments/stats.py)."""
-    import numpy as np
-
-    from .stats import (
-        expected_best_of,
-        sample_std,
-        seed_task_matrix,
-        stratified_bootstrap_ci,
-    )
 
     out: dict = {}
     for algo in sorted({r["algo"] for r in rows}):
@@ -175,10 +175,6 @@ def summarize(rows: list, cfg) -> dict:
 
 
 def write_results(out: Path, cfg, algos, data, rows, extras, timing_extra=None) -> None:
-    from metairl_jax.fileio import atomic_write_json
-
-    from .presets import to_dict
-
     zero, ref = data.test_reference()
     results = {
         "format_version": RESULTS_VERSION,
@@ -216,7 +212,6 @@ def write_results(out: Path, cfg, algos, data, rows, extras, timing_extra=None) 
 def write_results_csv(out: Path, rows: list, timing: dict) -> None:
     """``out/results.csv``: one line per row, with its algorithm's wall time (the curves are
     in curves.csv)."""
-    from metairl_jax.fileio import atomic_write
 
     buf = io.StringIO()
     fields = [f for f in rows[0] if f != "curve"]
@@ -234,9 +229,6 @@ def write_curves_csv(out: Path, rows: list, curves: dict) -> None:
     """``out/curves.csv``, tidy: one line per run (algorithm, seed, task, k) and evaluation
     point — the test-task env steps so far, the loss and the normalised score. Rows written
     before runs kept their curves contribute nothing."""
-    import numpy as np
-
-    from metairl_jax.fileio import atomic_write
 
     buf = io.StringIO()
     w = csv.writer(buf)
