@@ -16,7 +16,7 @@ import signal
 import sys
 
 
-def _import_arg(p) -> None:
+def import_arg(p) -> None:
     p.add_argument(
         "--import",
         dest="imports",
@@ -35,8 +35,9 @@ def import_plugins(argv) -> None:
 
     from .errors import ConfigError
 
+    argv = sys.argv[1:] if argv is None else argv
     pre = argparse.ArgumentParser(add_help=False)
-    _import_arg(pre)
+    import_arg(pre)
     for name in pre.parse_known_args(argv)[0].imports:
         try:
             importlib.import_module(name)
@@ -53,7 +54,7 @@ def build_parser() -> argparse.ArgumentParser:
         "reoptimisation; results.json/csv, figure and tables in the run folder.",
     )
     _what_args(p, algo_choices())
-    _import_arg(p)
+    import_arg(p)
     _data_args(p.add_argument_group("tasks, demos and config"))
     _run_args(p.add_argument_group("run folder and devices"))
     _host_args(p.add_argument_group("several hosts"))

@@ -25,6 +25,7 @@ from metairl_jax.ablation import PARTS as FRESH_PARTS
 from metairl_jax.ablation import reset_parts
 
 from .presets import ConfigError
+from .run import import_arg, import_plugins
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -33,6 +34,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("run_dir")
     p.add_argument("--algo", required=True)
+    import_arg(p)
     p.add_argument("--seed", type=int, default=0, help="seed index within the run")
     p.add_argument("--task", type=int, default=0, help="test-task index")
     p.add_argument("--k", type=int, default=1, help="number of demos (one of the run's shots)")
@@ -182,6 +184,11 @@ def trace(args) -> list[dict]:
 
 
 def main(argv=None) -> int:
+    try:
+        import_plugins(argv)  # a plug-in's algorithm, as the run was made with
+    except ConfigError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
     args = build_parser().parse_args(argv)
     from .runtime import quiet as _quiet
     from .runtime import use_compile_cache
