@@ -13,24 +13,13 @@ from pathlib import Path
 
 import numpy as np
 
+from metairl_jax.algorithms import ALGORITHMS
+from metairl_jax.algorithms import label as algo_label
+from metairl_jax.envs import label as env_label
 from metairl_jax.fileio import atomic_write, atomic_write_text
 
 
-def algo_label(name: str) -> str:
-    from metairl_jax.algorithms import label
-
-    return label(name)
-
-
-def env_label(name: str) -> str:
-    from metairl_jax.envs import label
-
-    return label(name)
-
-
 def _contextual(name: str) -> bool:
-    from metairl_jax.algorithms import ALGORITHMS
-
     return name in ALGORITHMS and ALGORITHMS[name].contextual
 
 
