@@ -28,11 +28,11 @@ def measure(preset_name: str, env_name: str, algo: str, group: int) -> dict:
     import jax
     import jax.numpy as jnp
 
-    from experiments.presets import preset
     from metairl_jax import algorithms
     from metairl_jax.demos import optimal_demos
     from metairl_jax.envs import make as make_env
     from metairl_jax.parallel import xla_bytes
+    from metairl_jax.protocol import preset
 
     cfg = preset(preset_name, env_name)
     env = make_env(env_name)

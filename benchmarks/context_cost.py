@@ -22,10 +22,10 @@ sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 import jax  # noqa: E402
 
 from benchmarks._common import append_record, timed  # noqa: E402
-from experiments.presets import preset  # noqa: E402
 from metairl_jax import algorithms  # noqa: E402
 from metairl_jax.airl import airl_iteration, init_airl_state, init_reward, make_airl_policy  # noqa: E402
 from metairl_jax.demos import optimal_demos  # noqa: E402
+from metairl_jax.protocol import preset  # noqa: E402
 
 ALGOS = ("meta_rnn", "meta_rnn_reward", "meta_attention")
 

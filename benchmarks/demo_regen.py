@@ -30,16 +30,17 @@ from benchmarks._common import append_record  # noqa: E402
 def regenerate(folder: Path) -> dict:
     """``{array name: (max |Δ|, fraction of entries that differ)}`` for ``folder``'s demos."""
     from experiments import pipeline
-    from experiments.presets import from_dict
     from experiments.rundir import RunDir
+    from metairl_jax import protocol
     from metairl_jax.demos import load_demos
+    from metairl_jax.protocol import from_dict
 
     cfg = from_dict(RunDir(folder).stored()["config"])
-    env = pipeline.build_env(cfg)
+    env = protocol.build_env(cfg)
     policy_vars, _ = pipeline.load_experts(cfg, env, folder)
-    tasks = pipeline.sample_all_tasks(cfg, env)
-    again = pipeline.expert_demos(
-        cfg, env, policy_vars, tasks, cfg.demos_per_task, pipeline.data_key(cfg, 2)
+    tasks = protocol.sample_all_tasks(cfg, env)
+    again = protocol.expert_demos(
+        cfg, env, policy_vars, tasks, cfg.demos_per_task, protocol.data_key(cfg, 2)
     )
     first, _ = load_demos(folder / "demos.npz", env)
     out = {}

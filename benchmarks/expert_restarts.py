@@ -16,10 +16,10 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 import numpy as np  # noqa: E402
 
-from experiments import pipeline  # noqa: E402
-from experiments.presets import preset  # noqa: E402
+from metairl_jax import protocol  # noqa: E402
 from metairl_jax.envs import make  # noqa: E402
 from metairl_jax.evaluate import normalized_score  # noqa: E402
+from metairl_jax.protocol import preset  # noqa: E402
 
 
 def main(argv=None) -> int:
@@ -31,7 +31,7 @@ def main(argv=None) -> int:
     cfg = dataclasses.replace(
         cfg, data_seed=info["data_seed"], n_train_tasks=info["n_train_tasks"], n_test_tasks=n_test
     )
-    tasks = pipeline.sample_all_tasks(cfg, env)
+    tasks = protocol.sample_all_tasks(cfg, env)
     zero, opt = np.asarray(env.zero_action_loss(tasks)), np.asarray(env.optimal_loss(tasks))
     tries = np.asarray(info["restart_losses"])
     score = np.asarray(normalized_score(tries, zero[None], opt[None]))

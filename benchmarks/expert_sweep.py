@@ -23,10 +23,10 @@ import jax  # noqa: E402
 import numpy as np  # noqa: E402
 
 from benchmarks._common import append_record  # noqa: E402
-from experiments.presets import ConfigError, override  # noqa: E402
 from metairl_jax.envs import make  # noqa: E402
 from metairl_jax.evaluate import normalized_score  # noqa: E402
 from metairl_jax.expert import ExpertConfig, make_expert_train  # noqa: E402
+from metairl_jax.protocol import ConfigError, override  # noqa: E402
 
 
 def variant_config(spec: str) -> tuple[str, ExpertConfig]:

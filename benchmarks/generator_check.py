@@ -22,11 +22,11 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 import jax  # noqa: E402
 import jax.numpy as jnp  # noqa: E402
 
-from experiments.presets import preset  # noqa: E402
 from metairl_jax import algorithms  # noqa: E402
 from metairl_jax.demos import optimal_demos  # noqa: E402
 from metairl_jax.envs import make  # noqa: E402
 from metairl_jax.evaluate import normalized_score  # noqa: E402
+from metairl_jax.protocol import preset  # noqa: E402
 
 
 def main(argv=None) -> int:

@@ -42,8 +42,8 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from benchmarks._gpu import Deadline, install_wheels, machine_card, start, tail, wait_all  # noqa: E402
-from experiments.presets import preset  # noqa: E402
 from experiments.rundir import CUT, FINISHED, RunDir  # noqa: E402
+from metairl_jax.protocol import preset  # noqa: E402
 
 ENVS = ("point_mass", "point_mass_friction")
 ALGOS = ("airl", "meta_airl", "policy_meta_airl", "meta_rnn")

@@ -41,7 +41,7 @@ def _read(run: Path) -> tuple[dict, dict]:
 
 
 def project(cold: Path, warm: Path) -> dict:
-    from experiments.presets import preset
+    from metairl_jax.protocol import preset
 
     cfg_c, t_c = _read(cold)
     cfg_w, t_w = _read(warm)

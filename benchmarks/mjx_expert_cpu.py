@@ -3,7 +3,7 @@
     python benchmarks/mjx_expert_cpu.py --solver-iterations 4
     python benchmarks/mjx_expert_cpu.py --solver-iterations 1   # the old setting: no learning
 
-Defaults are the MJX presets' PPO (experiments/presets.py ``_mjx_ppo``: clip 0.2, 10 epochs,
+Defaults are the MJX presets' PPO (metairl_jax/protocol/presets.py ``_mjx_ppo``: clip 0.2, 10 epochs,
 no value clipping, rewards × 0.1) at 16 envs × 8 minibatches, lr 3e-4, v_g = 1.5 m/s. Prints
 the stochastic batch loss every 10 iterations and the zero-action loss; appends a record to
 ``benchmarks/results/mjx_expert_cpu.jsonl``.
@@ -25,10 +25,10 @@ import jax  # noqa: E402
 import jax.numpy as jnp  # noqa: E402
 
 from benchmarks._common import append_record  # noqa: E402
-from experiments.presets import _mjx_ppo  # noqa: E402
 from metairl_jax.envs import make  # noqa: E402
 from metairl_jax.envs.mjx_vel import VelTask  # noqa: E402
 from metairl_jax.expert import ExpertConfig, make_expert  # noqa: E402
+from metairl_jax.protocol.presets import _mjx_ppo  # noqa: E402
 
 
 def main() -> None:

@@ -33,7 +33,6 @@ import jax  # noqa: E402
 import numpy as np  # noqa: E402
 
 from benchmarks._common import timed  # noqa: E402
-from experiments.presets import preset  # noqa: E402
 from metairl_jax.airl import (  # noqa: E402
     airl_iterations,
     init_airl_state,
@@ -43,6 +42,7 @@ from metairl_jax.airl import (  # noqa: E402
 from metairl_jax.demos import collect_demos  # noqa: E402
 from metairl_jax.envs import make  # noqa: E402
 from metairl_jax.expert import expert_policy, make_expert  # noqa: E402
+from metairl_jax.protocol import preset  # noqa: E402
 
 
 def raw_steps(env, batch: int, repeats: int) -> float:
@@ -104,7 +104,7 @@ def main() -> None:
         save()
 
     # --- PPO experts
-    # The gpu preset's expert and AIRL settings (experiments/presets.py), resized by the flags.
+    # The gpu preset's expert and AIRL settings (metairl_jax/protocol/presets.py), resized by the flags.
     gpu = preset("gpu", args.env)
     ecfg = dataclasses.replace(
         gpu.expert,

@@ -43,10 +43,9 @@ from metairl_jax.shuffle import permutation  # noqa: E402
 
 def profile_preset(env_name: str, preset_name: str, seeds: int, scan: int) -> dict:
     """ms per AIRL iteration of ``seeds`` vmapped runs at the preset's AIRL config, by part."""
-    from experiments.pipeline import build_env
-    from experiments.presets import preset
     from metairl_jax import algorithms
     from metairl_jax.airl import airl_iterations, generator_update, policy_reward
+    from metairl_jax.protocol import build_env, preset
     from metairl_jax.types import Demos
 
     cfg = preset(preset_name, env_name)

@@ -24,10 +24,10 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 import jax  # noqa: E402
 
 from benchmarks._common import append_record, machine, timed  # noqa: E402
-from experiments.presets import preset  # noqa: E402
 from metairl_jax import algorithms  # noqa: E402
 from metairl_jax.demos import optimal_demos  # noqa: E402
 from metairl_jax.envs import make  # noqa: E402
+from metairl_jax.protocol import preset  # noqa: E402
 from metairl_jax.trpo import FVP_KINDS  # noqa: E402
 
 

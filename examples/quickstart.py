@@ -21,11 +21,10 @@ import dataclasses
 import jax
 
 import metairl_jax as mj
-from experiments.presets import preset
 
 env = mj.make_env("point_mass")
 meta = dataclasses.replace(
-    preset("quick", "point_mass").meta, meta_iterations=3, adapt_timesteps=40_000
+    mj.preset("quick", "point_mass").meta, meta_iterations=3, adapt_timesteps=40_000
 )  # drop the replace for the preset's budget
 tasks = env.sample_tasks(jax.random.PRNGKey(0), 5)  # 4 training tasks, 1 test task
 demos = jax.vmap(lambda t, k: mj.optimal_demos(env, t, k, 4))(

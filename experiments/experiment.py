@@ -6,7 +6,7 @@ checkpointed ``Stage``; results, timings and the report in one run folder.
 ``run_experiment``; a script can call it directly:
 
     from experiments.experiment import run_experiment
-    from experiments.presets import preset
+    from metairl_jax.protocol import preset
     run_experiment(preset("quick", "point_mass"), ("airl",), "runs/airl-pm")
 """
 
@@ -14,23 +14,23 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import math
 import time
 from pathlib import Path
 
 import jax
 import numpy as np
 
-from metairl_jax import algorithms
+from metairl_jax import algorithms, protocol
 from metairl_jax.checkpoint import Checkpointer
 from metairl_jax.demos import save_demos, task_dict
 from metairl_jax.evaluate import normalized_score
 from metairl_jax.fileio import atomic_write_json
 from metairl_jax.parallel import make_mesh
+from metairl_jax.protocol import ConfigError, ExperimentConfig, from_dict, to_dict
+from metairl_jax.protocol.stage import Stop, has_checkpoint
 
 from . import hosts as hosts_mod
 from . import pipeline, report
-from .presets import ConfigError, ExperimentConfig, from_dict, to_dict
 from .progress import (
     ContextProgress,
     Log,
@@ -49,7 +49,6 @@ from .results import (
     write_results,
 )
 from .rundir import RunDir
-from .stage import Stage, Stop
 from .stats import sample_std
 
 
@@ -77,69 +76,47 @@ class Context:
     mesh: object = None
 
 
-def meta_chunks(spec, cfg) -> int:
-    """Meta-training's chunks of ``cfg.chunk`` meta-iterations (0: nothing meta-trains)."""
-    return math.ceil(cfg.meta.meta_iterations / cfg.chunk) if spec.meta_trains else 0
-
-
-def _finite(metrics: dict) -> bool:
-    return all(bool(np.all(np.isfinite(np.asarray(v)))) for v in metrics.values())
-
-
-def meta_train(ctx: Context, algo: str, data, meta_from: str | None = None):
-    """Reptile meta-training of ``algo`` in chunks of ``cfg.chunk`` meta-iterations (a
-    checkpoint after each), or the final meta-state of the run folder ``meta_from``.
+def meta_train(ctx: Context, spec, data, meta_from: str | None = None):
+    """Reptile meta-training of ``spec`` (``protocol.meta_train_all``: a checkpoint after each
+    chunk of ``cfg.chunk`` meta-iterations) with its progress, or the final meta-state of the
+    run folder ``meta_from``.
 
     Returns ``(meta_state, chunks restored, seconds, the fraction of the training tasks'
     single-task AIRL for r̂ that this process ran)``.
     """
-    cfg, env, out, log = ctx.cfg, ctx.env, ctx.out, ctx.log
-    trainer = pipeline.MetaTrainer(algo, cfg, env, data, ctx.mesh)
-    spec, m = trainer.spec, cfg.meta
-    n_chunks = meta_chunks(spec, cfg)
+    cfg, env, out, log, algo, m = ctx.cfg, ctx.env, ctx.out, ctx.log, spec.name, ctx.cfg.meta
+    n_chunks = protocol.meta_chunks(spec, cfg)
     if meta_from is not None and spec.meta_trains:
         log(f"{algo}: meta-training restored from {meta_from}")
-        ms = _restore_meta(Path(meta_from), algo, trainer.like(), n_chunks)
-        return ms, n_chunks, 0.0, 0.0
+        like = protocol.MetaTrainer(spec, cfg, env, data, ctx.mesh).like()
+        return _restore_meta(Path(meta_from), algo, like, n_chunks), n_chunks, 0.0, 0.0
     ckpt_dir = out / "checkpoints" / algo  # a new run folder has none: resume is implied
     t0 = time.perf_counter()
-    context_run = 0.0
-    if _has_checkpoint(ckpt_dir):
-        ms = trainer.like()  # restored below: the initial state (maybe costly) is not needed
-    else:
-        context = ContextProgress(log, f"{algo} single-task AIRL (training tasks)")
-        steps = pipeline.budget(spec, cfg, env).context_run
-        if steps:
-            log(
-                f"{algo}: single-task AIRL on each of {cfg.n_train_tasks} training tasks "
-                f"({steps:,} steps each, {cfg.seeds} seeds) for the frozen r̂"
-            )
-        ms = trainer.init(context, pipeline.context_ckpt(out, algo, "train"))
-        context_run = context.ran()
+    context = ContextProgress(log, f"{algo} single-task AIRL (training tasks)")
+    steps = pipeline.budget(spec, cfg, env).context_run
+    if steps and not has_checkpoint(ckpt_dir):
+        log(
+            f"{algo}: single-task AIRL on each of {cfg.n_train_tasks} training tasks "
+            f"({steps:,} steps each, {cfg.seeds} seeds) for the frozen r̂"
+        )
     steps_per_it = pipeline.budget(spec, cfg, env).inner / max(m.meta_iterations, 1)
     shown = bar(m.meta_iterations, f"{algo} meta-train")
 
-    def step(ms, c, _):
-        n = min(cfg.chunk, m.meta_iterations - c * cfg.chunk)
-        new_ms, metrics = trainer.run_chunk(ms, c, n)
-        metrics = jax.tree.map(np.asarray, metrics)
-        if not _finite(metrics):
-            bad = [k for k, v in metrics.items() if not np.all(np.isfinite(v))]
-            kept = (
-                f"last good checkpoint: chunk {c} in {ckpt_dir}" if c > 0 else "no checkpoint yet"
-            )
-            done = (
-                f"; results of finished algorithms are in {out}/results.json"
-                if (out / "results.json").exists()
-                else ""
-            )
-            raise RunError(
-                f"{algo}: NaN/inf in {', '.join(bad)} during meta-iterations "
-                f"{c * cfg.chunk}-{c * cfg.chunk + n}; {kept}{done} (lower the learning "
-                "rates, e.g. --set meta.airl.ppo.lr=...)"
-            )
-        loss, dl = float(metrics["loss"][:, -1].mean()), float(metrics["disc_loss"][:, -1].mean())
-        return new_ms, (n, loss, dl)
+    def check(c, n, metrics):
+        if _finite(metrics):
+            return
+        bad = [k for k, v in metrics.items() if not np.all(np.isfinite(v))]
+        kept = f"last good checkpoint: chunk {c} in {ckpt_dir}" if c > 0 else "no checkpoint yet"
+        done = (
+            f"; results of finished algorithms are in {out}/results.json"
+            if (out / "results.json").exists()
+            else ""
+        )
+        raise RunError(
+            f"{algo}: NaN/inf in {', '.join(bad)} during meta-iterations "
+            f"{c * cfg.chunk}-{c * cfg.chunk + n}; {kept}{done} (lower the learning "
+            "rates, e.g. --set meta.airl.ppo.lr=...)"
+        )
 
     def progress(c, info, dt):
         it = min(c * cfg.chunk, m.meta_iterations)
@@ -147,7 +124,8 @@ def meta_train(ctx: Context, algo: str, data, meta_from: str | None = None):
             shown.update(it)
             log(f"{algo}: resumed meta-training after chunk {c}/{n_chunks}")
             return
-        n, loss, dl = info
+        n, metrics = info
+        loss, dl = float(metrics["loss"][:, -1].mean()), float(metrics["disc_loss"][:, -1].mean())
         sps = n * steps_per_it * cfg.seeds / dt
         shown.set_postfix(steps_s=f"{sps:,.0f}", loss=f"{loss:.2f}", disc=f"{dl:.3f}")
         shown.update(n)
@@ -159,17 +137,31 @@ def meta_train(ctx: Context, algo: str, data, meta_from: str | None = None):
                 f"disc_loss {dl:.3f} env steps/s {sps:,.0f}"
             )
 
-    stage = Stage(f"{algo} meta-training", n_chunks, 1, ckpt_dir, max_to_keep=2)
-    ms = stage.run(ms, step, progress=progress)
+    ms, restored = protocol.meta_train_all(
+        spec,
+        cfg,
+        env,
+        data,
+        ctx.mesh,
+        progress,
+        ckpt_dir,
+        context,
+        pipeline.context_ckpt(out, algo, "train"),
+        check,
+    )
     shown.close()
-    return ms, stage.restored, time.perf_counter() - t0, context_run
+    return ms, restored, time.perf_counter() - t0, context.ran()
 
 
-def adapt(ctx: Context, algo: str, data, ms):
-    """k-shot adaptation of every seed × evaluation task × k (``pipeline.adapt_all``), with its
+def _finite(metrics: dict) -> bool:
+    return all(bool(np.all(np.isfinite(np.asarray(v)))) for v in metrics.values())
+
+
+def adapt(ctx: Context, spec, data, ms):
+    """k-shot adaptation of every seed × evaluation task × k (``protocol.adapt_all``), with its
     progress; returns ``(states, results, blocks restored, env steps timed, seconds)``."""
-    cfg, env, log = ctx.cfg, ctx.env, ctx.log
-    budget = pipeline.budget(algorithms.get(algo), cfg, env)
+    cfg, env, log, algo = ctx.cfg, ctx.env, ctx.log, spec.name
+    budget = pipeline.budget(spec, cfg, env)
     adapt_steps = budget.adapt
     n_runs = cfg.seeds * cfg.n_eval_tasks * len(cfg.shots)
     log(f"{algo}: adapting {n_runs} runs (seeds × test tasks × k) × {adapt_steps:,} steps")
@@ -192,8 +184,8 @@ def adapt(ctx: Context, algo: str, data, ms):
             log(f"{algo} adapt block {j}/{n}: mean loss {loss:.2f}, env steps/s {sps:,.0f}")
 
     context = ContextProgress(log, f"{algo} single-task AIRL (k demos)")
-    states, res = pipeline.adapt_all(
-        algo,
+    states, res = protocol.adapt_all(
+        spec,
         cfg,
         env,
         data,
@@ -217,21 +209,20 @@ def adapt(ctx: Context, algo: str, data, ms):
     return states, res, restored[0], timed, adapt_s, adapt_steps
 
 
-def run_algo(ctx: Context, algo: str, data, meta_from: str | None = None):
+def run_algo(ctx: Context, spec, data, meta_from: str | None = None):
     """Meta-trains (or restores from ``meta_from``), adapts and reoptimises one algorithm;
     returns its results rows and ``{"timing", "curves"}``."""
-    cfg, env = ctx.cfg, ctx.env
-    spec = algorithms.get(algo)
-    ms, start, meta_s, context_run = meta_train(ctx, algo, data, meta_from)
-    states, res, restored, timed, adapt_s, adapt_steps = adapt(ctx, algo, data, ms)
+    cfg, env, algo = ctx.cfg, ctx.env, spec.name
+    ms, start, meta_s, context_run = meta_train(ctx, spec, data, meta_from)
+    states, res, restored, timed, adapt_s, adapt_steps = adapt(ctx, spec, data, ms)
     reopt, reopt_s = None, 0.0
     if cfg.reoptimize and cfg.reoptimize_shots:
         t0 = time.perf_counter()
-        reopt = pipeline.reoptimize_all(algo, cfg, env, data, states, ctx.mesh)
+        reopt = protocol.reoptimize_all(spec, cfg, env, data, states, ctx.mesh)
         reopt_s = time.perf_counter() - t0
         ctx.log(f"{algo}: reoptimised PPO on learned rewards in {reopt_s:.1f}s")
     t0 = time.perf_counter()
-    epic = pipeline.epic_all(algo, cfg, env, data, states, ctx.mesh)
+    epic = protocol.epic_all(spec, cfg, env, data, states, ctx.mesh)
     if epic is not None:
         ctx.log(f"{algo}: EPIC distances to the true reward in {time.perf_counter() - t0:.1f}s")
     budget = pipeline.budget(spec, cfg, env)
@@ -239,7 +230,7 @@ def run_algo(ctx: Context, algo: str, data, meta_from: str | None = None):
     rows = build_rows(
         algo, cfg, env, data, res, reopt, meta_steps=meta_steps, adapt_steps=adapt_steps, epic=epic
     )
-    n_chunks = meta_chunks(spec, cfg)
+    n_chunks = protocol.meta_chunks(spec, cfg)
     # the times and env steps of this process: a resumed run does not count what it restored
     inner = budget.inner * (n_chunks - start) / max(n_chunks, 1)
     this_meta = inner + budget.context_train * context_run
@@ -260,16 +251,6 @@ def run_algo(ctx: Context, algo: str, data, meta_from: str | None = None):
         },
     }
     return rows, {"timing": timing, "curves": curves}
-
-
-def _has_checkpoint(ckpt_dir: Path) -> bool:
-    if not ckpt_dir.is_dir():
-        return False
-    ckpt = Checkpointer(ckpt_dir)
-    try:
-        return ckpt.latest_step() is not None
-    finally:
-        ckpt.close()
 
 
 def _restore_meta(src: Path, algo: str, like, n_chunks: int):
@@ -311,13 +292,13 @@ def meta_source(path: str, cfg, algos) -> str:
 
 
 def ground_truth_reopt(ctx: Context, data) -> None:
-    """Table 1's ground-truth row (``pipeline.reoptimize_ground_truth``), computed once per
+    """Table 1's ground-truth row (``protocol.reoptimize_ground_truth``), computed once per
     run folder into ``reopt_ground_truth.json`` (kept on resume)."""
     cfg, path = ctx.cfg, ctx.out / "reopt_ground_truth.json"
     if path.exists():
         return
     t0 = time.perf_counter()
-    loss = pipeline.reoptimize_ground_truth(cfg, ctx.env, data, ctx.mesh)
+    loss = protocol.reoptimize_ground_truth(cfg, ctx.env, data, ctx.mesh)
     per_seed = loss.mean(1)
     atomic_write_json(
         path,
@@ -359,7 +340,7 @@ def _expert_rows(cfg, columns: dict, *, final, score, tries, zero, ref) -> list[
 def run_expert_only(ctx: Context) -> None:
     """``--algo expert``: experts for seeds × tasks in one jitted call, demos, results.json."""
     cfg, env, out, log, mesh = ctx.cfg, ctx.env, ctx.out, ctx.log, ctx.mesh
-    tasks = pipeline.sample_all_tasks(cfg, env)
+    tasks = protocol.sample_all_tasks(cfg, env)
     shown_bar = bar(cfg.expert.iterations, f"experts ({cfg.seeds} seeds × {cfg.n_tasks} tasks)")
     shown, restored = expert_progress(shown_bar, log), {"n": 0}
 
@@ -369,24 +350,24 @@ def run_expert_only(ctx: Context) -> None:
         shown(n, sps, m)
 
     t0 = time.perf_counter()
-    states, final, curves, tries = pipeline.train_best_experts(
-        cfg, env, tasks, pipeline.seed_keys(cfg, 10), progress, mesh, pipeline.expert_ckpt(out)
+    states, final, curves, tries = protocol.train_best_experts(
+        cfg, env, tasks, protocol.seed_keys(cfg, 10), progress, mesh, pipeline.expert_ckpt(out)
     )
     shown_bar.close()
     wall = time.perf_counter() - t0
-    zero, ref = pipeline.reference_losses(env, tasks, final.min(0))
-    experts = pipeline._take(states, 0).policy  # seed 0's experts give the demos
+    zero, ref = protocol.reference_losses(env, tasks, final.min(0))
+    experts = protocol.take(states, 0).policy  # seed 0's experts give the demos
     pipeline.save_experts(out, cfg, experts, final[0], tries[0])
-    demos = pipeline.expert_demos(
+    demos = protocol.expert_demos(
         cfg,
         env,
         experts,
         tasks,
         cfg.demos_per_task,
-        pipeline.data_key(cfg, 2),
+        protocol.data_key(cfg, 2),
         mesh,
     )
-    save_demos(out / "demos", demos, pipeline.demo_meta(cfg, env, tasks, final[0], zero, ref))
+    save_demos(out / "demos", demos, protocol.demo_meta(cfg, env, tasks, final[0], zero, ref))
     score = normalized_score(final, zero[None], ref[None])
     per_task = _expert_rows(
         cfg, task_dict(tasks), final=final, score=score, tries=tries, zero=zero, ref=ref
@@ -424,7 +405,7 @@ def run_expert_only(ctx: Context) -> None:
     )
     log(
         f"experts: {cfg.seeds} seeds × {cfg.n_tasks} tasks in {wall:.1f}s "
-        f"({steps / wall:,.0f} env steps/s); {pipeline.expert_quality(env, final, zero, ref)}; "
+        f"({steps / wall:,.0f} env steps/s); {protocol.expert_quality(env, final, zero, ref)}; "
         f"demos in {out / 'demos.npz'}"
     )
 
@@ -475,10 +456,10 @@ def _finished_so_far(out: Path, resume: bool) -> tuple[list, dict]:
 def _checked_env(cfg: ExperimentConfig, algos) -> tuple:
     """``(env, notes)``: the env built and the budgets checked against it (ConfigError)."""
     try:
-        env = pipeline.build_env(cfg)
+        env = protocol.build_env(cfg)
     except ValueError as e:
         raise ConfigError(str(e)) from None
-    pipeline.check_budget_divisible(cfg, env)
+    protocol.check_budget_divisible(cfg, env)
     notes = pipeline.check_adaptation_budget(cfg, env, algos)
     return env, notes + pipeline.check_context_settings(cfg, algos)
 
@@ -601,7 +582,7 @@ def _run_in(
             if algo in extras:
                 log(f"{algo}: already finished, kept")
                 continue
-            algo_rows, extra = run_algo(ctx, algo, data, sources.meta_from)
+            algo_rows, extra = run_algo(ctx, algorithms.get(algo), data, sources.meta_from)
             rows += algo_rows
             extras[algo] = extra
             write_results(out, cfg, tuple(extras), data, rows, extras, {"data_s": data_s})

@@ -28,8 +28,8 @@ import numpy as np
 
 from metairl_jax import algorithms as registry
 from metairl_jax.fileio import atomic_write_json
+from metairl_jax.protocol import ConfigError, flat_fields, from_dict, to_dict
 
-from .presets import ConfigError, flat_fields, from_dict, to_dict
 from .results import summarize, write_curves_csv, write_results_csv
 
 

@@ -11,7 +11,7 @@ from pathlib import Path
 
 from tqdm import tqdm
 
-from .presets import ConfigError
+from metairl_jax.checks import ConfigError
 
 
 def _optional(module: str, flag: str, extra: str):
@@ -132,7 +132,7 @@ def expert_progress(shown, log: Log, lines: int = 10):
 
 
 class ContextProgress:
-    """Progress of a separate single-task AIRL stage (``pipeline.fit_contexts``): the bar and
+    """Progress of a separate single-task AIRL stage (``protocol.fit_contexts``): the bar and
     about ``lines`` lines in run.log; ``restored`` keeps the iterations a resume restored (the
     process did not run them)."""
 

@@ -18,8 +18,8 @@ import numpy as np
 
 from metairl_jax.evaluate import normalized_score
 from metairl_jax.fileio import atomic_write, atomic_write_json
+from metairl_jax.protocol import to_dict
 
-from .presets import to_dict
 from .stats import (
     expected_best_of,
     sample_std,

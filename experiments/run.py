@@ -33,7 +33,7 @@ def import_plugins(argv) -> None:
     algorithms and envs, so a plug-in's names are valid choices."""
     import importlib
 
-    from .errors import ConfigError
+    from metairl_jax.checks import ConfigError
 
     argv = sys.argv[1:] if argv is None else argv
     pre = argparse.ArgumentParser(add_help=False)
@@ -243,7 +243,7 @@ def _host_args(g) -> None:
 
 
 def _int_list(text: str, name: str) -> tuple[int, ...]:
-    from .presets import ConfigError
+    from metairl_jax.checks import ConfigError
 
     try:
         vals = tuple(int(v) for v in text.split(",") if v.strip())
@@ -257,9 +257,9 @@ def _int_list(text: str, name: str) -> tuple[int, ...]:
 def config_from_args(args):
     """Preset + flags + ``--set`` overrides → (ExperimentConfig, algos, demo path or None)."""
     from metairl_jax import algorithms
+    from metairl_jax.protocol import ConfigError, apply_sets, preset
 
     from .pipeline import algo_choices
-    from .presets import ConfigError, apply_sets, preset
 
     names_given = tuple(a.strip() for a in args.algo.split(","))
     choices = algo_choices()
@@ -326,7 +326,7 @@ def config_from_args(args):
 
 def config_listing(cfg) -> str:
     """``FIELD = VALUE`` for every (dotted) field of ``cfg``: the names ``--set`` takes."""
-    from .presets import flat_fields, to_dict
+    from metairl_jax.protocol import flat_fields, to_dict
 
     return "\n".join(f"{k} = {v!r}" for k, v in flat_fields(to_dict(cfg)).items())
 
@@ -359,7 +359,7 @@ def run(args) -> int:
 
 
 def main(argv=None) -> int:
-    from .errors import ConfigError
+    from metairl_jax.checks import ConfigError
 
     argv = sys.argv[1:] if argv is None else list(argv)
     try:
@@ -373,11 +373,11 @@ def main(argv=None) -> int:
     use_all_cpu_cores()  # before any jax operation (building an env runs some)
     use_compile_cache()
     from metairl_jax.checkpoint import CheckpointError
+    from metairl_jax.checks import ConfigError
     from metairl_jax.demos import DemoFileError
+    from metairl_jax.protocol.stage import Stop
 
     from .experiment import RunError
-    from .presets import ConfigError
-    from .stage import Stop
 
     quiet()
     previous = Stop.install()

@@ -20,9 +20,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from metairl_jax.checks import ConfigError
 from metairl_jax.fileio import atomic_write_json
-
-from .errors import ConfigError
 
 NEW, CUT, FINISHED = "new", "cut", "finished"
 

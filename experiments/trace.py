@@ -21,11 +21,23 @@ import json
 import sys
 from pathlib import Path
 
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from metairl_jax import algorithms, protocol
 from metairl_jax.ablation import PARTS as FRESH_PARTS
 from metairl_jax.ablation import reset_parts
+from metairl_jax.airl import context_reward_fn, make_airl_policy, shaped_reward
+from metairl_jax.checkpoint import Checkpointer
+from metairl_jax.checks import ConfigError
+from metairl_jax.fileio import atomic_write_json
+from metairl_jax.rollout import rollout
 
-from .presets import ConfigError
+from . import pipeline
 from .run import import_arg, import_plugins
+from .runtime import quiet as _quiet
+from .runtime import use_compile_cache
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -51,18 +63,14 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _load(args):
-    from metairl_jax import algorithms
-
-    from . import pipeline
-    from .presets import apply_sets, from_dict
 
     run = Path(args.run_dir)
     try:
         stored = json.loads((run / "config.json").read_text())
-        cfg = from_dict(stored["config"])
+        cfg = protocol.from_dict(stored["config"])
     except (OSError, json.JSONDecodeError, KeyError, TypeError) as e:
         raise ConfigError(f"{run}: no readable config.json ({e})") from None
-    cfg = apply_sets(cfg, args.set)
+    cfg = protocol.apply_sets(cfg, args.set)
     if args.algo not in algorithms.ALGORITHMS:
         raise ConfigError(
             f"unknown algo {args.algo!r}; choose from {', '.join(algorithms.names())}"
@@ -74,7 +82,7 @@ def _load(args):
     if args.k not in cfg.shots:
         raise ConfigError(f"--k {args.k} is not one of the run's shots {cfg.shots}")
     pipeline.validate(cfg, (args.algo,))
-    env = pipeline.build_env(cfg)
+    env = protocol.build_env(cfg)
     if not (run / "demos.npz").is_file():
         raise ConfigError(f"{run}: no demos.npz (not a run folder with demos)")
     data = pipeline.read_data(cfg, env, str(run / "demos"))
@@ -92,11 +100,8 @@ def _fresh(m, parts: str, acfg, policy, env, key):
 def _meta_state(algo: str, run, cfg, env, data):
     """``(spec, meta-state)``: the run's latest meta-training checkpoint of ``algo``, or the
     initial state of an algorithm without meta-training."""
-    from metairl_jax.checkpoint import Checkpointer
 
-    from . import pipeline
-
-    trainer = pipeline.MetaTrainer(algo, cfg, env, data)
+    trainer = protocol.MetaTrainer(algorithms.get(algo), cfg, env, data)
     if not trainer.spec.meta_trains:
         return trainer.spec, trainer.init()
     ckpt = Checkpointer(run / "checkpoints" / algo)
@@ -107,15 +112,6 @@ def _meta_state(algo: str, run, cfg, env, data):
 
 
 def trace(args) -> list[dict]:
-    import jax
-    import jax.numpy as jnp
-    import numpy as np
-
-    from metairl_jax import algorithms
-    from metairl_jax.airl import context_reward_fn, make_airl_policy, shaped_reward
-    from metairl_jax.rollout import rollout
-
-    from . import pipeline
 
     run, cfg, env, data = _load(args)
     spec, ms = _meta_state(args.algo, run, cfg, env, data)
@@ -123,9 +119,9 @@ def trace(args) -> list[dict]:
     policy = make_airl_policy(acfg, env)
     adapter = algorithms.make_adapter(spec, cfg.meta, env)
     ki = cfg.shots.index(args.k)
-    key = pipeline.adapt_keys(cfg, args.algo).reshape(
-        cfg.seeds, cfg.n_eval_tasks, len(cfg.shots), 2
-    )[args.seed, args.task, ki]
+    key = protocol.adapt_keys(cfg, spec).reshape(cfg.seeds, cfg.n_eval_tasks, len(cfg.shots), 2)[
+        args.seed, args.task, ki
+    ]
     task = jax.tree.map(lambda x: x[args.task], data.test_tasks)
     all_demos = jax.tree.map(  # as adapt_all passes
         lambda x: x[0], data.run_test_demos(np.array([args.seed]), np.array([args.task]))
@@ -190,8 +186,6 @@ def main(argv=None) -> int:
         print(f"error: {e}", file=sys.stderr)
         return 2
     args = build_parser().parse_args(argv)
-    from .runtime import quiet as _quiet
-    from .runtime import use_compile_cache
 
     use_compile_cache()  # a trace recompiles the run's adaptation program
     _quiet()
@@ -201,8 +195,6 @@ def main(argv=None) -> int:
         print(f"error: {e}", file=sys.stderr)
         return 2
     if args.out:
-        from metairl_jax.fileio import atomic_write_json
-
         atomic_write_json(Path(args.out), {"args": vars(args), "rows": rows})
         print(f"trace written to {args.out}")
     return 0

@@ -36,6 +36,10 @@ _API = {
     "AIRLConfig": ("metairl_jax.airl", "AIRLConfig"),
     "ExpertConfig": ("metairl_jax.expert", "ExpertConfig"),
     "MetaConfig": ("metairl_jax.algorithms", "MetaConfig"),
+    # the protocol (metairl_jax.protocol): presets, experts, seeds × tasks × k grids
+    "ExperimentConfig": ("metairl_jax.protocol", "ExperimentConfig"),
+    "preset": ("metairl_jax.protocol", "preset"),
+    "run_grid": ("metairl_jax.protocol", "run_grid"),
     # the algorithms: specs, meta-training, k-shot adaptation
     "ALGORITHMS": ("metairl_jax.algorithms", "ALGORITHMS"),
     "get_algorithm": ("metairl_jax.algorithms", "get"),
@@ -63,10 +67,16 @@ _API = {
     "normalized_score": ("metairl_jax.evaluate", "normalized_score"),
 }
 
-__all__ = ["__version__", *_API]
+# submodules reachable as attributes (``mj.protocol.adapt_all``) without an import of their own
+_SUBMODULES = ("algorithms", "protocol")
+
+
+__all__ = ["__version__", *_API, *_SUBMODULES]
 
 
 def __getattr__(name: str):
+    if name in _SUBMODULES:
+        return importlib.import_module(f"metairl_jax.{name}")
     if name not in _API:
         raise AttributeError(f"module 'metairl_jax' has no attribute {name!r}")
     module, attr = _API[name]

@@ -12,3 +12,8 @@ def positive(name: str, v) -> None:
 def choice(name: str, v, options: tuple[str, ...]) -> None:
     if v not in options:
         raise ValueError(f"{name}={v!r}: choose {' or '.join(options)}")
+
+
+class ConfigError(ValueError):
+    """A config value that cannot be used; the message names it and the fix. The CLI prints
+    it as one line and exits 2; from Python it is raised before anything compiles."""

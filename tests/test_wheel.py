@@ -45,11 +45,11 @@ def test_an_uninstalled_checkout_finds_its_envs_and_experiments_under_metairl_ja
 
     code = (
         "import sys; sys.path[:0] = sys.argv[1:]\n"
-        "import metairl_jax.envs, metairl_jax.experiments.errors as e\n"
+        "import metairl_jax.envs, metairl_jax.experiments.rundir as e\n"
         "print(metairl_jax.envs.__file__); print(e.__file__)"
     )
     paths = [str(ROOT), *site.getsitepackages()]
     out = subprocess.run(
         [sys.executable, "-S", "-c", code, *paths], check=True, capture_output=True, text=True
     ).stdout.split()
-    assert out == [str(ROOT / "envs" / "__init__.py"), str(ROOT / "experiments" / "errors.py")]
+    assert out == [str(ROOT / "envs" / "__init__.py"), str(ROOT / "experiments" / "rundir.py")]

@@ -10,8 +10,9 @@ import numpy as np
 import pytest
 
 from experiments import pipeline, report
-from experiments.presets import ConfigError, preset
+from metairl_jax import protocol
 from metairl_jax.expert import expert_policy
+from metairl_jax.protocol import ConfigError, preset
 
 
 def _cfg(**kw):
@@ -20,8 +21,8 @@ def _cfg(**kw):
 
 
 def test_validation_tasks_leave_train_and_test_tasks_unchanged(point_mass):
-    plain = pipeline.sample_all_tasks(_cfg(), point_mass)
-    with_val = pipeline.sample_all_tasks(_cfg(n_val_tasks=4), point_mass)
+    plain = protocol.sample_all_tasks(_cfg(), point_mass)
+    with_val = protocol.sample_all_tasks(_cfg(n_val_tasks=4), point_mass)
     assert with_val.goal_velocity.shape == (9, 2)
     np.testing.assert_array_equal(with_val.goal_velocity[:5], plain.goal_velocity)
     # the validation tasks are new tasks, not copies of the test tasks
@@ -34,16 +35,16 @@ def test_validation_tasks_leave_train_and_test_tasks_unchanged(point_mass):
 
 def test_split_validation_adapts_on_the_validation_tasks(point_mass):
     cfg = _cfg(n_val_tasks=4, eval_split="validation")
-    tasks = pipeline.sample_all_tasks(cfg, point_mass)
+    tasks = protocol.sample_all_tasks(cfg, point_mass)
     demos = jax.tree.map(lambda x: x[:, None].repeat(2, 1), tasks)  # any [n, K, ...] pytree
     meta = {"zero_action_loss": list(range(9)), "reference_loss": list(range(9))}
-    data = pipeline.split_data(
+    data = protocol.split_data(
         dataclasses.replace(cfg, train_demos=2, shots=(1, 2)), tasks, demos, meta
     )
     np.testing.assert_array_equal(data.test_tasks.goal_velocity, tasks.goal_velocity[5:])
     zero, _ = data.test_reference()
     assert list(zero) == [5, 6, 7, 8]
-    test = pipeline.split_data(
+    test = protocol.split_data(
         dataclasses.replace(cfg, eval_split="test", shots=(1,)), tasks, demos, meta
     )
     np.testing.assert_array_equal(test.test_tasks.goal_velocity, tasks.goal_velocity[3:5])
@@ -57,18 +58,18 @@ def test_split_validation_without_validation_tasks_is_refused():
 def test_demos_are_sampled_from_the_stochastic_expert_by_default(point_mass):
     cfg = _cfg()
     assert cfg.demo_policy == "stochastic"
-    tasks = pipeline.sample_all_tasks(cfg, point_mass)
+    tasks = protocol.sample_all_tasks(cfg, point_mass)
     pol = expert_policy(cfg.expert, point_mass)
     pv = jax.vmap(pol.init)(jax.random.split(jax.random.PRNGKey(0), 5))
     key = jax.random.PRNGKey(1)
-    sto = pipeline.expert_demos(cfg, point_mass, pv, tasks, 3, key)
-    det = pipeline.expert_demos(
+    sto = protocol.expert_demos(cfg, point_mass, pv, tasks, 3, key)
+    det = protocol.expert_demos(
         dataclasses.replace(cfg, demo_policy="deterministic"), point_mass, pv, tasks, 3, key
     )
     # the mean action of a fresh policy is ~0 everywhere; samples have the policy's std
     assert float(np.abs(det.action).max()) < 0.1
     assert float(np.std(sto.action)) > 0.3
-    meta = pipeline.demo_meta(cfg, point_mass, tasks, np.zeros(5), np.zeros(5), np.zeros(5))
+    meta = protocol.demo_meta(cfg, point_mass, tasks, np.zeros(5), np.zeros(5), np.zeros(5))
     assert meta["demo_policy"] == "stochastic"
 
 
@@ -147,10 +148,10 @@ def test_one_restart_trains_the_experts_as_before(point_mass):
             cfg.expert, iterations=2, ppo=dataclasses.replace(cfg.expert.ppo, n_envs=2)
         ),
     )
-    tasks = pipeline.sample_all_tasks(cfg, point_mass)
-    keys = pipeline.data_key(cfg, 1)[None]
-    _, final, _ = pipeline.train_experts(cfg, point_mass, tasks, keys)
-    _, best, _, tries = pipeline.train_best_experts(cfg, point_mass, tasks, keys)
+    tasks = protocol.sample_all_tasks(cfg, point_mass)
+    keys = protocol.data_key(cfg, 1)[None]
+    _, final, _ = protocol.train_experts(cfg, point_mass, tasks, keys)
+    _, best, _, tries = protocol.train_best_experts(cfg, point_mass, tasks, keys)
     np.testing.assert_array_equal(final, best)
     assert tries.shape == (1, 1, 5)
 

@@ -203,7 +203,7 @@ def test_diverged_physics_terminates_and_stays_finite(env, jitted):
 def test_expert_quality_without_an_optimum_is_the_zero_action_fraction():
     """MJX envs have no analytic optimum, so the experts are their own reference (score 1 by
     definition; a near-zero-action expert made it 0/0): the log gives loss / zero-action."""
-    from experiments.pipeline import expert_quality
+    from metairl_jax.protocol import expert_quality
 
     loss, zero = np.array([[3.0, 20.0, 9.6]]), np.array([30.0, 200.0, 9.6])
     phrase = expert_quality(make("half_cheetah_vel"), loss, zero, loss[0])
@@ -220,8 +220,8 @@ def test_mjx_presets_fill_their_adaptation_budget(env, preset):
     paper's 100 (≤ 1e6 steps) must come out for both envs, whose episodes differ (AntVel's
     384,000 steps once gave only 10)."""
     from experiments.pipeline import check_adaptation_budget
-    from experiments.presets import preset as get_preset
     from metairl_jax import algorithms
+    from metairl_jax.protocol import preset as get_preset
 
     ALL_ALGOS = algorithms.names()
 

@@ -331,7 +331,7 @@ def test_print_config_lists_every_set_field_and_touches_no_disk(tmp_path, capsys
     listing = capsys.readouterr().out.splitlines()
     assert code == 0 and not out.exists()
     assert "meta.reward_step = 0.3" in listing and "meta.airl.optimizer = 'trpo'" in listing
-    from experiments.presets import apply_sets, preset
+    from metairl_jax.protocol import apply_sets, preset
 
     cfg = preset("paper", "point_mass")
     for line in listing:  # every listed name is one --set accepts

@@ -9,6 +9,8 @@ import numpy as np
 import pytest
 from cli_helpers import run_cli as _run_cli
 
+from metairl_jax.protocol import stage as stages
+
 
 def test_interrupt_lost_in_a_callback_still_stops_the_run(
     tmp_path, capsys, tiny_cli_args, monkeypatch
@@ -18,9 +20,9 @@ def test_interrupt_lost_in_a_callback_still_stops_the_run(
     checkpoint 1 kept, no results written, the previous handler back."""
     import signal
 
-    from experiments import pipeline
+    from metairl_jax import protocol
 
-    real, chunks = pipeline.MetaTrainer.run_chunk, []
+    real, chunks = protocol.MetaTrainer.run_chunk, []
 
     def run_chunk(self, ms, c, n):
         result = real(self, ms, c, n)
@@ -34,7 +36,7 @@ def test_interrupt_lost_in_a_callback_still_stops_the_run(
 
     out = tmp_path / "run"
     before = signal.getsignal(signal.SIGINT)  # SIG_IGN under nohup: it must come back as it was
-    monkeypatch.setattr(pipeline.MetaTrainer, "run_chunk", run_chunk)
+    monkeypatch.setattr(protocol.MetaTrainer, "run_chunk", run_chunk)
     args = ["--algo", "policy_meta_airl", "--out", str(out), *tiny_cli_args, "--no-report"]
     code, err = _run_cli(args, capsys)
     assert code == 130, err
@@ -95,10 +97,9 @@ def test_interrupted_adaptation_resumes_to_the_same_results(
     block's save keeps its finished meta-training and those two blocks, and its resume ends
     with the results of an uninterrupted run (the shared tiny run), counting in timing.json
     only the blocks it ran."""
-    from experiments import pipeline
     from metairl_jax import checkpoint
 
-    monkeypatch.setattr(pipeline, "ADAPT_SAVE_EVERY_S", 0.0)  # a save after every block
+    monkeypatch.setattr(stages, "SAVE_EVERY_S", 0.0)  # a save after every block
     real, calls = checkpoint.Checkpointer.save, []
 
     def save(self, step, tree):
@@ -372,8 +373,7 @@ def test_single_task_airl_context_resumes_without_refitting(
     once; a run interrupted in meta-training resumes from its checkpoint without running it
     again; one interrupted in the test-time single-task AIRL resumes that stage where it
     stopped; the curves start after the test-time single-task AIRL's steps."""
-    from experiments import pipeline
-    from metairl_jax import checkpoint
+    from metairl_jax import checkpoint, protocol
 
     real, calls = checkpoint.Checkpointer.save, []
 
@@ -395,10 +395,10 @@ def test_single_task_airl_context_resumes_without_refitting(
     def no_init(*_, **__):
         raise AssertionError("the resumed run recomputed the initial meta-state")
 
-    monkeypatch.setattr(pipeline.MetaTrainer, "init", no_init)
+    monkeypatch.setattr(protocol.MetaTrainer, "init", no_init)
     # the test-time single-task AIRL is a checkpointed stage too: cut it after 2 of its 4
     # iterations (a checkpoint after each here), then resume it from there
-    monkeypatch.setattr(pipeline, "ADAPT_SAVE_EVERY_S", 0.0)
+    monkeypatch.setattr(stages, "SAVE_EVERY_S", 0.0)
     calls.clear()
 
     def save_adapt(self, step, tree):

@@ -19,7 +19,7 @@ from experiments.hosts import (
     seed_block,
     wait_for,
 )
-from experiments.presets import ConfigError
+from metairl_jax.protocol import ConfigError
 
 ROOT = Path(__file__).resolve().parents[2]
 BASE_ENV = {**os.environ, "METAIRL_NO_BAR": "1"}

@@ -1,4 +1,4 @@
-"""The library pipeline's pieces (experiments/pipeline.py) below a whole run: task and key
+"""The library pipeline's pieces (metairl_jax/protocol and experiments/pipeline.py) below a whole run: task and key
 streams, config checks before anything compiles, what may differ from a reused meta-training."""
 
 import dataclasses
@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 from experiments import pipeline
-from experiments.presets import ConfigError, preset
+from metairl_jax import protocol
+from metairl_jax.protocol import ConfigError, preset
 
 
 @pytest.fixture(scope="module")
@@ -19,8 +20,8 @@ def cfg():
 def test_validation_tasks_come_from_their_own_stream(cfg, point_mass):
     """Adding validation tasks leaves the training and test tasks as they were, so a choice
     made on validation tasks never changes the tasks the numbers are reported on."""
-    plain = pipeline.sample_all_tasks(cfg, point_mass)
-    with_val = pipeline.sample_all_tasks(dataclasses.replace(cfg, n_val_tasks=4), point_mass)
+    plain = protocol.sample_all_tasks(cfg, point_mass)
+    with_val = protocol.sample_all_tasks(dataclasses.replace(cfg, n_val_tasks=4), point_mass)
     n = cfg.n_train_tasks + cfg.n_test_tasks
     for a, b in zip(jax.tree.leaves(plain), jax.tree.leaves(with_val), strict=True):
         assert b.shape[0] == n + 4
@@ -28,17 +29,17 @@ def test_validation_tasks_come_from_their_own_stream(cfg, point_mass):
         if np.ptp(np.asarray(a)) > 0:  # a task parameter that varies: new values
             flat_a, flat_v = np.asarray(a).reshape(n, -1), np.asarray(b[n:]).reshape(4, -1)
             assert not np.any(np.all(np.isclose(flat_v[:, None], flat_a[None]), axis=-1))
-    other = pipeline.sample_all_tasks(dataclasses.replace(cfg, data_seed=1), point_mass)
+    other = protocol.sample_all_tasks(dataclasses.replace(cfg, data_seed=1), point_mass)
     assert not np.allclose(jax.tree.leaves(other)[0], jax.tree.leaves(plain)[0])
 
 
 def test_seed_keys_differ_per_seed_stream_and_algorithm_and_follow_first_seed(cfg):
-    keys = np.asarray(pipeline.seed_keys(cfg, stream=1))
+    keys = np.asarray(protocol.seed_keys(cfg, stream=1))
     assert keys.shape == (cfg.seeds, 2) and len({tuple(k) for k in keys}) == cfg.seeds
-    assert not np.array_equal(keys, pipeline.seed_keys(cfg, stream=2))
-    assert not np.array_equal(keys, pipeline.seed_keys(cfg, stream=1, algo_index=1))
+    assert not np.array_equal(keys, protocol.seed_keys(cfg, stream=2))
+    assert not np.array_equal(keys, protocol.seed_keys(cfg, stream=1, algo_index=1))
     # seeds 2.. of a run starting at seed 2 are seeds 2.. of a run starting at 0 (host split)
-    later = pipeline.seed_keys(dataclasses.replace(cfg, first_seed=2, seeds=3), stream=1)
+    later = protocol.seed_keys(dataclasses.replace(cfg, first_seed=2, seeds=3), stream=1)
     np.testing.assert_array_equal(later, keys[2:5])
 
 
@@ -48,8 +49,8 @@ def test_batches_not_divisible_into_minibatches_are_refused_by_name(cfg, point_m
         cfg, meta=dataclasses.replace(cfg.meta, airl=dataclasses.replace(cfg.meta.airl, ppo=ppo))
     )
     with pytest.raises(ConfigError, match=r"meta\.airl: a batch of \d+ steps \(3 envs"):
-        pipeline.check_budget_divisible(bad, point_mass)
-    pipeline.check_budget_divisible(cfg, point_mass)
+        protocol.check_budget_divisible(bad, point_mass)
+    protocol.check_budget_divisible(cfg, point_mass)
 
 
 def test_an_adaptation_budget_below_one_block_fails_before_meta_training(cfg, point_mass):
@@ -97,8 +98,8 @@ def test_reusing_a_meta_training_allows_only_test_time_differences(cfg):
 
 def test_friction_range_on_another_env_is_one_config_error(cfg):
     with pytest.raises(ConfigError, match="applies to point_mass_friction only"):
-        pipeline.build_env(dataclasses.replace(cfg, friction_range=(0.5, 1.0)))
-    env = pipeline.build_env(
+        protocol.build_env(dataclasses.replace(cfg, friction_range=(0.5, 1.0)))
+    env = protocol.build_env(
         dataclasses.replace(cfg, env="point_mass_friction", friction_range=(0.5, 1.0))
     )
     kappa = np.asarray(jax.tree.leaves(env.sample_tasks(jax.random.PRNGKey(0), 64))[-1])
@@ -110,9 +111,9 @@ def test_each_seed_draws_its_own_demos_and_a_run_folder_reads_them_back(tiny_pma
     experts with another key: same tasks, other trajectories. Read back (as a resume does),
     the data carries a seed axis; without the seed files, or with ``seed_demos=False``, the one
     set is shared."""
-    from experiments.presets import from_dict
     from experiments.rundir import RunDir
     from metairl_jax.demos import load_demos
+    from metairl_jax.protocol import from_dict
 
     run = tiny_pma_run
     assert (run / "demos_seed1.npz").is_file() and not (run / "demos_seed0.npz").exists()
@@ -121,7 +122,7 @@ def test_each_seed_draws_its_own_demos_and_a_run_folder_reads_them_back(tiny_pma
     assert m0["tasks"] == m1["tasks"] and d0.obs.shape == d1.obs.shape
     assert not np.allclose(d0.action, d1.action)
     cfg = from_dict(RunDir(run).stored()["config"])
-    env = pipeline.build_env(cfg)
+    env = protocol.build_env(cfg)
     data = pipeline.read_data(cfg, env, str(run / "demos"))
     assert data.seed_demos and data.train_demos.obs.shape[0] == 2
     np.testing.assert_array_equal(data.train_demos.action[1], d1.action[: cfg.n_train_tasks])

@@ -1,4 +1,5 @@
-"""Presets, --set overrides and the configs' own checks (experiments/presets.py)."""
+"""Presets, --set overrides and the configs' own checks (metairl_jax/protocol/config.py and
+presets.py)."""
 
 import dataclasses
 import json
@@ -7,7 +8,7 @@ import pytest
 
 
 def test_set_parses_booleans_in_any_case():
-    from experiments.presets import apply_sets, preset
+    from metairl_jax.protocol import apply_sets, preset
 
     cfg = preset("quick", "point_mass")
     for value, want in (("false", False), ("False", False), ("TRUE", True), ("true", True)):
@@ -15,26 +16,26 @@ def test_set_parses_booleans_in_any_case():
 
 
 def _all_presets():
-    from experiments.presets import PRESETS
+    from metairl_jax.protocol import PRESETS
 
     return [(name, env) for name, envs in PRESETS.items() for env in envs]
 
 
 @pytest.mark.parametrize("name, env", _all_presets())
 def test_every_preset_passes_its_checks_and_round_trips(name, env):
-    from experiments.presets import from_dict, preset, to_dict
-    from metairl_jax.algorithms import names
+    from metairl_jax.algorithms import get, names
+    from metairl_jax.protocol import from_dict, preset, to_dict
 
     cfg = preset(name, env)
-    cfg.check(names())
+    cfg.check(tuple(get(n) for n in names()))
     assert from_dict(json.loads(json.dumps(to_dict(cfg)))) == cfg
 
 
 def test_each_config_checks_its_own_fields():
-    from experiments.presets import preset
     from metairl_jax.airl import AIRLConfig
     from metairl_jax.expert import ExpertConfig
     from metairl_jax.ppo import PPOConfig
+    from metairl_jax.protocol import preset
     from metairl_jax.trpo import TRPOConfig
 
     with pytest.raises(ValueError, match=r"^expert\.ppo\.n_envs must be a positive integer"):
@@ -59,7 +60,7 @@ def test_a_stored_config_of_an_earlier_version_loads_as_it_ran():
     """Fields added since a run was stored take the values the run had: shared demos, the
     last task's normaliser, and entropy_in_reward as the generator reward it meant; a config
     written today round-trips unchanged."""
-    from experiments.presets import from_dict, preset, to_dict
+    from metairl_jax.protocol import from_dict, preset, to_dict
 
     now = preset("paper", "point_mass")
     d = to_dict(now)
@@ -76,9 +77,21 @@ def test_a_stored_config_of_an_earlier_version_loads_as_it_ran():
 def test_the_quick_generator_optimises_f_minus_log_pi_without_a_second_entropy_bonus():
     """The quick preset's choice on validation tasks (docs/protocol.md): f − log π, whose −log π
     is the entropy term, so PPO's bonus is off; the paper presets' TRPO keeps f."""
-    from experiments.presets import preset
+    from metairl_jax.protocol import preset
 
     for env in ("point_mass", "point_mass_friction"):
         airl = preset("quick", env).meta.airl
         assert (airl.generator_reward, airl.ppo.ent_coef) == ("f_log_pi", 0.0)
         assert preset("paper", env).meta.airl.generator_reward == "f"
+
+
+def test_a_config_for_experts_only_needs_no_test_tasks_and_one_for_algorithms_does():
+    """``ExperimentConfig.check(specs)``: no specs is an experts-only run (no adaptation, so no
+    test tasks and no meta-batch bound); any spec needs them."""
+    from metairl_jax.algorithms import get
+    from metairl_jax.protocol import preset
+
+    cfg = dataclasses.replace(preset("quick", "point_mass"), n_test_tasks=0)
+    cfg.check()
+    with pytest.raises(ValueError, match="test tasks"):
+        cfg.check((get("airl"),))

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from experiments.stage import Stage, Stop
+from metairl_jax.protocol.stage import Stage, Stop
 
 
 def _step(carry, start, n):

@@ -115,7 +115,7 @@ def test_8_devices_give_the_same_results_as_1(tmp_path, tiny_cli_args):
 
 @pytest.mark.slow  # ~50 s: docs/testing.md
 def test_single_task_airl_for_r_hat_is_the_same_on_8_devices():
-    """``pipeline.fit_contexts`` (``meta.context_source=airl``) per seed on the shared training
+    """``protocol.fit_contexts`` (``meta.context_source=airl``) per seed on the shared training
     set, 2 seeds padded to 8 devices, equals the single-device run (the adaptation's layout,
     one run per key, is sharded as the adaptation's other calls are)."""
     out = _python(
@@ -123,8 +123,8 @@ def test_single_task_airl_for_r_hat_is_the_same_on_8_devices():
         import dataclasses, sys, jax, numpy as np
         sys.path.insert(0, "tests")
         from conftest import train_and_test_task
-        from experiments import pipeline
-        from experiments.presets import preset
+        from metairl_jax import protocol
+        from metairl_jax.protocol import preset
         from metairl_jax import algorithms
         from metairl_jax.parallel import make_mesh
 
@@ -137,8 +137,8 @@ def test_single_task_airl_for_r_hat_is_the_same_on_8_devices():
         seeds = jax.random.split(jax.random.PRNGKey(3), 2)
         keys = jax.vmap(lambda k: algorithms.context_keys(k, 3))(seeds)
         args = (cfg, env, keys, tasks, demos, 2)
-        one = pipeline.fit_contexts("x", *args, per_seed=True)
-        many = pipeline.fit_contexts("x", *args, mesh=make_mesh(8), per_seed=True)
+        one = protocol.fit_contexts("x", *args, per_seed=True)
+        many = protocol.fit_contexts("x", *args, mesh=make_mesh(8), per_seed=True)
         for a, b in zip(jax.tree.leaves(one), jax.tree.leaves(many), strict=True):
             assert a.shape[:2] == (2, 3)
             assert np.allclose(a, b, rtol=1e-4, atol=1e-5)

@@ -20,8 +20,12 @@ from pathlib import Path
 from typing import Any
 
 from metairl_jax.checkpoint import Checkpointer, CheckpointError
+from metairl_jax.checks import ConfigError
 
-from .presets import ConfigError
+# A stage that checkpoints by time (adaptation, the r̂ fits) saves its states at most this
+# often (seconds; and after its last unit), so short blocks (PointMass on a CPU) don't spend
+# their time in orbax.
+SAVE_EVERY_S = 30.0
 
 
 class Stop:
@@ -134,3 +138,14 @@ class Stage:
         finally:
             if ckpt is not None:
                 ckpt.close()
+
+
+def has_checkpoint(ckpt_dir) -> bool:
+    """Whether ``ckpt_dir`` holds a complete checkpoint (a stage there would resume)."""
+    if not Path(ckpt_dir).is_dir():
+        return False
+    ckpt = Checkpointer(ckpt_dir)
+    try:
+        return ckpt.latest_step() is not None
+    finally:
+        ckpt.close()

@@ -1,0 +1,200 @@
+"""The presets: ``quick`` (minutes on a laptop CPU), ``paper`` (the paper's budgets) and
+``gpu`` (MuJoCo cut to one lent card's window), one ``ExperimentConfig`` per preset and env.
+Where each value comes from (validation tasks or the lineage) is in docs/protocol.md.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+from metairl_jax.airl import AIRLConfig
+from metairl_jax.algorithms import MetaConfig
+from metairl_jax.checks import ConfigError
+from metairl_jax.expert import ExpertConfig
+from metairl_jax.ppo import PPOConfig
+
+from .config import ExperimentConfig
+
+# The quick preset's PPO generator optimises f − log π (the AIRL paper's; its entropy is the
+# −log π term, so PPO's bonus is off): on validation tasks it scored decidedly higher for
+# Meta-AIRL and PolicyMetaAIRL and level for AIRL and Meta-RNN (docs/protocol.md).
+_QUICK_META = MetaConfig(
+    airl=AIRLConfig(
+        generator_reward="f_log_pi", ppo=dataclasses.replace(AIRLConfig().ppo, ent_coef=0.0)
+    ),
+    meta_iterations=30,
+    inner_iterations=10,
+    meta_batch=1,
+    reward_step=0.5,
+    policy_step=0.5,
+    adapt_timesteps=200_000,
+    eval_every=10,
+)
+
+# PointMass experts of the paper presets: 128 envs (12,800 steps a batch), lr 1e-3 and 32
+# minibatches: every one of 3 seeds × 8 tasks scores ≥ 0.98 of the analytic optimum on both
+# envs (the quick preset's ExpertConfig() reached 0.93–0.95 on Friction's low κ); chosen by
+# benchmarks/expert_sweep.py, records in benchmarks/results/gpu/h200_expert_sweep.jsonl.
+# One PPO run per task still left 1–4 of the grid's 30 tasks below 0.98 (low κ on Friction,
+# 0.947 on PointMass); the best of 3 restarts reached ≥ 0.988 on all 30 of both envs
+# (benchmarks/expert_restarts.py on benchmarks/results/gpu/h200_expert_restarts/).
+_POINT_MASS_EXPERT = ExpertConfig(
+    ppo=PPOConfig(n_envs=128, lr=1e-3, update_epochs=4, num_minibatches=32), restarts=3
+)
+
+# The paper's budgets (shared/PAPER.md): batch 10,000 timesteps, 10 inner AIRL iterations,
+# test-task interaction capped at 1e6 timesteps, 10 demos per training task (100 for MuJoCo).
+# The IRL generator is TRPO (the paper's Appendix 8.1) on the reward f, its entropy left out as
+# in rllab's TRPO: the AIRL paper's f − log π diverged on PointMass (docs/fidelity.md, item 1).
+_PAPER_META = MetaConfig(
+    airl=AIRLConfig(
+        ppo=PPOConfig(n_envs=100, lr=3e-3, update_epochs=4, num_minibatches=20, clip_value=False),
+        optimizer="trpo",
+    ),
+    meta_iterations=100,
+    inner_iterations=10,
+    meta_batch=1,
+    # Reptile step 0.1 for φ and θ (the paper gives none), chosen on validation tasks against
+    # 0.5 (docs/protocol.md); Meta-AIRL on PointMassFriction chose 0.5 (run with --set).
+    reward_step=0.1,
+    policy_step=0.1,
+    adapt_timesteps=1_000_000,
+    eval_every=10,
+    rnn_trials=50,
+    rnn_minibatches=5,
+)
+
+# MuJoCo (MJX) tasks. PPO there scales rewards by 0.1 and does not clip the value (see
+# PPOConfig.clip_value): MuJoCo returns are tens, and clipped values stalled the experts.
+MJX_ENVS = ("half_cheetah_vel", "ant_vel")
+
+
+def _mjx_ppo(n_envs: int, minibatches: int, lr: float = 1e-3) -> PPOConfig:
+    # clip 0.2 and 10 epochs (SB3's MuJoCo settings) give more updates per sample than the
+    # paper's clip 0.1: a CPU HalfCheetahVel expert (v_g 1.5, 16 envs, 480k env steps,
+    # zero-action loss 226) ends at loss 98 with clip 0.2, 120 with 0.1 at the same 10 epochs
+    # (benchmarks/mjx_expert_cpu.py --clip; docs/fidelity.md, "MuJoCo PPO's clip").
+    return PPOConfig(
+        n_envs=n_envs,
+        lr=lr,
+        clip_eps=0.2,
+        update_epochs=10,
+        num_minibatches=minibatches,
+        clip_value=False,
+        reward_scale=0.1,
+    )
+
+
+# One expert per task, 128 parallel envs each (13 tasks: 1,664 envs on the GPU at once):
+# HalfCheetahVel's 13 experts take 6.2 min on an H100 (benchmarks/results/gpu). AntVel
+# (200-step episodes) gets twice the envs for half the iterations: the GPU's wall time per
+# iteration is nearly flat in the batch at these sizes, so this fits one device call.
+_MJX_EXPERT = ExpertConfig(ppo=_mjx_ppo(128, 8), iterations=250, eval_episodes=16)
+_MJX_EXPERT_ENV = {
+    "half_cheetah_vel": _MJX_EXPERT,
+    "ant_vel": ExpertConfig(ppo=_mjx_ppo(256, 8), iterations=120, eval_episodes=16),
+}
+
+
+def _mjx_meta(n_envs: int, rnn_trials: int, **kw) -> MetaConfig:
+    base = dict(
+        airl=AIRLConfig(ppo=_mjx_ppo(n_envs, 8), disc_batch=1024, disc_lr=1e-3),
+        meta_iterations=10,
+        inner_iterations=10,
+        meta_batch=4,
+        reward_step=0.5,
+        policy_step=0.5,
+        adapt_timesteps=1_000_000,
+        eval_every=10,
+        rnn_trials=rnn_trials,
+        rnn_minibatches=4,
+    )
+    return MetaConfig(**{**base, **kw})
+
+
+def _mjx_presets(name: str, env: str) -> ExperimentConfig:
+    """``gpu``: thousands of parallel envs per call on one GPU (measured on an H100: its 13
+    experts alone take 6.2 min, so split the algorithms over calls with ``--algo a,b``);
+    ``paper``: the paper's budgets (100 demos per training task, batch
+    ≈10,000 timesteps, 100 meta-iterations, 1e6 test-task timesteps, k ∈ {1, 10, 100})."""
+    common = dict(
+        env=env,
+        preset=name,
+        n_train_tasks=10,
+        n_test_tasks=3,
+        shots=(1, 10, 100),
+        expert=_MJX_EXPERT_ENV[env],
+        reoptimize_shots=(1, 100),  # the paper's Table 1 is Ant 100-shot
+        # Table 1's planner at the paper's clip 0.1 (its Appendix: "a PPO planner with an
+        # entropy coefficient of 0.01 and a clip range of 0.1"); the experts keep 0.2 (above)
+        reopt=dataclasses.replace(
+            _MJX_EXPERT,
+            iterations=100,
+            ppo=dataclasses.replace(_MJX_EXPERT.ppo, clip_eps=0.1, ent_coef=0.01),
+        ),
+    )
+    if name == "gpu":
+        # Sized for one ≤ 10-minute device call per env with the four algorithms as four
+        # processes on one GPU: batch Reptile over all 10 training tasks (5 seeds × 10 tasks ×
+        # 128 envs = 6,400 envs in meta-training; the GPU's wall time per iteration is nearly
+        # flat in the batch, so a wide meta-batch is cheaper than more meta-iterations) and
+        # 20 AIRL iterations per test run (5 seeds × 3 test tasks × 3 k × 128 envs = 5,760
+        # envs in adaptation): 128 envs × 150 (HalfCheetahVel) or 200 (AntVel) steps × 20.
+        meta = _mjx_meta(
+            128,
+            64,
+            meta_iterations=4,
+            meta_batch=10,
+            adapt_timesteps={"half_cheetah_vel": 384_000, "ant_vel": 512_000}[env],
+            eval_every=10,
+        )
+        # chunk 1: a checkpoint (and a progress line) after every meta-iteration, so a run cut
+        # by the end of a device call resumes where it was (benchmarks/gpu_grid.py)
+        return ExperimentConfig(**common, train_demos=20, meta=meta, reoptimize=False, chunk=1)
+    # ≈ 10,000 timesteps per batch (64 × 150 = 9,600; 50 × 200 = 10,000), divisible into 8
+    # minibatches; Meta-RNN's trials are 2 episodes.
+    n_envs, trials = {"half_cheetah_vel": (64, 32), "ant_vel": (50, 24)}[env]
+    common.update(n_train_tasks=20, n_test_tasks=5, n_val_tasks=5)
+    meta = _mjx_meta(
+        n_envs, trials, meta_iterations=100, meta_batch=1, reward_step=0.1, policy_step=0.1
+    )  # meta-batch 1: the PointMass paper preset's Reptile step
+    meta = dataclasses.replace(meta, airl=dataclasses.replace(meta.airl, optimizer="trpo"))
+    return ExperimentConfig(**common, train_demos=100, meta=meta)
+
+
+PRESETS: dict[str, dict[str, ExperimentConfig]] = {
+    "quick": {
+        "point_mass": ExperimentConfig(env="point_mass", preset="quick", meta=_QUICK_META),
+        "point_mass_friction": ExperimentConfig(
+            env="point_mass_friction", preset="quick", meta=_QUICK_META
+        ),
+    },
+    "paper": {
+        env: ExperimentConfig(
+            env=env,
+            preset="paper",
+            n_train_tasks=20,
+            n_test_tasks=5,
+            n_val_tasks=5,
+            shots=(1, 2, 4, 8, 16),
+            expert=_POINT_MASS_EXPERT,
+            meta=_PAPER_META,
+            reoptimize_shots=(1, 16),
+        )
+        for env in ("point_mass", "point_mass_friction")
+    },
+    "gpu": {},
+}
+for _name in ("paper", "gpu"):
+    for _env in MJX_ENVS:
+        PRESETS[_name][_env] = _mjx_presets(_name, _env)
+
+
+def preset(name: str, env: str) -> ExperimentConfig:
+    if name not in PRESETS:
+        raise ConfigError(f"unknown preset {name!r}; valid presets: {', '.join(PRESETS)}")
+    if env not in PRESETS[name]:
+        raise ConfigError(
+            f"preset {name!r} has no config for env {env!r}; it covers: {', '.join(PRESETS[name])}"
+        )
+    return PRESETS[name][env]
