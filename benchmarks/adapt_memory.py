@@ -41,7 +41,7 @@ def measure(preset_name: str, env_name: str, algo: str, group: int) -> dict:
     key = jax.random.PRNGKey(0)
     task = jax.tree.map(lambda x: x[0], env.sample_tasks(key, 1))
     demos = optimal_demos(env, task, key, max(cfg.shots))
-    ms = algorithms.init_meta_state(spec, cfg.meta, env, key, 1, None, None)
+    ms = algorithms.init_meta_state(spec, cfg.meta, env, key, 1, tasks=None, demos=None)
     state = adapter.init(ms, task, demos, 1, key)
     one = (state, task, demos, jnp.asarray(1), key, jnp.asarray(0))
     single = xla_bytes(jax.jit(adapter.block).lower(*one).compile().memory_analysis())

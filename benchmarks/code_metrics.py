@@ -1,11 +1,13 @@
 """Structure metrics of the code base, the before/after numbers of the refactoring issue:
 
-    python benchmarks/code_metrics.py
+    python benchmarks/code_metrics.py [--list]
 
 Prints the lines of ``experiments/run.py`` and of the README, the functions longer than 80
 lines, the functions with more than 6 positional parameters, the imports inside functions,
 and the import cycles among the modules of ``envs``, ``metairl_jax`` and ``experiments``
-(module-level and in-function imports alike).
+(module-level and in-function imports alike). ``--list`` names each function with many
+positional parameters and each import inside a function, with the comment on its line (the
+reason it is there).
 """
 
 from __future__ import annotations
@@ -95,9 +97,11 @@ def _cycles(graph: dict[str, set[str]]) -> list[list[str]]:
 
 def main() -> int:
     mods = _modules()
-    graph, long_fns, many_args, inner_imports = {}, [], [], 0
+    graph, long_fns, many_args, inner_imports, inner = {}, [], [], 0, []
     for name, path in mods.items():
-        tree = ast.parse(path.read_text())
+        text = path.read_text()
+        lines = text.splitlines()
+        tree = ast.parse(text)
         package = name if path.name == "__init__.py" else name.rpartition(".")[0]
         graph[name] = _imports(tree, name, set(mods), package)
         for node in ast.walk(tree):
@@ -111,14 +115,17 @@ def main() -> int:
                     positional -= 1
                 if positional > 6:
                     many_args.append(f"{rel}:{node.name} ({positional})")
-                inner_imports += sum(
-                    isinstance(n, (ast.Import, ast.ImportFrom)) for n in ast.walk(node)
-                ) - sum(
-                    isinstance(n, (ast.Import, ast.ImportFrom))
+                nested = {
+                    id(n)
                     for f in ast.walk(node)
                     if f is not node and isinstance(f, (ast.FunctionDef, ast.AsyncFunctionDef))
                     for n in ast.walk(f)
-                )
+                }
+                for n in ast.walk(node):
+                    if isinstance(n, (ast.Import, ast.ImportFrom)) and id(n) not in nested:
+                        inner_imports += 1
+                        why = lines[n.lineno - 1].partition("#")[2].strip()
+                        inner.append(f"{rel}:{node.name}: {ast.unparse(n)}  # {why or '?'}")
     cycles = _cycles(graph)
     run_lines = len((ROOT / "experiments" / "run.py").read_text().splitlines())
     readme_lines = len((ROOT / "README.md").read_text().splitlines())
@@ -128,6 +135,9 @@ def main() -> int:
     print(f"functions with > 6 positional parameters: {len(many_args)}")
     print(f"imports inside functions: {inner_imports}")
     print(f"import cycles: {len(cycles)}" + "".join(f"\n  {' <-> '.join(c)}" for c in cycles))
+    if "--list" in sys.argv[1:]:
+        print("\nmany positional parameters:", *many_args, sep="\n  ")
+        print("\nimports inside functions:", *inner, sep="\n  ")
     return 0
 
 

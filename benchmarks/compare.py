@@ -108,7 +108,9 @@ def make_jax_train(cfg: MatchedConfig, env, n_demos: int, iterations: int):
         k_pol, k_rew, k_it, k_ev = jax.random.split(key, 4)
         state = init_airl_state(acfg, policy.init(k_pol), init_reward(acfg, env, k_rew))
         state, _ = airl_iterations(acfg, policy, env, state, task, demos, n_demos, k_it, iterations)
-        return policy_loss(policy, state.policy.policy, env, task, k_ev, cfg.eval_episodes)[-1]
+        return policy_loss(
+            policy, state.policy.policy, env, task, k_ev, n_episodes=cfg.eval_episodes
+        )[-1]
 
     return train, acfg, policy
 

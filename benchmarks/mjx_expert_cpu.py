@@ -3,7 +3,7 @@
     python benchmarks/mjx_expert_cpu.py --solver-iterations 4
     python benchmarks/mjx_expert_cpu.py --solver-iterations 1   # the old setting: no learning
 
-Defaults are the MJX presets' PPO (metairl_jax/protocol/presets.py ``_mjx_ppo``: clip 0.2, 10 epochs,
+Defaults are the MJX presets' PPO (protocol/presets.py ``_mjx_ppo``: clip 0.2, 10 epochs,
 no value clipping, rewards × 0.1) at 16 envs × 8 minibatches, lr 3e-4, v_g = 1.5 m/s. Prints
 the stochastic batch loss every 10 iterations and the zero-action loss; appends a record to
 ``benchmarks/results/mjx_expert_cpu.jsonl``.

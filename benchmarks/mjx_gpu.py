@@ -104,7 +104,7 @@ def main() -> None:
         save()
 
     # --- PPO experts
-    # The gpu preset's expert and AIRL settings (metairl_jax/protocol/presets.py), resized by the flags.
+    # The gpu preset's expert and AIRL settings (protocol/presets.py), resized.
     gpu = preset("gpu", args.env)
     ecfg = dataclasses.replace(
         gpu.expert,

@@ -5,34 +5,24 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import Any
 
-
-def _point_mass(**kw: Any):
-    from .point_mass import PointMass
-
-    return PointMass(**kw)
-
-
-def _point_mass_friction(**kw: Any):
-    from .point_mass import PointMassFriction
-
-    return PointMassFriction(**kw)
+from .point_mass import PointMass, PointMassFriction
 
 
 def _half_cheetah_vel(**kw: Any):
-    from .mjx_vel import HalfCheetahVel
+    from .mjx_vel import HalfCheetahVel  # mujoco and brax load only for a MuJoCo env
 
     return HalfCheetahVel(**kw)
 
 
 def _ant_vel(**kw: Any):
-    from .mjx_vel import AntVel
+    from .mjx_vel import AntVel  # mujoco and brax load only for a MuJoCo env
 
     return AntVel(**kw)
 
 
 _REGISTRY: dict[str, Callable[..., Any]] = {
-    "point_mass": _point_mass,
-    "point_mass_friction": _point_mass_friction,
+    "point_mass": PointMass,
+    "point_mass_friction": PointMassFriction,
     "half_cheetah_vel": _half_cheetah_vel,
     "ant_vel": _ant_vel,
 }

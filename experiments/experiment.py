@@ -13,6 +13,7 @@ checkpointed ``Stage``; results, timings and the report in one run folder.
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 import json
 import time
 from pathlib import Path
@@ -142,12 +143,12 @@ def meta_train(ctx: Context, spec, data, meta_from: str | None = None):
         cfg,
         env,
         data,
-        ctx.mesh,
-        progress,
-        ckpt_dir,
-        context,
-        pipeline.context_ckpt(out, algo, "train"),
-        check,
+        mesh=ctx.mesh,
+        progress=progress,
+        ckpt_dir=ckpt_dir,
+        context_progress=context,
+        context_ckpt_dir=pipeline.context_ckpt(out, algo, "train"),
+        check=check,
     )
     shown.close()
     return ms, restored, time.perf_counter() - t0, context.ran()
@@ -190,11 +191,11 @@ def adapt(ctx: Context, spec, data, ms):
         env,
         data,
         ms,
-        ctx.mesh,
-        progress,
-        pipeline.adapt_ckpt(ctx.out, algo),
-        context,
-        pipeline.context_ckpt(ctx.out, algo, "adapt"),
+        mesh=ctx.mesh,
+        progress=progress,
+        ckpt_dir=pipeline.adapt_ckpt(ctx.out, algo),
+        context_progress=context,
+        context_ckpt_dir=pipeline.context_ckpt(ctx.out, algo, "adapt"),
         log=log,
     )
     shown.close()
@@ -351,7 +352,13 @@ def run_expert_only(ctx: Context) -> None:
 
     t0 = time.perf_counter()
     states, final, curves, tries = protocol.train_best_experts(
-        cfg, env, tasks, protocol.seed_keys(cfg, 10), progress, mesh, pipeline.expert_ckpt(out)
+        cfg,
+        env,
+        tasks,
+        protocol.seed_keys(cfg, 10),
+        progress=progress,
+        mesh=mesh,
+        ckpt_dir=pipeline.expert_ckpt(out),
     )
     shown_bar.close()
     wall = time.perf_counter() - t0
@@ -365,7 +372,7 @@ def run_expert_only(ctx: Context) -> None:
         tasks,
         cfg.demos_per_task,
         protocol.data_key(cfg, 2),
-        mesh,
+        mesh=mesh,
     )
     save_demos(out / "demos", demos, protocol.demo_meta(cfg, env, tasks, final[0], zero, ref))
     score = normalized_score(final, zero[None], ref[None])
@@ -412,7 +419,6 @@ def run_expert_only(ctx: Context) -> None:
 
 def wandb_run_id(folder: Path) -> str:
     """A W&B run id that a resume of the same run folder finds again."""
-    import hashlib
 
     return hashlib.sha1(str(Path(folder).resolve()).encode()).hexdigest()[:16]
 
@@ -437,9 +443,11 @@ def _load_data(ctx: Context, sources: Sources, data, experts, resume: bool):
         return pipeline.read_data(cfg, env, str(out / "demos"))
     if experts is not None:
         log(f"experts restored from {sources.experts}; rolling out demos")
-        return pipeline.make_data(cfg, env, out, None, log, ctx.mesh, experts)
+        return pipeline.make_data(cfg, env, out, log=log, mesh=ctx.mesh, experts=experts)
     shown = bar(cfg.expert.iterations, f"experts ({cfg.n_tasks} tasks)")
-    data = pipeline.make_data(cfg, env, out, expert_progress(shown, log), log, ctx.mesh)
+    data = pipeline.make_data(
+        cfg, env, out, progress=expert_progress(shown, log), log=log, mesh=ctx.mesh
+    )
     shown.close()
     return data
 
@@ -585,7 +593,9 @@ def _run_in(
             algo_rows, extra = run_algo(ctx, algorithms.get(algo), data, sources.meta_from)
             rows += algo_rows
             extras[algo] = extra
-            write_results(out, cfg, tuple(extras), data, rows, extras, {"data_s": data_s})
+            write_results(
+                out, cfg, tuple(extras), data, rows, extras, timing_extra={"data_s": data_s}
+            )
             summary = summarize(algo_rows, cfg)[algo]
             log(
                 f"{algo}: "

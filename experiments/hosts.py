@@ -30,6 +30,7 @@ from metairl_jax import algorithms as registry
 from metairl_jax.fileio import atomic_write_json
 from metairl_jax.protocol import ConfigError, flat_fields, from_dict, to_dict
 
+from . import report as rep
 from .results import summarize, write_curves_csv, write_results_csv
 
 
@@ -106,8 +107,6 @@ def _write_csv_and_report(out: Path, merged: dict, algos_t: dict, report: bool) 
     write_results_csv(out, merged["rows"], algos_t)
     write_curves_csv(out, merged["rows"], merged["curves"])
     if report:
-        from . import report as rep
-
         rep.build(out)
 
 

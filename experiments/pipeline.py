@@ -228,6 +228,7 @@ def make_data(
     cfg: ExperimentConfig,
     env,
     out: Path,
+    *,
     progress=None,
     log=print,
     mesh=None,
@@ -239,7 +240,7 @@ def make_data(
     if experts is None:
         keys = data_key(cfg, 1)[None]
         states, final, _, tries = train_best_experts(
-            cfg, env, tasks, keys, progress, mesh, expert_ckpt(out)
+            cfg, env, tasks, keys, progress=progress, mesh=mesh, ckpt_dir=expert_ckpt(out)
         )
         policy_vars, expert_loss = take(states, 0).policy, final[0]
         save_experts(out, cfg, policy_vars, expert_loss, tries[0])

@@ -4,6 +4,7 @@ a non-terminal stderr such as a batch log, where bar frames would fill the file)
 
 from __future__ import annotations
 
+import importlib
 import os
 import sys
 import time
@@ -15,7 +16,6 @@ from metairl_jax.checks import ConfigError
 
 
 def _optional(module: str, flag: str, extra: str):
-    import importlib
 
     try:
         return importlib.import_module(module)

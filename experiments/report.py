@@ -12,11 +12,15 @@ import sys
 from pathlib import Path
 
 import numpy as np
+from matplotlib.figure import Figure  # no pyplot: a caller's backend is left as it is
+from scipy.stats import spearmanr
 
 from metairl_jax.algorithms import ALGORITHMS
 from metairl_jax.algorithms import label as algo_label
 from metairl_jax.envs import label as env_label
 from metairl_jax.fileio import atomic_write, atomic_write_text
+
+from .claims import NEAR_OPTIMAL_TOL, claims_table
 
 
 def _contextual(name: str) -> bool:
@@ -139,7 +143,6 @@ def table1(res: dict) -> str:
 def _spearman(x, y) -> float:
     """Spearman's rank correlation (average ranks for ties); NaN for fewer than 3 pairs or a
     constant side."""
-    from scipy.stats import spearmanr
 
     if len(x) < 3 or np.ptp(x) == 0 or np.ptp(y) == 0:
         return float("nan")
@@ -197,13 +200,9 @@ def figure3(results: list[dict], path: Path) -> None:
     column per env. Top: the normalised score (1 = the optimum or PPO expert, dashed; 0 = the
     zero action, dotted), its axis just below the lowest mean, so that one diverged seed's band
     cannot flatten the rest; bottom: the loss on a log axis. PNG and, beside it, PDF."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     n = len(results)
-    fig, axes = plt.subplots(2, n, figsize=(5.2 * n, 7.2), squeeze=False, sharex="col")
+    fig = Figure(figsize=(5.2 * n, 7.2))
+    axes = fig.subplots(2, n, squeeze=False, sharex="col")
     for col, res in enumerate(results):
         top, bottom = axes[0][col], axes[1][col]
         shots = res["config"]["shots"]
@@ -244,18 +243,13 @@ def figure3(results: list[dict], path: Path) -> None:
     path = Path(path)
     atomic_write(path, lambda f: fig.savefig(f, format="png", dpi=120))
     atomic_write(path.with_suffix(".pdf"), lambda f: fig.savefig(f, format="pdf"))
-    plt.close(fig)
 
 
 def curves_figure(res: dict, path: Path) -> None:
     """Adaptation learning curves (deterministic loss vs test-task env steps), per algorithm."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     shots = res["config"]["shots"]
-    fig, axes = plt.subplots(1, len(shots), figsize=(4 * len(shots), 3.4), squeeze=False)
+    fig = Figure(figsize=(4 * len(shots), 3.4))
+    axes = fig.subplots(1, len(shots), squeeze=False)
     for ax, k in zip(axes[0], shots, strict=True):
         for algo in res["algos"]:
             c = res["curves"][algo]
@@ -268,7 +262,6 @@ def curves_figure(res: dict, path: Path) -> None:
     axes[0][0].legend(fontsize=8)
     fig.tight_layout()
     atomic_write(path, lambda f: fig.savefig(f, format="png", dpi=110))
-    plt.close(fig)
 
 
 def curve_table(res: dict, fractions=(0.0, 0.1, 0.3, 1.0)) -> str:
@@ -354,12 +347,8 @@ def experts_table(res: dict) -> str:
 def experts_figure(results: list[dict], path: Path) -> None:
     """Expert-only runs, one column per env: top, expert and zero-action loss against the task
     parameter (hollow markers: test tasks); bottom, the PPO training loss per iteration."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, axes = plt.subplots(2, len(results), figsize=(5 * len(results), 6.4), squeeze=False)
+    fig = Figure(figsize=(5 * len(results), 6.4))
+    axes = fig.subplots(2, len(results), squeeze=False)
     for col, res in enumerate(results):
         c = _expert_columns(res)
         x, exp, test = c["x"], c["expert"], c["test"]
@@ -384,7 +373,6 @@ def experts_figure(results: list[dict], path: Path) -> None:
         ax.grid(alpha=0.3)
     fig.tight_layout()
     atomic_write(path, lambda f: fig.savefig(f, format="png", dpi=110))
-    plt.close(fig)
 
 
 def _m(entry: dict, field: str) -> str:
@@ -558,7 +546,6 @@ def _contextual_lines(res: dict) -> list[str]:
 
 def _claims_lines(res: dict) -> list[str]:
     """The paper's claims decided by paired intervals (experiments/claims.py)."""
-    from .claims import NEAR_OPTIMAL_TOL, claims_table
 
     table = claims_table(res["rows"], res["env"], res["config"]["shots"], algo_label)
     if not table:

@@ -83,7 +83,7 @@ def machine_info() -> dict:
 
 
 def build_rows(
-    algo, cfg, env, data, res, reopt, meta_steps: int, adapt_steps: int, epic=None
+    algo, cfg, env, data, res, reopt, *, meta_steps: int, adapt_steps: int, epic=None
 ) -> list:
     zero, ref = data.test_reference()
     rows = []
@@ -174,7 +174,7 @@ def summarize(rows: list, cfg) -> dict:
     return out
 
 
-def write_results(out: Path, cfg, algos, data, rows, extras, timing_extra=None) -> None:
+def write_results(out: Path, cfg, algos, data, rows, extras, *, timing_extra=None) -> None:
     zero, ref = data.test_reference()
     results = {
         "format_version": RESULTS_VERSION,

@@ -12,8 +12,22 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import importlib
 import signal
 import sys
+
+from metairl_jax import algorithms
+from metairl_jax.checkpoint import CheckpointError
+from metairl_jax.checks import ConfigError
+from metairl_jax.demos import DemoFileError
+from metairl_jax.envs import names as env_names
+from metairl_jax.protocol import apply_sets, flat_fields, preset, to_dict
+from metairl_jax.protocol.stage import Stop
+
+from . import hosts as hosts_mod
+from .experiment import RunError, Sources, run_experiment
+from .pipeline import algo_choices
+from .runtime import quiet, use_all_cpu_cores, use_compile_cache
 
 
 def import_arg(p) -> None:
@@ -31,9 +45,6 @@ def import_arg(p) -> None:
 def import_plugins(argv) -> None:
     """Imports the ``--import`` modules of ``argv`` before the parser lists the registered
     algorithms and envs, so a plug-in's names are valid choices."""
-    import importlib
-
-    from metairl_jax.checks import ConfigError
 
     argv = sys.argv[1:] if argv is None else argv
     pre = argparse.ArgumentParser(add_help=False)
@@ -46,7 +57,6 @@ def import_plugins(argv) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from .pipeline import algo_choices
 
     p = argparse.ArgumentParser(
         prog="python -m experiments.run",
@@ -243,7 +253,6 @@ def _host_args(g) -> None:
 
 
 def _int_list(text: str, name: str) -> tuple[int, ...]:
-    from metairl_jax.checks import ConfigError
 
     try:
         vals = tuple(int(v) for v in text.split(",") if v.strip())
@@ -256,10 +265,6 @@ def _int_list(text: str, name: str) -> tuple[int, ...]:
 
 def config_from_args(args):
     """Preset + flags + ``--set`` overrides → (ExperimentConfig, algos, demo path or None)."""
-    from metairl_jax import algorithms
-    from metairl_jax.protocol import ConfigError, apply_sets, preset
-
-    from .pipeline import algo_choices
 
     names_given = tuple(a.strip() for a in args.algo.split(","))
     choices = algo_choices()
@@ -278,10 +283,9 @@ def config_from_args(args):
         algos = tuple(a for a in (*algorithms.names(), "expert") if a in names_given)
     contextual = args.algo in algorithms.ALGORITHMS and algorithms.get(args.algo).contextual
     env = args.env or ("point_mass_friction" if contextual else "point_mass")
-    from metairl_jax.envs import names
 
-    if env not in names():
-        raise ConfigError(f"unknown env {env!r}; valid envs: {', '.join(names())}")
+    if env not in env_names():
+        raise ConfigError(f"unknown env {env!r}; valid envs: {', '.join(env_names())}")
     cfg = preset(args.preset, env)
     rep: dict = {}
     if args.seeds is not None:
@@ -326,14 +330,11 @@ def config_from_args(args):
 
 def config_listing(cfg) -> str:
     """``FIELD = VALUE`` for every (dotted) field of ``cfg``: the names ``--set`` takes."""
-    from metairl_jax.protocol import flat_fields, to_dict
 
     return "\n".join(f"{k} = {v!r}" for k, v in flat_fields(to_dict(cfg)).items())
 
 
 def run(args) -> int:
-    from . import hosts as hosts_mod
-    from .experiment import Sources, run_experiment
 
     common = dict(
         make_report=not args.no_report,
@@ -359,7 +360,6 @@ def run(args) -> int:
 
 
 def main(argv=None) -> int:
-    from metairl_jax.checks import ConfigError
 
     argv = sys.argv[1:] if argv is None else list(argv)
     try:
@@ -368,16 +368,9 @@ def main(argv=None) -> int:
         print(f"error: {e}", file=sys.stderr)
         return 2
     args = build_parser().parse_args(argv)
-    from .runtime import quiet, use_all_cpu_cores, use_compile_cache
 
     use_all_cpu_cores()  # before any jax operation (building an env runs some)
     use_compile_cache()
-    from metairl_jax.checkpoint import CheckpointError
-    from metairl_jax.checks import ConfigError
-    from metairl_jax.demos import DemoFileError
-    from metairl_jax.protocol.stage import Stop
-
-    from .experiment import RunError
 
     quiet()
     previous = Stop.install()

@@ -134,8 +134,8 @@ def trace(args) -> list[dict]:
     def probe(state, j):
         traj = rollout(
             policy, state.policy.policy, env, task, jax.random.PRNGKey(0),
-            cfg.meta.eval_episodes, acfg.episodes_per_trial, True,
-            context_reward_fn(acfg, state),
+            cfg.meta.eval_episodes, n_episodes=acfg.episodes_per_trial, deterministic=True,
+            context_reward=context_reward_fn(acfg, state),
         )  # fmt: skip
         rv = state.reward
 

@@ -174,8 +174,8 @@ def make_airl_policy(cfg: AIRLConfig, env):
         cfg.policy_kind,
         env.observation_size,
         env.action_size,
-        cfg.init_log_std,
-        unroll,
+        init_log_std=cfg.init_log_std,
+        unroll=unroll,
         reward_input=cfg.context_reward != "none",
         context_length=cfg.episodes_per_trial * env.episode_length,
     )
@@ -317,7 +317,7 @@ def demo_log_probs(policy, pvars: PolicyVars, demos: Demos, context_reward=None)
         r = jax.lax.stop_gradient(context_reward(obs, act, nxt, term))
         prev_r = jnp.concatenate([jnp.zeros_like(r[:1]), r[:-1]], 0)
     log_prob, _, _ = policy.evaluate(
-        pvars.params, pvars.obs_stats, obs, act, prev_a, prev_d, prev_r
+        pvars.params, pvars.obs_stats, obs, act, prev_a, prev_d, prev_reward=prev_r
     )
     return jnp.swapaxes(log_prob, 0, 1)
 
@@ -347,7 +347,7 @@ def _with_replay(pol: dict, old: dict | None, n_old):
 
 
 def _discriminator_update(
-    cfg: AIRLConfig, state: AIRLState, pol: dict, ex: dict, n_ex, key, old=None, n_old=0
+    cfg: AIRLConfig, state: AIRLState, pol: dict, ex: dict, n_ex, key, *, old=None, n_old=0
 ):
     """``cfg.disc_updates`` Adam steps on minibatches of policy and expert transitions (the
     first ``n_ex`` expert rows; ``old``: replayed policy rows, ``n_old`` of them filled), after
@@ -407,7 +407,7 @@ def airl_iteration(
         task,
         k_roll,
         cfg.ppo.n_envs,
-        cfg.episodes_per_trial,
+        n_episodes=cfg.episodes_per_trial,
         context_reward=ctx_reward,
     )
 
@@ -436,7 +436,7 @@ def airl_iteration(
         k_disc, k_add = jax.random.split(k_disc)
         replay = replay.add(pol, k_add)
     r_params, r_opt, obs_stats, d_loss, d_acc = _discriminator_update(
-        cfg, state, pol, ex, n_ex, k_disc, old, n_old
+        cfg, state, pol, ex, n_ex, k_disc, old=old, n_old=n_old
     )
     updated = (RewardVars(r_params, obs_stats), r_opt)
     rvars, r_opt = jax.tree.map(

@@ -55,9 +55,11 @@ def optimal_demos(env, task, key: jax.Array, n_demos: int) -> Demos:
     return jax.vmap(episode)(jax.random.split(key, n_demos))
 
 
-def collect_demos(policy, pvars: PolicyVars, env, task, key, n_demos: int, deterministic=True):
+def collect_demos(policy, pvars: PolicyVars, env, task, key, n_demos: int, *, deterministic=True):
     """``n_demos`` expert episodes of one task: ``Demos`` with leaves ``[n_demos, T, ...]``."""
-    traj = rollout(policy, pvars, env, task, key, n_demos, 1, deterministic)
+    traj = rollout(
+        policy, pvars, env, task, key, n_demos, n_episodes=1, deterministic=deterministic
+    )
     sw = lambda x: jnp.swapaxes(x, 0, 1)  # noqa: E731
     fields = (traj.obs, traj.action, traj.next_obs, traj.terminated, traj.reward, traj.truncated)
     return Demos(*map(sw, fields))

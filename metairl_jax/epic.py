@@ -34,6 +34,7 @@ def canonicalize(
     next_obs: jax.Array,
     state_samples: jax.Array,
     action_samples: jax.Array,
+    *,
     gamma: float,
     key: jax.Array,
 ) -> jax.Array:
@@ -71,6 +72,7 @@ def epic_distance(
     obs: jax.Array,
     action: jax.Array,
     next_obs: jax.Array,
+    *,
     state_samples: jax.Array,
     action_samples: jax.Array,
     gamma: float,
@@ -78,8 +80,12 @@ def epic_distance(
 ) -> jax.Array:
     """EPIC distance of two rewards on the coverage transitions ``obs, action, next_obs``, the
     canonicalisation's D_S and D_A given by the samples (both rewards see the same ones)."""
-    ca = canonicalize(reward_a, obs, action, next_obs, state_samples, action_samples, gamma, key)
-    cb = canonicalize(reward_b, obs, action, next_obs, state_samples, action_samples, gamma, key)
+    ca = canonicalize(
+        reward_a, obs, action, next_obs, state_samples, action_samples, gamma=gamma, key=key
+    )
+    cb = canonicalize(
+        reward_b, obs, action, next_obs, state_samples, action_samples, gamma=gamma, key=key
+    )
     return pearson_distance(ca, cb)
 
 
@@ -120,7 +126,18 @@ def ground_truth_distance(env, task, demos, reward: Reward, gamma: float, key: j
     def truth(obs, action, next_obs):
         return env.reward_model(obs, action, task)[0]
 
-    return epic_distance(truth, reward, *cov, gamma, k_perm)
+    obs, action, next_obs, state_samples, action_samples = cov
+    return epic_distance(
+        truth,
+        reward,
+        obs,
+        action,
+        next_obs,
+        state_samples=state_samples,
+        action_samples=action_samples,
+        gamma=gamma,
+        key=k_perm,
+    )
 
 
 def has_ground_truth(env) -> bool:

@@ -17,6 +17,7 @@ def policy_loss(
     env,
     task: Any,
     key: jax.Array,
+    *,
     n_episodes: int = 8,
     episodes_per_trial: int = 1,
     deterministic: bool = True,
@@ -32,7 +33,15 @@ def policy_loss(
       ``[episodes_per_trial]`` losses; for feed-forward policies use element ``-1`` (= the only).
     """
     traj = rollout(
-        policy, pvars, env, task, key, n_episodes, episodes_per_trial, deterministic, context_reward
+        policy,
+        pvars,
+        env,
+        task,
+        key,
+        n_episodes,
+        n_episodes=episodes_per_trial,
+        deterministic=deterministic,
+        context_reward=context_reward,
     )
     return -episode_returns(traj, env.episode_length).mean(axis=1)
 

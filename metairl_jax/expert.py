@@ -79,7 +79,7 @@ def make_expert(cfg: ExpertConfig, env, reward_fn=None):
         return jax.lax.scan(body, state, jax.random.split(key, n))
 
     def final_loss(state: PPOState, task: Any, key: jax.Array):
-        return policy_loss(policy, state.policy, env, task, key, cfg.eval_episodes)[-1]
+        return policy_loss(policy, state.policy, env, task, key, n_episodes=cfg.eval_episodes)[-1]
 
     return init, chunk, final_loss
 

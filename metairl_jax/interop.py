@@ -17,6 +17,8 @@ ran out (truncated at its last step). Going back, ``Demos`` need episodes of exa
 
 from __future__ import annotations
 
+import importlib
+
 import numpy as np
 
 from metairl_jax.demos import derived_truncation
@@ -108,7 +110,6 @@ def episodes_to_demos(episodes: list[dict], episode_length: int) -> Demos:
 
 
 def _need(module: str, extra: str):
-    import importlib
 
     try:
         return importlib.import_module(module)
@@ -170,7 +171,7 @@ def to_minari(
     ``MINARI_DATASETS_PATH``) and returns it. ``env`` (ours) only names the spaces' sizes;
     ``kwargs`` go to ``minari.create_dataset_from_buffers`` (author, description, …)."""
     minari = _need("minari", "minari")
-    from minari.data_collector import EpisodeBuffer
+    from minari.data_collector import EpisodeBuffer  # the optional extra, checked by _need
 
     episodes = demos_to_episodes(demos, task_index)
     obs_size, act_size = episodes[0]["observations"].shape[-1], episodes[0]["actions"].shape[-1]

@@ -58,7 +58,7 @@ def _sample(key, mean, log_std, deterministic: bool):
 class _Policy:
     """What every policy shares: ``evaluate`` from its ``distribution``."""
 
-    def evaluate(self, params, obs_stats, obs, action, prev_action, prev_done, prev_reward=None):
+    def evaluate(self, params, obs_stats, obs, action, prev_action, prev_done, *, prev_reward=None):
         return _log_prob_entropy_value(
             self.distribution(params, obs_stats, obs, prev_action, prev_done, prev_reward), action
         )
@@ -90,7 +90,16 @@ class MLPPolicy(_Policy):
         return self.net.apply(pvars.params, pvars.obs_stats.normalize(obs))[2]
 
     def step(
-        self, pvars, carry, obs, prev_action, prev_done, key, deterministic=False, prev_reward=None
+        self,
+        pvars,
+        carry,
+        obs,
+        prev_action,
+        prev_done,
+        key,
+        *,
+        deterministic=False,
+        prev_reward=None,
     ):
         mean, log_std, value = self.net.apply(pvars.params, pvars.obs_stats.normalize(obs))
         action, log_prob = _sample(key, mean, log_std, deterministic)
@@ -107,7 +116,16 @@ class _ContextualPolicy(_Policy):
     STEP_METHOD: str | None = None  # the net's method for one step (None: __call__)
 
     def step(
-        self, pvars, carry, obs, prev_action, prev_done, key, deterministic=False, prev_reward=None
+        self,
+        pvars,
+        carry,
+        obs,
+        prev_action,
+        prev_done,
+        key,
+        *,
+        deterministic=False,
+        prev_reward=None,
     ):
         method = {} if self.STEP_METHOD is None else {"method": self.STEP_METHOD}
         carry, mean, log_std, value = self.net.apply(
@@ -256,6 +274,7 @@ def make_policy(
     kind: str,
     obs_size: int,
     action_size: int,
+    *,
     init_log_std: float = 0.0,
     unroll: int = 1,
     reward_input: bool = False,

@@ -76,6 +76,7 @@ def gae(
     next_values: jax.Array,
     terminated: jax.Array,
     ends: jax.Array,
+    *,
     gamma: float,
     lam: float,
 ) -> tuple[jax.Array, jax.Array]:
@@ -109,7 +110,7 @@ def ppo_loss(params, obs_stats, policy, mb: dict, cfg: PPOConfig):
         mb["action"],
         mb["prev_action"],
         mb["prev_done"],
-        mb.get("prev_reward"),
+        prev_reward=mb.get("prev_reward"),
     )
     adv = mb["adv"]
     adv = (adv - adv.mean()) / (adv.std() + 1e-8)
@@ -155,8 +156,8 @@ def advantages(cfg: PPOConfig, policy, traj: Transition, rewards: jax.Array):
         traj.next_value,
         traj.terminated,
         segment_ends(policy, traj),
-        cfg.gamma,
-        cfg.gae_lambda,
+        gamma=cfg.gamma,
+        lam=cfg.gae_lambda,
     )
 
 

@@ -19,6 +19,7 @@ def rollout(
     task: Any,
     key: jax.Array,
     n_envs: int,
+    *,
     n_episodes: int = 1,
     deterministic: bool = False,
     context_reward=None,
@@ -50,7 +51,14 @@ def rollout(
         states, carry, prev_a, prev_d, prev_r = c
         k_act, k_env = jax.random.split(k)
         carry, action, log_prob, value = policy.step(
-            pvars, carry, states.obs, prev_a, prev_d, k_act, deterministic, prev_r
+            pvars,
+            carry,
+            states.obs,
+            prev_a,
+            prev_d,
+            k_act,
+            deterministic=deterministic,
+            prev_reward=prev_r,
         )
         after, states_next = step_env(env, jax.random.split(k_env, n_envs), states, action, task)
         r_hat = None
@@ -81,7 +89,9 @@ def rollout(
     if policy.recurrent:
         # Returns run across the trial's episodes: V(s_{t+1}) is the next step's value, and the
         # trial's end is bootstrapped with one more step from the carried hidden state.
-        _, _, _, v_last = policy.step(pvars, carry, next_obs[-1], last_a, last_d, key, True, last_r)
+        _, _, _, v_last = policy.step(
+            pvars, carry, next_obs[-1], last_a, last_d, key, deterministic=True, prev_reward=last_r
+        )
         next_value = jnp.concatenate([traj.value[1:], v_last[None]], 0)
     else:
         next_value = jax.vmap(policy.value, in_axes=(None, 0))(pvars, next_obs)

@@ -183,8 +183,8 @@ def gaussian_kl(mean0, log_std0, mean1, log_std1) -> jax.Array:
     return jnp.sum(log_std1 - log_std0 + (var0 + (mean0 - mean1) ** 2) / (2 * var1) - 0.5, axis=-1)
 
 
-def _fit_value(cfg: PPOConfig, policy, obs_stats, pol_part, value_part, opt_state, traj, target,
-               key):  # fmt: skip
+def _fit_value(cfg: PPOConfig, policy, obs_stats, pol_part, value_part, opt_state, *, traj,
+               target, key):  # fmt: skip
     """``update_epochs`` epochs of minibatch Adam on the value head under the policy part
     ``pol_part``: ``(value_part, opt_state, losses [epochs, minibatches])``."""
     data = {
@@ -283,7 +283,15 @@ def trpo_update(
 
     # Value fit on the new trunk (the GRU's value head reads the shared hidden state).
     value_part, opt_state, v_losses = _fit_value(
-        cfg, policy, obs_stats, new_pol_part, value_part, state.opt_state, traj, target, key
+        cfg,
+        policy,
+        obs_stats,
+        new_pol_part,
+        value_part,
+        state.opt_state,
+        traj=traj,
+        target=target,
+        key=key,
     )
     params = merge_value_params(new_pol_part, value_part)
     new_policy = PolicyVars(params, obs_stats.update(traj.obs))

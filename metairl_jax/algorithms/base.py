@@ -82,6 +82,7 @@ def init_meta_state(
     env,
     key,
     n_tasks: int,
+    *,
     tasks=None,
     demos=None,
     context=None,
@@ -198,8 +199,8 @@ def make_adapter(spec: AlgorithmSpec, cfg: MetaConfig, env) -> Adapter:
             env,
             task,
             k,
-            cfg.eval_episodes,
-            acfg.episodes_per_trial,
+            n_episodes=cfg.eval_episodes,
+            episodes_per_trial=acfg.episodes_per_trial,
             context_reward=context_reward_fn(acfg, state),
         )
 
@@ -289,7 +290,7 @@ def meta_train(spec: AlgorithmSpec, cfg: MetaConfig, env, tasks: Any, demos: Dem
     """Whole meta-training of one seed in one call (tests, small runs); the CLI instead runs
     ``make_meta_chunk`` chunk by chunk to report progress and checkpoint."""
     k_init, k_run = jax.random.split(key)
-    ms = init_meta_state(spec, cfg, env, k_init, demos.obs.shape[0], tasks, demos)
+    ms = init_meta_state(spec, cfg, env, k_init, demos.obs.shape[0], tasks=tasks, demos=demos)
     if not spec.meta_trains:
         return ms, {}
     return make_meta_chunk(spec, cfg, env, cfg.meta_iterations)(ms, k_run, tasks, demos)

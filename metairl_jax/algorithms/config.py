@@ -13,7 +13,7 @@ CONTEXT_SOURCES = ("learned", "airl")
 
 @dataclasses.dataclass(frozen=True)
 class MetaConfig:
-    """Meta-training and adaptation budgets (see metairl_jax/protocol/presets.py for the presets)."""
+    """Meta-training and adaptation budgets (the presets: metairl_jax/protocol/presets.py)."""
 
     airl: AIRLConfig = AIRLConfig()
     meta_iterations: int = 100

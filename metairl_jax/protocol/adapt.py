@@ -56,23 +56,23 @@ def _adapt_report(progress, n_points: int):
     return report
 
 
-def _adapt_starts(spec, cfg, env, adapter, args, mesh, context_progress, context_ckpt_dir):
+def _adapt_starts(spec, cfg, env, adapter, args, *, mesh, context_progress, context_ckpt_dir):
     """Every flattened run's starting state (``args``: meta-states, tasks, demos, shots,
     keys); with ``context_source="airl"`` the k demos' own single-task AIRL runs first."""
     _, run_tasks, run_demos, run_shots, keys = args
     if not algorithms.uses_airl_context(spec, cfg.meta):
         return sharded(jax.vmap(adapter.init), 5, mesh)(*args)
     context = fit_contexts(
-        f"{spec.name} single-task AIRL on the k demos",
         cfg,
         env,
         jax.vmap(lambda k: algorithms.context_keys(k, None))(keys),
         run_tasks,
         run_demos,
         run_shots,
-        mesh,
-        context_progress,
-        context_ckpt_dir,
+        name=f"{spec.name} single-task AIRL on the k demos",
+        mesh=mesh,
+        progress=context_progress,
+        ckpt_dir=context_ckpt_dir,
     )
     return sharded(jax.vmap(adapter.init), 6, mesh)(*args, context)
 
@@ -83,6 +83,7 @@ def adapt_all(
     env,
     data: Data,
     meta_states,
+    *,
     mesh=None,
     progress=None,
     ckpt_dir=None,
@@ -115,7 +116,16 @@ def adapt_all(
     run_shots = jnp.asarray(cfg.shots)[k_i]
     keys = adapt_keys(cfg, spec)
     args = (run_ms, run_tasks, run_demos, run_shots, keys)
-    states = _adapt_starts(spec, cfg, env, adapter, args, mesh, context_progress, context_ckpt_dir)
+    states = _adapt_starts(
+        spec,
+        cfg,
+        env,
+        adapter,
+        args,
+        mesh=mesh,
+        context_progress=context_progress,
+        context_ckpt_dir=context_ckpt_dir,
+    )
     n_runs = len(s_i)
     args = (states, run_tasks, run_demos, run_shots, keys, jnp.asarray(0))
     group = adapt_group(cfg, adapter, args, mesh)

@@ -38,7 +38,9 @@ def _expert_stage_progress(progress, steps_per_it: int):
     return report
 
 
-def train_experts(cfg: ExperimentConfig, env, tasks, keys, progress=None, mesh=None, ckpt_dir=None):
+def train_experts(
+    cfg: ExperimentConfig, env, tasks, keys, *, progress=None, mesh=None, ckpt_dir=None
+):
     """PPO experts for ``keys [S]`` × ``tasks [n]`` in chunks of one jitted, vmapped call
     (the seed × task runs flattened into one axis, sharded over the devices of ``mesh``).
 
@@ -86,7 +88,7 @@ def train_experts(cfg: ExperimentConfig, env, tasks, keys, progress=None, mesh=N
 
 
 def train_best_experts(
-    cfg: ExperimentConfig, env, tasks, keys, progress=None, mesh=None, ckpt_dir=None
+    cfg: ExperimentConfig, env, tasks, keys, *, progress=None, mesh=None, ckpt_dir=None
 ):
     """``train_experts`` with ``cfg.expert.restarts`` PPO runs per seed × task (keys split per
     seed, all in one vmapped program), keeping per seed and task the run with the lowest final
@@ -100,7 +102,9 @@ def train_best_experts(
         if R == 1
         else jax.vmap(lambda k: jax.random.split(k, R))(keys).reshape(S * R, *keys.shape[1:])
     )
-    states, final, curves = train_experts(cfg, env, tasks, run_keys, progress, mesh, ckpt_dir)
+    states, final, curves = train_experts(
+        cfg, env, tasks, run_keys, progress=progress, mesh=mesh, ckpt_dir=ckpt_dir
+    )
     per_seed = lambda x: x.reshape(S, R, *x.shape[1:])  # noqa: E731
     final = per_seed(np.asarray(final))
     best = np.argmin(final, axis=1)  # [S, n]
@@ -110,7 +114,7 @@ def train_best_experts(
 
 
 def expert_demos(
-    cfg: ExperimentConfig, env, policy_vars, tasks, n_demos: int, key, mesh=None
+    cfg: ExperimentConfig, env, policy_vars, tasks, n_demos: int, key, *, mesh=None
 ) -> Demos:
     """Demos of one expert per task (``policy_vars`` leaves ``[n, ...]``): leaves
     ``[n, K, T, ...]``. Sampled from the stochastic expert unless ``cfg.demo_policy`` is
@@ -125,7 +129,9 @@ def _demo_fn(cfg: ExperimentConfig, env, n_demos: int, mesh=None):
     policy = expert_policy(cfg.expert, env)
     det = cfg.demo_policy == "deterministic"
     return sharded(
-        jax.vmap(lambda pv, t, k: collect_demos(policy, pv, env, t, k, n_demos, det)), 3, mesh
+        jax.vmap(lambda pv, t, k: collect_demos(policy, pv, env, t, k, n_demos, deterministic=det)),
+        3,
+        mesh,
     )
 
 
@@ -189,7 +195,9 @@ class DemoDraw:
 def draw_demos(cfg: ExperimentConfig, env, tasks, policy_vars, expert_loss, mesh=None):
     """The experts' (``policy_vars`` leaves ``[n_tasks, ...]``) demos and the ``Data`` the
     protocol runs on: ``(data, DemoDraw)``."""
-    shared = expert_demos(cfg, env, policy_vars, tasks, cfg.demos_per_task, data_key(cfg, 2), mesh)
+    shared = expert_demos(
+        cfg, env, policy_vars, tasks, cfg.demos_per_task, data_key(cfg, 2), mesh=mesh
+    )
     zero, ref = reference_losses(env, tasks, expert_loss)
     meta = demo_meta(cfg, env, tasks, expert_loss, zero, ref)
     per_seed = None

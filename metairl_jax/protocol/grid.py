@@ -83,9 +83,9 @@ def run_grid(
         result.reopt_ground_truth = reoptimize_ground_truth(cfg, env, data, mesh)
     for spec in specs:
         say(f"{spec.name}: meta-training {cfg.seeds} seeds")
-        ms, _ = meta_train_all(spec, cfg, env, data, mesh)
+        ms, _ = meta_train_all(spec, cfg, env, data, mesh=mesh)
         say(f"{spec.name}: adapting {cfg.seeds} seeds × {cfg.n_eval_tasks} tasks × {cfg.shots}")
-        states, res = adapt_all(spec, cfg, env, data, ms, mesh)
+        states, res = adapt_all(spec, cfg, env, data, ms, mesh=mesh)
         result.adapt[spec.name] = jax.tree.map(np.asarray, res)
         result.reopt[spec.name] = (
             reoptimize_all(spec, cfg, env, data, states, mesh)

@@ -22,13 +22,14 @@ from .data import Data, seed_keys
 
 
 def fit_contexts(
-    name: str,
     cfg: ExperimentConfig,
     env,
     keys,
     tasks,
     demos: Demos,
     n_demos,
+    *,
+    name: str = "single-task AIRL",
     mesh=None,
     progress=None,
     ckpt_dir=None,
@@ -96,7 +97,7 @@ class MetaTrainer:
 
         def init(k, tasks, demos, context):
             return algorithms.init_meta_state(
-                self.spec, cfg.meta, env, k, n_tasks, tasks, demos, context
+                self.spec, cfg.meta, env, k, n_tasks, tasks=tasks, demos=demos, context=context
             )
 
         demo_axis = 0 if data.seed_demos else None
@@ -115,16 +116,16 @@ class MetaTrainer:
         if algorithms.uses_airl_context(self.spec, self.cfg.meta):
             n_tasks = self.cfg.n_train_tasks
             context = fit_contexts(
-                f"{self.spec.name} single-task AIRL on the training tasks",
                 self.cfg,
                 self.env,
                 jax.vmap(lambda k: algorithms.context_keys(k, n_tasks))(keys),
                 tasks,
                 demos,
                 demos.obs.shape[-3],
-                self.mesh,
-                progress,
-                ckpt_dir,
+                name=f"{self.spec.name} single-task AIRL on the training tasks",
+                mesh=self.mesh,
+                progress=progress,
+                ckpt_dir=ckpt_dir,
                 per_seed=True,
                 seed_demos=self.data.seed_demos,
             )
@@ -170,6 +171,7 @@ def meta_train_all(
     cfg: ExperimentConfig,
     env,
     data: Data,
+    *,
     mesh=None,
     progress=None,
     ckpt_dir=None,

@@ -52,7 +52,9 @@ INIT_KEY = jax.random.PRNGKey(0)
 @pytest.fixture(scope="module")
 def ms0(setup):
     env, tr_t, tr_d, *_ = setup
-    init = jax.jit(lambda k, t, d: algorithms.init_meta_state(SPEC, CFG, env, k, 2, t, d))
+    init = jax.jit(
+        lambda k, t, d: algorithms.init_meta_state(SPEC, CFG, env, k, 2, tasks=t, demos=d)
+    )
     return init(INIT_KEY, tr_t, tr_d)
 
 

@@ -18,7 +18,7 @@ def test_gae_hand_worked_truncation_bootstraps_termination_does_not():
     nv = jnp.array([[1.0], [1.5], [4.0]])
     ends = jnp.array([[False], [False], [True]])
     # truncated at t=2: δ2 = 3 + 0.9·4 − 1.5 = 5.1
-    adv, tgt = gae(r, v, nv, jnp.zeros_like(ends), ends, g, lam)
+    adv, tgt = gae(r, v, nv, jnp.zeros_like(ends), ends, gamma=g, lam=lam)
     d2 = 3 + 0.9 * 4 - 1.5
     d1 = 2 + 0.9 * 1.5 - 1.0
     d0 = 1 + 0.9 * 1.0 - 0.5
@@ -27,11 +27,11 @@ def test_gae_hand_worked_truncation_bootstraps_termination_does_not():
     np.testing.assert_allclose(adv[:, 0], [a0, a1, a2], rtol=1e-6)
     np.testing.assert_allclose(tgt, adv + v, rtol=1e-6)
     # terminated at t=2: no bootstrap from V(s')
-    adv_t, _ = gae(r, v, nv, ends, ends, g, lam)
+    adv_t, _ = gae(r, v, nv, ends, ends, gamma=g, lam=lam)
     np.testing.assert_allclose(adv_t[2, 0], 3 - 1.5, rtol=1e-6)
     # a cut in the middle stops the recursion
     cut = jnp.array([[True], [False], [True]])
-    adv_c, _ = gae(r, v, nv, jnp.zeros_like(cut), cut, g, lam)
+    adv_c, _ = gae(r, v, nv, jnp.zeros_like(cut), cut, gamma=g, lam=lam)
     np.testing.assert_allclose(adv_c[0, 0], d0, rtol=1e-6)
 
 
@@ -43,7 +43,16 @@ def test_rollout_shapes_and_deterministic_mean(point_mass, pm_tasks):
     assert tr.obs.shape == (100, 3, 2) and tr.action.shape == (100, 3, 2)
     assert tr.reward.shape == (100, 3) and bool(tr.truncated[-1].all())
     np.testing.assert_allclose(tr.next_obs[:-1], tr.obs[1:], rtol=1e-6)
-    det = rollout(pol, pv, point_mass, take(pm_tasks, 0), jax.random.PRNGKey(1), 3, 1, True)
+    det = rollout(
+        pol,
+        pv,
+        point_mass,
+        take(pm_tasks, 0),
+        jax.random.PRNGKey(1),
+        3,
+        n_episodes=1,
+        deterministic=True,
+    )
     mean = pol.net.apply(pv.params, pv.obs_stats.normalize(det.obs))[0]
     np.testing.assert_allclose(det.action, mean, rtol=1e-5, atol=1e-6)
 

@@ -110,7 +110,7 @@ def test_trpo_reaches_the_point_mass_optimum_within_the_kl_bound(point_mass, pm_
     pol = MLPPolicy(2, 2, init_log_std=-0.5)
     states, m = _train_on_ground_truth(point_mass, task, pol, 150, seeds=2)
     keys = jax.random.split(jax.random.PRNGKey(1), 2)
-    loss = jax.vmap(lambda pv, k: policy_loss(pol, pv, point_mass, task, k, 4)[-1])(
+    loss = jax.vmap(lambda pv, k: policy_loss(pol, pv, point_mass, task, k, n_episodes=4)[-1])(
         states.policy, keys
     )
     score = normalized_score(loss, point_mass.zero_action_loss(task), point_mass.optimal_loss(task))
@@ -191,7 +191,13 @@ def test_gauss_newton_fvp_equals_the_kl_hessian_at_the_old_policy(point_mass, pm
     )
     pv = pol.init(jax.random.PRNGKey(0))
     tr = rollout(
-        pol, pv, point_mass, take(pm_tasks, 1), jax.random.PRNGKey(1), 6, 2 if kind == "gru" else 1
+        pol,
+        pv,
+        point_mass,
+        take(pm_tasks, 1),
+        jax.random.PRNGKey(1),
+        6,
+        n_episodes=2 if kind == "gru" else 1,
     )
     pol_part, value_part = split_value_params(pv.params)
     x0, unravel = ravel_pytree(pol_part)
@@ -226,7 +232,7 @@ def test_trpo_update_is_the_same_with_either_fvp_and_any_bptt_unroll(point_mass,
     for fvp, unroll in [("hessian", 1), ("gauss_newton", 5)]:  # both options at once
         pol = GRUPolicy(2, 2, init_log_std=-0.5, unroll=unroll)
         state = init_trpo_state(ppo, pol.init(jax.random.PRNGKey(0)))
-        tr = rollout(pol, state.policy, point_mass, task, jax.random.PRNGKey(1), 4, 2)
+        tr = rollout(pol, state.policy, point_mass, task, jax.random.PRNGKey(1), 4, n_episodes=2)
         tcfg = TRPOConfig(fvp=fvp)
         new, m = jax.jit(
             lambda s, t, tcfg=tcfg, pol=pol: trpo_update(

@@ -1,5 +1,6 @@
-"""The library pipeline's pieces (metairl_jax/protocol and experiments/pipeline.py) below a whole run: task and key
-streams, config checks before anything compiles, what may differ from a reused meta-training."""
+"""The protocol's pieces below a whole run (metairl_jax/protocol, experiments/pipeline.py):
+task and key streams, config checks before anything compiles, what may differ from a reused
+meta-training."""
 
 import dataclasses
 

@@ -40,13 +40,23 @@ def test_shaping_and_positive_scale_are_invisible_and_negation_is_not():
 
     shaped = lambda s_, a_, s2_: 2.5 * r(s_, a_, s2_) + GAMMA * phi(s2_) - phi(s_)  # noqa: E731
     key = jax.random.PRNGKey(1)
-    d = float(epic_distance(r, shaped, s, a, s2, ds, da, GAMMA, key))
+    d = float(
+        epic_distance(
+            r, shaped, s, a, s2, state_samples=ds, action_samples=da, gamma=GAMMA, key=key
+        )
+    )
     assert d < 1e-3, d
     # shaping alone moves the raw rewards' Pearson distance a lot: EPIC is what removes it
     assert float(pearson_distance(r(s, a, s2), shaped(s, a, s2))) > 0.05
     neg = lambda s_, a_, s2_: -r(s_, a_, s2_)  # noqa: E731
     np.testing.assert_allclose(
-        float(epic_distance(r, neg, s, a, s2, ds, da, GAMMA, key)), 1.0, atol=1e-4
+        float(
+            epic_distance(
+                r, neg, s, a, s2, state_samples=ds, action_samples=da, gamma=GAMMA, key=key
+            )
+        ),
+        1.0,
+        atol=1e-4,
     )
 
 
@@ -56,12 +66,36 @@ def test_an_unrelated_reward_is_far_and_another_goal_in_between():
     r = point_mass_reward(jnp.array([0.3, -0.2]))
     w = jax.random.normal(jax.random.PRNGKey(4), (2,))
     unrelated = lambda s_, a_, s2_: jnp.cos(5 * s_ @ w) * s2_[:, 0]  # noqa: E731
-    far = float(epic_distance(r, unrelated, s, a, s2, ds, da, GAMMA, key))
+    far = float(
+        epic_distance(
+            r, unrelated, s, a, s2, state_samples=ds, action_samples=da, gamma=GAMMA, key=key
+        )
+    )
     near = float(
-        epic_distance(r, point_mass_reward(jnp.array([0.25, -0.2])), s, a, s2, ds, da, GAMMA, key)
+        epic_distance(
+            r,
+            point_mass_reward(jnp.array([0.25, -0.2])),
+            s,
+            a,
+            s2,
+            state_samples=ds,
+            action_samples=da,
+            gamma=GAMMA,
+            key=key,
+        )
     )
     other = float(
-        epic_distance(r, point_mass_reward(jnp.array([-0.3, 0.2])), s, a, s2, ds, da, GAMMA, key)
+        epic_distance(
+            r,
+            point_mass_reward(jnp.array([-0.3, 0.2])),
+            s,
+            a,
+            s2,
+            state_samples=ds,
+            action_samples=da,
+            gamma=GAMMA,
+            key=key,
+        )
     )
     assert 0.0 < near < other and far > 0.3, (near, other, far)
 
@@ -73,7 +107,15 @@ def test_epic_vmaps_over_reward_parameters():
     d = jax.jit(
         jax.vmap(
             lambda g: epic_distance(
-                r, point_mass_reward(g), s, a, s2, ds, da, GAMMA, jax.random.PRNGKey(0)
+                r,
+                point_mass_reward(g),
+                s,
+                a,
+                s2,
+                state_samples=ds,
+                action_samples=da,
+                gamma=GAMMA,
+                key=jax.random.PRNGKey(0),
             )
         )
     )(goals)

@@ -137,8 +137,8 @@ def test_single_task_airl_for_r_hat_is_the_same_on_8_devices():
         seeds = jax.random.split(jax.random.PRNGKey(3), 2)
         keys = jax.vmap(lambda k: algorithms.context_keys(k, 3))(seeds)
         args = (cfg, env, keys, tasks, demos, 2)
-        one = protocol.fit_contexts("x", *args, per_seed=True)
-        many = protocol.fit_contexts("x", *args, mesh=make_mesh(8), per_seed=True)
+        one = protocol.fit_contexts(*args, per_seed=True)
+        many = protocol.fit_contexts(*args, mesh=make_mesh(8), per_seed=True)
         for a, b in zip(jax.tree.leaves(one), jax.tree.leaves(many), strict=True):
             assert a.shape[:2] == (2, 3)
             assert np.allclose(a, b, rtol=1e-4, atol=1e-5)
