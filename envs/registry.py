@@ -26,6 +26,8 @@ _REGISTRY: dict[str, Callable[..., Any]] = {
     "half_cheetah_vel": _half_cheetah_vel,
     "ant_vel": _ant_vel,
 }
+# a plug-in env's presets: those of this built-in env, its env name replaced
+_PRESET_BASE: dict[str, str] = {}
 # the names tables and figures show
 _LABELS = {
     "point_mass": "PointMass",
@@ -35,15 +37,26 @@ _LABELS = {
 }
 
 
-def register(name: str, make_fn: Callable[..., Any], label: str | None = None) -> None:
+def register(
+    name: str, make_fn: Callable[..., Any], label: str | None = None, presets_from: str = "point_mass"
+) -> None:
     """Adds a task family: ``make_fn(**kwargs)`` builds it (a plug-in module's import calls
-    this; the CLI's ``--import MODULE`` loads one)."""
+    this; the CLI's ``--import MODULE`` loads one). Its presets are ``presets_from``'s (the
+    budgets of a built-in env of like size; ``--set`` changes any of them)."""
     if not name.isidentifier():
         raise ValueError(f"env name {name!r} must be an identifier")
     if name in _REGISTRY:
         raise ValueError(f"env {name!r} is already registered")
+    if presets_from not in _REGISTRY or presets_from in _PRESET_BASE:
+        raise ValueError(f"presets_from={presets_from!r}: name a built-in env")
     _REGISTRY[name] = make_fn
     _LABELS[name] = label or name
+    _PRESET_BASE[name] = presets_from
+
+
+def presets_from(name: str) -> str:
+    """The env whose presets ``name`` runs with (itself for a built-in env)."""
+    return _PRESET_BASE.get(name, name)
 
 
 def names() -> list[str]:

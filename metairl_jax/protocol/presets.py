@@ -10,6 +10,7 @@ import dataclasses
 from metairl_jax.airl import AIRLConfig
 from metairl_jax.algorithms import MetaConfig
 from metairl_jax.checks import ConfigError
+from metairl_jax.envs import presets_from
 from metairl_jax.expert import ExpertConfig
 from metairl_jax.ppo import PPOConfig
 
@@ -191,10 +192,14 @@ for _name in ("paper", "gpu"):
 
 
 def preset(name: str, env: str) -> ExperimentConfig:
+    """The preset ``name`` of ``env``; a registered plug-in env gets that of the built-in env
+    it names (``metairl_jax.envs.register(..., presets_from=...)``)."""
     if name not in PRESETS:
         raise ConfigError(f"unknown preset {name!r}; valid presets: {', '.join(PRESETS)}")
-    if env not in PRESETS[name]:
+    base = presets_from(env)
+    if base not in PRESETS[name]:
         raise ConfigError(
             f"preset {name!r} has no config for env {env!r}; it covers: {', '.join(PRESETS[name])}"
         )
-    return PRESETS[name][env]
+    cfg = PRESETS[name][base]
+    return cfg if base == env else dataclasses.replace(cfg, env=env)
