@@ -38,7 +38,10 @@ _LABELS = {
 
 
 def register(
-    name: str, make_fn: Callable[..., Any], label: str | None = None, presets_from: str = "point_mass"
+    name: str,
+    make_fn: Callable[..., Any],
+    label: str | None = None,
+    presets_from: str = "point_mass",
 ) -> None:
     """Adds a task family: ``make_fn(**kwargs)`` builds it (a plug-in module's import calls
     this; the CLI's ``--import MODULE`` loads one). Its presets are ``presets_from``'s (the
