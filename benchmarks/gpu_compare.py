@@ -1,4 +1,4 @@
-"""The GPU comparison table of docs/benchmarks.md in one device call, made to end inside the
+"""The GPU comparison table of docs/reports/benchmarks.md in one device call, made to end inside the
 deadline: the JAX side on the card against the torch reference (imitation + SB3,
 SubprocVecEnv) on the same machine's CPU cores, for HalfCheetahVel (experts trained first) and
 then PointMass. Logs and compare.jsonl records land in $OUT.

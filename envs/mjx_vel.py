@@ -13,13 +13,13 @@ the ``frame_skip`` physics steps of one env step.
     (− 1 while flipped in inverse_rl's model), 200 steps, no early termination.
 
 Each env has named models (``MODELS``; ``make(name, model=...)``): the lineage's, and the
-variants measured against it. ``DEFAULT_MODEL`` is the one kept; docs/fidelity.md ("The
+variants measured against it. ``DEFAULT_MODEL`` is the one kept; docs/reports/fidelity.md ("The
 MuJoCo models") gives each one's cost per step on the card and its physics check.
 
 Solver settings: Newton with ``iterations=4, ls_iterations=4``, timestep 0.01, frame_skip 5
 (dt = 0.05 s, gym's). Speed matters (shared/STACK.md measured 10× between brax's default
 line search and ls_iterations=4), but one Newton iteration is too few: under random actions
-it produced physically impossible velocities (``benchmarks/mjx_solver.py``, 64 envs × one
+it produced physically impossible velocities (``benchmarks/studies/mjx_solver.py``, 64 envs × one
 episode: HalfCheetah max |v| 7.6 m/s vs 3.9 with 4 iterations, Ant 6.3 vs 1.9) that PPO
 exploited, and the expert never learned. 4 iterations cost 2.3× on the CPU (13.2k → 5.6k
 env steps/s, both envs) and 2.4× on an H100 (HalfCheetah, 8,192 envs). Initial state: init

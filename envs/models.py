@@ -2,8 +2,8 @@
 
 A model is a set of ``envs.mjx_vel.MJXVelEnv`` options. Kept apart from mjx_vel (no MuJoCo
 import) so that a config can be checked before anything heavy loads. ``DEFAULT_MODEL`` is the
-one kept; docs/fidelity.md ("The MuJoCo models") gives each model's cost per step on the card
-and its check against native MuJoCo.
+one kept; docs/reports/fidelity.md ("The MuJoCo models") gives each model's cost per step on
+the card and its check against native MuJoCo.
 """
 
 from __future__ import annotations
@@ -28,7 +28,7 @@ MODELS: dict[str, dict[str, dict]] = {
         "inverse_rl_euler": dict(xml="inverse_rl_ant.xml", flip_cost=1.0, raw_action_cost=True),
         # assets/custom_ant.xml: four zero-mass foot spheres alone touch the floor, two light
         # eyes, Euler, no flip penalty, the clipped action's cost: the earlier stored experts'
-        # model (docs/fidelity.md, "The MuJoCo models")
+        # model (docs/reports/fidelity.md, "The MuJoCo models")
         "feet": dict(),
     },
 }

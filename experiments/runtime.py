@@ -44,7 +44,7 @@ def _creatable(path: Path) -> bool:
 def use_compile_cache() -> Path | None:
     """jax's persistent compilation cache, so a rerun of a command loads its programs instead
     of compiling them again (on the CPU they are ~40 s of the quick main command:
-    docs/benchmarks.md#the-readmes-main-command). Where: ``$METAIRL_COMPILE_CACHE``, else
+    docs/reports/benchmarks.md#the-readmes-main-command). Where: ``$METAIRL_COMPILE_CACHE``, else
     jax's own ``JAX_COMPILATION_CACHE_DIR``, else ``~/.cache/metairl_jax/xla``; "0" turns it
     off. Returns the folder, or None when off or not writable (the run goes on without it)."""
     setting = os.environ.get(CACHE_ENV, "")

@@ -8,7 +8,7 @@ The generator's reward (``AIRLConfig.generator_reward``): ``"f"`` (the default: 
 reward, entropy left to the generator's own bonus, as imitation's AIRL does), ``"f_log_pi"``
 (f − log π = log D − log(1 − D), the AIRL paper's form; set PPO's ent_coef to 0 so entropy is
 not counted twice) or ``"g"`` (the base reward alone: inverse_rl's ``AIRL.eval`` with its
-default ``score_discrim=False``, which population-irl's Meta-AIRL uses; docs/fidelity.md).
+default ``score_discrim=False``, which population-irl's Meta-AIRL uses; docs/reports/fidelity.md).
 """
 
 from __future__ import annotations
@@ -39,7 +39,7 @@ class AIRLConfig:
     ``"ppo"``."""
 
     # PPO2's value clipping stays for the quick preset's PPO generator: without it
-    # PolicyMetaAIRL scored worse (docs/fidelity.md, item 3). TRPO fits its value unclipped.
+    # PolicyMetaAIRL scored worse (docs/reports/fidelity.md, item 3). TRPO fits its value unclipped.
     ppo: PPOConfig = PPOConfig(n_envs=20, lr=3e-3, update_epochs=4, num_minibatches=8)
     optimizer: str = "ppo"
     trpo: TRPOConfig = TRPOConfig()
@@ -74,7 +74,7 @@ class AIRLConfig:
     init_log_std: float = -0.5
     # lax.scan unrolling of a GRU policy's back-propagation through time: the same numbers,
     # fewer sequential loop steps. 0 picks by backend: 8 on a GPU (Meta-RNN 2.0× faster on an
-    # H100), 1 on the CPU (unrolling 10 made it 1.9× slower): benchmarks/trpo_speed.py,
+    # H100), 1 on the CPU (unrolling 10 made it 1.9× slower): benchmarks/studies/trpo_speed.py,
     # benchmarks/README.md ("TRPO implementation").
     bptt_unroll: int = 0
 

@@ -6,7 +6,7 @@ evidence the statistics hold. Interpolated, it grows with every meta-iteration, 
 transferred normaliser carries the weight of the whole meta-training and the test task can
 hardly move it. ``transfer_stats`` caps it instead: a transferred normaliser is the
 meta-learned mean/var as a prior worth ``count`` samples, which the task's own data then
-outweighs (docs/fidelity.md, item 2).
+outweighs (docs/reports/fidelity.md, item 2).
 """
 
 from __future__ import annotations

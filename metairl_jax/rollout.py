@@ -50,15 +50,9 @@ def rollout(
     def one_step(c, k):
         states, carry, prev_a, prev_d, prev_r = c
         k_act, k_env = jax.random.split(k)
+        det = deterministic
         carry, action, log_prob, value = policy.step(
-            pvars,
-            carry,
-            states.obs,
-            prev_a,
-            prev_d,
-            k_act,
-            deterministic=deterministic,
-            prev_reward=prev_r,
+            pvars, carry, states.obs, prev_a, prev_d, k_act, deterministic=det, prev_reward=prev_r
         )
         after, states_next = step_env(env, jax.random.split(k_env, n_envs), states, action, task)
         r_hat = None

@@ -7,7 +7,7 @@ shuffling here, while a single-operand uint32 sort is ~4× cheaper: so each roun
 argsort is done as two such sorts of (16 key bits, 16 position bits) words, low key half first
 (an LSD radix sort on two digits), which orders by (key, position) exactly as the stable sort
 does. Sizes above 2¹⁶ (positions need more bits) use jax's own. Measurements:
-docs/benchmarks.md#cpu-profile-of-one-airl-iteration.
+docs/reports/benchmarks.md#cpu-profile-of-one-airl-iteration.
 """
 
 from __future__ import annotations

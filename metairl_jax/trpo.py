@@ -183,10 +183,11 @@ def gaussian_kl(mean0, log_std0, mean1, log_std1) -> jax.Array:
     return jnp.sum(log_std1 - log_std0 + (var0 + (mean0 - mean1) ** 2) / (2 * var1) - 0.5, axis=-1)
 
 
-def _fit_value(cfg: PPOConfig, policy, obs_stats, pol_part, value_part, opt_state, *, traj,
-               target, key):  # fmt: skip
+def _fit_value(cfg: PPOConfig, policy, obs_stats, pol_part, value_part, opt_state, *, fit):
     """``update_epochs`` epochs of minibatch Adam on the value head under the policy part
-    ``pol_part``: ``(value_part, opt_state, losses [epochs, minibatches])``."""
+    ``pol_part`` on ``fit = (traj, target, key)``: ``(value_part, opt_state, losses [epochs,
+    minibatches])``."""
+    traj, target, key = fit
     data = {
         "obs": traj.obs,
         "prev_action": traj.prev_action,
@@ -282,16 +283,9 @@ def trpo_update(
     new_pol_part = unravel(x_new)
 
     # Value fit on the new trunk (the GRU's value head reads the shared hidden state).
+    fit = (traj, target, key)
     value_part, opt_state, v_losses = _fit_value(
-        cfg,
-        policy,
-        obs_stats,
-        new_pol_part,
-        value_part,
-        state.opt_state,
-        traj=traj,
-        target=target,
-        key=key,
+        cfg, policy, obs_stats, new_pol_part, value_part, state.opt_state, fit=fit
     )
     params = merge_value_params(new_pol_part, value_part)
     new_policy = PolicyVars(params, obs_stats.update(traj.obs))

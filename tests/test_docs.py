@@ -1,8 +1,8 @@
 """The docs' results tables are the stored runs' own numbers: each algorithm row of a
-"Results (..., one H200)" section of docs/results-mujoco.md equals the row of the report.md that
-`experiments.hosts` wrote from that run's results.json, and that report agrees with the
-results.json it came from; docs/fidelity.md's grids and the README's headline table are the
-stored reports' rows; every relative link of the README and docs/ resolves."""
+"Results (..., one H200)" section of docs/reports/results-mujoco.md equals the row of the
+report.md that `experiments.hosts` wrote from that run's results.json, and that report agrees
+with the results.json it came from; docs/reports/fidelity.md's grids and the README's headline
+table are the stored reports' rows; every relative link of the README and docs/ resolves."""
 
 import json
 import re
@@ -19,7 +19,7 @@ NAMES = {
     "meta_rnn": "Meta-RNN",
 }
 ALL = tuple(NAMES)
-# (docs/results-mujoco.md heading, results folder, the algorithms its tables hold)
+# (docs/reports/results-mujoco.md heading, results folder, the algorithms its tables hold)
 RUNS = [
     (
         "## Results (HalfCheetahVel, gpu preset cut short, one H200)",
@@ -58,7 +58,7 @@ def _rows(text: str, heading: str) -> dict[str, list[list[float]]]:
 @pytest.mark.parametrize(("heading", "run", "algos"), RUNS, ids=[r[1] for r in RUNS])
 def test_mujoco_gpu_tables_are_the_stored_results(heading, run, algos):
     folder = ROOT / "benchmarks" / "results" / "gpu" / run
-    ours = _rows((ROOT / "docs" / "results-mujoco.md").read_text(), heading)
+    ours = _rows((ROOT / "docs" / "reports" / "results-mujoco.md").read_text(), heading)
     report = (folder / "report.md").read_text()
     loss, score = _rows(report, "## Loss"), _rows(report, "## Normalised")
     res = json.loads((folder / "results.json").read_text())
@@ -86,7 +86,8 @@ def _score_row(report: str, name: str) -> str:
     raise AssertionError(f"no {name} row in the report")
 
 
-# docs/fidelity.md's post-fix grid rows: (env heading, row label, results folder, report name)
+# docs/reports/fidelity.md's post-fix grid rows: (env heading, row label, results folder,
+# report name)
 _PM, _FR = "Normalised score, PointMass:", "Normalised score, PointMassFriction:"
 _PM1, _FR1 = (
     "Normalised score, PointMass, first grid:",
@@ -114,7 +115,7 @@ SIX = {"point_mass": "h200_six_point_mass", "point_mass_friction": "h200_six_poi
 
 
 def _fidelity_row(table: str, label: str) -> str:
-    doc = (ROOT / "docs" / "fidelity.md").read_text()
+    doc = (ROOT / "docs" / "reports" / "fidelity.md").read_text()
     body = doc[doc.index(table) :]
     body = body[: body.index("\n\n", body.index("|---"))]
     ours = [ln for ln in body.splitlines() if ln.startswith(f"| {label} |")]
@@ -129,7 +130,7 @@ def test_fidelity_grid_rows_are_the_stored_reports(table, label, run, name):
 
 
 def test_fidelity_validation_table_is_the_stored_validation_runs():
-    doc = (ROOT / "docs" / "fidelity.md").read_text()
+    doc = (ROOT / "docs" / "reports" / "fidelity.md").read_text()
     envs = {"PointMass": "point_mass", "PointMassFriction": "point_mass_friction"}
     seen = 0
     for line in doc[doc.index("## The Reptile step chosen on validation tasks") :].splitlines():
@@ -251,7 +252,7 @@ def test_the_python_quickstart_runs(tmp_path, capsys, monkeypatch):
 
 
 def test_fidelity_value_clip_table_is_the_stored_runs():
-    doc = (ROOT / "docs" / "fidelity.md").read_text()
+    doc = (ROOT / "docs" / "reports" / "fidelity.md").read_text()
     body = doc[doc.index("## Value clipping of the quick preset's PPO generator") :]
     envs = {"PointMass": "point_mass", "PointMassFriction": "point_mass_friction"}
     seen = 0
@@ -292,9 +293,9 @@ def test_the_readme_test_command_is_what_ci_runs_and_constraints_cover_it():
 
 
 def test_beyond_the_paper_tables_are_the_stored_reports():
-    """docs/beyond-the-paper.md's score and EPIC tables are the stored quick runs' report rows
-    (k = 1 and k = 8 columns of each env)."""
-    doc = (ROOT / "docs" / "beyond-the-paper.md").read_text()
+    """docs/reports/beyond-the-paper.md's score and EPIC tables are the stored quick runs'
+    report rows (k = 1 and k = 8 columns of each env)."""
+    doc = (ROOT / "docs" / "reports" / "beyond-the-paper.md").read_text()
     reports = {
         env: (ROOT / f"benchmarks/results/cpu/quick_extended_{env}/report.md").read_text()
         for env in ("point_mass", "point_mass_friction")
@@ -325,7 +326,7 @@ def test_beyond_the_paper_tables_are_the_stored_reports():
 
 
 def test_beyond_the_paper_variant_table_is_the_stored_runs():
-    doc = (ROOT / "docs" / "beyond-the-paper.md").read_text()
+    doc = (ROOT / "docs" / "reports" / "beyond-the-paper.md").read_text()
     body = doc[doc.index("## Which r̂, and r̂ for attention") :]
     body = body[: body.index("\n## ")]
     checked = 0
@@ -349,9 +350,9 @@ def _table_after(text: str, marker: str) -> list[list[str]]:
 
 
 def test_beyond_the_paper_h200_grid_tables_are_the_stored_reports():
-    """The six-algorithm paper-preset tables of docs/beyond-the-paper.md are the run24 reports'
-    cells: scores and IQM, adaptation speed, first vs last episode, EPIC and Table 1."""
-    doc = (ROOT / "docs" / "beyond-the-paper.md").read_text()
+    """The six-algorithm paper-preset tables of docs/reports/beyond-the-paper.md are the run24
+    reports' cells: scores and IQM, adaptation speed, first vs last episode, EPIC and Table 1."""
+    doc = (ROOT / "docs" / "reports" / "beyond-the-paper.md").read_text()
     doc = doc[doc.index("## Paper preset, both envs, all six on one H200") :]
     doc = doc[: doc.index("\n## ", 3)]
     rep = {
@@ -396,9 +397,9 @@ def test_beyond_the_paper_h200_grid_tables_are_the_stored_reports():
 
 @pytest.mark.parametrize("env", ["point_mass", "point_mass_friction"])
 def test_the_quick_preset_tables_are_the_stored_reports(env):
-    """docs/results-point-mass.md's quick-preset score table of ENV is the score table of
+    """docs/reports/results-point-mass.md's quick-preset score table of ENV is the score table of
     benchmarks/results/quick-ENV/report.md, row for row."""
-    doc = (ROOT / "docs" / "results-point-mass.md").read_text()
+    doc = (ROOT / "docs" / "reports" / "results-point-mass.md").read_text()
     section = doc[doc.index("## Results (quick preset") : doc.index("## Results (paper preset")]
     part = section[section.index(f"benchmarks/results/quick-{env}/") :]
     report = (ROOT / f"benchmarks/results/quick-{env}/report.md").read_text()
@@ -409,9 +410,9 @@ def test_the_quick_preset_tables_are_the_stored_reports(env):
 
 
 def test_the_options_table_in_fidelity_is_the_stored_sweep():
-    """docs/fidelity.md's full options table is benchmarks/results/validation/
+    """docs/reports/fidelity.md's full options table is benchmarks/results/validation/
     quick_point_mass/table.md (what ``validate.py --table-only`` writes), row for row."""
-    doc = (ROOT / "docs" / "fidelity.md").read_text()
+    doc = (ROOT / "docs" / "reports" / "fidelity.md").read_text()
     table = (ROOT / "benchmarks/results/validation/quick_point_mass/table.md").read_text()
     rows = [r for r in table.splitlines() if r.startswith("| ") and not r.startswith("| option")]
     assert len(rows) > 20

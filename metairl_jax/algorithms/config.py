@@ -28,7 +28,8 @@ class MetaConfig:
     # Meta-AIRL's test-time policy-only phase (reward frozen at the meta-reward), as a fraction
     # of the adaptation iterations. population-irl's finetune freezes half (pol_itr = irl_itr
     # = it // 4: pirl/config/config.py:253-254); on validation tasks half scored decidedly
-    # below a quarter, so a quarter (docs/fidelity.md, item 16). 0 adapts both from the start.
+    # below a quarter, so a quarter (docs/reports/fidelity.md, item 16). 0 adapts both from the
+    # start.
     meta_airl_frozen_fraction: float = 0.25
     # Continuous (β = 1) policies: the meta-policy's observation normaliser pools every
     # training task's data (uncapped), instead of being ~the last task's after each

@@ -11,7 +11,7 @@
 During meta-training the policy is either task-specific (one per training task, a stacked
 pytree indexed by task id; the paper's choice) or random (fresh per task):
 ``MetaConfig.meta_airl_policy``. The frozen phase is ``MetaConfig.meta_airl_frozen_fraction``
-(its choice: docs/fidelity.md, item 16).
+(its choice: docs/reports/fidelity.md, item 16).
 """
 
 import dataclasses

@@ -56,9 +56,22 @@ def _adapt_report(progress, n_points: int):
     return report
 
 
-def _adapt_starts(spec, cfg, env, adapter, args, *, mesh, context_progress, context_ckpt_dir):
-    """Every flattened run's starting state (``args``: meta-states, tasks, demos, shots,
-    keys); with ``context_source="airl"`` the k demos' own single-task AIRL runs first."""
+def _grid_args(spec, cfg, data, meta_states):
+    """The flattened runs' (meta-states, tasks, demos, shots, keys), seed-major."""
+    s_i, p_i, k_i = grid_index(cfg, len(cfg.shots))
+    return (
+        take(meta_states, s_i),
+        take(data.test_tasks, p_i),
+        data.run_test_demos(s_i, p_i),
+        jnp.asarray(cfg.shots)[k_i],
+        adapt_keys(cfg, spec),
+    )
+
+
+def _adapt_starts(spec, cfg, env, adapter, args, *, mesh, context):
+    """Every flattened run's starting state (``args``: ``_grid_args``); with
+    ``context_source="airl"`` the k demos' own single-task AIRL runs first (``context``: their
+    progress and checkpoint folder)."""
     _, run_tasks, run_demos, run_shots, keys = args
     if not algorithms.uses_airl_context(spec, cfg.meta):
         return sharded(jax.vmap(adapter.init), 5, mesh)(*args)
@@ -71,8 +84,8 @@ def _adapt_starts(spec, cfg, env, adapter, args, *, mesh, context_progress, cont
         run_shots,
         name=f"{spec.name} single-task AIRL on the k demos",
         mesh=mesh,
-        progress=context_progress,
-        ckpt_dir=context_ckpt_dir,
+        progress=context[0],
+        ckpt_dir=context[1],
     )
     return sharded(jax.vmap(adapter.init), 6, mesh)(*args, context)
 
@@ -109,24 +122,11 @@ def adapt_all(
     """
     adapter = algorithms.make_adapter(spec, cfg.meta, env)
     mesh = mesh or make_mesh()
-    s_i, p_i, k_i = grid_index(cfg, len(cfg.shots))
-    run_ms = take(meta_states, s_i)
-    run_tasks = take(data.test_tasks, p_i)
-    run_demos = data.run_test_demos(s_i, p_i)
-    run_shots = jnp.asarray(cfg.shots)[k_i]
-    keys = adapt_keys(cfg, spec)
-    args = (run_ms, run_tasks, run_demos, run_shots, keys)
-    states = _adapt_starts(
-        spec,
-        cfg,
-        env,
-        adapter,
-        args,
-        mesh=mesh,
-        context_progress=context_progress,
-        context_ckpt_dir=context_ckpt_dir,
-    )
-    n_runs = len(s_i)
+    args = _grid_args(spec, cfg, data, meta_states)
+    _, run_tasks, run_demos, run_shots, keys = args
+    context = (context_progress, context_ckpt_dir)
+    states = _adapt_starts(spec, cfg, env, adapter, args, mesh=mesh, context=context)
+    n_runs = keys.shape[0]
     args = (states, run_tasks, run_demos, run_shots, keys, jnp.asarray(0))
     group = adapt_group(cfg, adapter, args, mesh)
     if group is not None and log is not None:

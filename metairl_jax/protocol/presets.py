@@ -35,10 +35,10 @@ _QUICK_META = MetaConfig(
 # PointMass experts of the paper presets: 128 envs (12,800 steps a batch), lr 1e-3 and 32
 # minibatches: every one of 3 seeds × 8 tasks scores ≥ 0.98 of the analytic optimum on both
 # envs (the quick preset's ExpertConfig() reached 0.93–0.95 on Friction's low κ); chosen by
-# benchmarks/expert_sweep.py, records in benchmarks/results/gpu/h200_expert_sweep.jsonl.
+# benchmarks/studies/expert_sweep.py, records in benchmarks/results/gpu/h200_expert_sweep.jsonl.
 # One PPO run per task still left 1–4 of the grid's 30 tasks below 0.98 (low κ on Friction,
 # 0.947 on PointMass); the best of 3 restarts reached ≥ 0.988 on all 30 of both envs
-# (benchmarks/expert_restarts.py on benchmarks/results/gpu/h200_expert_restarts/).
+# (benchmarks/studies/expert_restarts.py on benchmarks/results/gpu/h200_expert_restarts/).
 _POINT_MASS_EXPERT = ExpertConfig(
     ppo=PPOConfig(n_envs=128, lr=1e-3, update_epochs=4, num_minibatches=32), restarts=3
 )
@@ -46,7 +46,8 @@ _POINT_MASS_EXPERT = ExpertConfig(
 # The paper's budgets (shared/PAPER.md): batch 10,000 timesteps, 10 inner AIRL iterations,
 # test-task interaction capped at 1e6 timesteps, 10 demos per training task (100 for MuJoCo).
 # The IRL generator is TRPO (the paper's Appendix 8.1) on the reward f, its entropy left out as
-# in rllab's TRPO: the AIRL paper's f − log π diverged on PointMass (docs/fidelity.md, item 1).
+# in rllab's TRPO: the AIRL paper's f − log π diverged on PointMass (docs/reports/fidelity.md,
+# item 1).
 _PAPER_META = MetaConfig(
     airl=AIRLConfig(
         ppo=PPOConfig(n_envs=100, lr=3e-3, update_epochs=4, num_minibatches=20, clip_value=False),
@@ -74,7 +75,7 @@ def _mjx_ppo(n_envs: int, minibatches: int, lr: float = 1e-3) -> PPOConfig:
     # clip 0.2 and 10 epochs (SB3's MuJoCo settings) give more updates per sample than the
     # paper's clip 0.1: a CPU HalfCheetahVel expert (v_g 1.5, 16 envs, 480k env steps,
     # zero-action loss 226) ends at loss 98 with clip 0.2, 120 with 0.1 at the same 10 epochs
-    # (benchmarks/mjx_expert_cpu.py --clip; docs/fidelity.md, "MuJoCo PPO's clip").
+    # (benchmarks/studies/mjx_expert_cpu.py --clip; docs/reports/fidelity.md, "MuJoCo PPO's clip").
     return PPOConfig(
         n_envs=n_envs,
         lr=lr,

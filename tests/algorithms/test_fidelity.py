@@ -1,4 +1,4 @@
-"""The fidelity fixes of docs/fidelity.md that live in the pipeline: demos sampled from the
+"""The fidelity fixes of docs/reports/fidelity.md that live in the pipeline: demos sampled from the
 stochastic expert (and recorded), validation tasks of their own, Table 1's ground-truth row,
 the paper presets' settings."""
 
@@ -111,7 +111,7 @@ def test_generator_value_clipping_per_preset(name, env, clipped):
     """Item 3: PPO2's value clipping is in raw reward units. The paper presets' generator
     fits its value unclipped (TRPO; also its PPO, so that a PPO-vs-TRPO comparison differs in
     the policy step alone), the MJX presets scale rewards and do not clip; the quick preset's
-    PPO generator keeps clipping, measured better there (docs/fidelity.md, item 3)."""
+    PPO generator keeps clipping, measured better there (docs/reports/fidelity.md, item 3)."""
     cfg = preset(name, env)
     assert cfg.meta.airl.ppo.clip_value is clipped
     assert cfg.expert.ppo.clip_value is (env.startswith("point_mass"))

@@ -1,18 +1,19 @@
 """Normalised scores of each expert restart and of the kept (best) one, from an experts.json
 written with ``--set expert.restarts=R`` (PointMass envs: analytic optimum and zero action).
 
-    python benchmarks/expert_restarts.py benchmarks/results/gpu/h200_expert_restarts/\
+    python benchmarks/studies/expert_restarts.py benchmarks/results/gpu/h200_expert_restarts/\
 restarts3_point_mass_friction_experts.json
 """
 
 from __future__ import annotations
 
+import argparse
 import dataclasses
 import json
 import sys
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
 
 import numpy as np  # noqa: E402
 
@@ -23,7 +24,9 @@ from metairl_jax.protocol import preset  # noqa: E402
 
 
 def main(argv=None) -> int:
-    path = Path((argv or sys.argv[1:])[0])
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("experts_json", help="an experts.json with restart_losses")
+    path = Path(p.parse_args(argv).experts_json)
     info = json.loads(path.read_text())
     env = make(info["env"])
     cfg = preset("paper", info["env"])

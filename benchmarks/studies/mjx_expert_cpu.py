@@ -1,7 +1,7 @@
 """A small PPO expert on one HalfCheetahVel task, on the CPU: does it learn, and how fast?
 
-    python benchmarks/mjx_expert_cpu.py --solver-iterations 4
-    python benchmarks/mjx_expert_cpu.py --solver-iterations 1   # the old setting: no learning
+    python benchmarks/studies/mjx_expert_cpu.py --solver-iterations 4
+    python benchmarks/studies/mjx_expert_cpu.py --solver-iterations 1  # the old setting
 
 Defaults are the MJX presets' PPO (protocol/presets.py ``_mjx_ppo``: clip 0.2, 10 epochs,
 no value clipping, rewards × 0.1) at 16 envs × 8 minibatches, lr 3e-4, v_g = 1.5 m/s. Prints
@@ -19,7 +19,7 @@ import time
 import warnings
 
 warnings.filterwarnings("ignore")
-sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
+sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", ".."))
 
 import jax  # noqa: E402
 import jax.numpy as jnp  # noqa: E402

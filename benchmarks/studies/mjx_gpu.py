@@ -1,6 +1,6 @@
 """MJX locomotion on an accelerator: raw stepping, PPO experts, AIRL including learning.
 
-    python benchmarks/mjx_gpu.py --env half_cheetah_vel --out DIR
+    python benchmarks/studies/mjx_gpu.py --env half_cheetah_vel --out DIR
 
 1. raw env steps/s (random actions, 100-step ``lax.scan``, one task per env) at each
    ``--batches`` size;
@@ -27,7 +27,7 @@ import time
 import warnings
 
 warnings.filterwarnings("ignore")
-sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
+sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", ".."))
 
 import jax  # noqa: E402
 import numpy as np  # noqa: E402

@@ -1,7 +1,7 @@
 """Summarises ``experiments.trace`` outputs: does the learned reward separate the demos from the
 policy, and does that go with the loss?
 
-    python benchmarks/reward_gap.py LABEL=GLOB [LABEL=GLOB ...]
+    python benchmarks/studies/reward_gap.py LABEL=GLOB [LABEL=GLOB ...]
 
 For each group of trace JSON files (one adaptation each) prints, per evaluation block, the mean
 over runs of the reward gap f(demos) − f(policy) (the shaped reward f averaged over the k demos
@@ -11,6 +11,7 @@ std, and the correlation of gap and loss over blocks 4 to the end (where the lat
 
 from __future__ import annotations
 
+import argparse
 import glob
 import json
 import sys
@@ -33,9 +34,12 @@ def load(pattern: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 
 def main(argv: list[str]) -> None:
-    if not argv or any("=" not in a for a in argv):
-        sys.exit(__doc__)
-    for arg in argv:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("groups", nargs="+", metavar="LABEL=GLOB", help="trace JSON files per label")
+    groups = p.parse_args(argv).groups
+    if any("=" not in a for a in groups):
+        p.error("each group is LABEL=GLOB")
+    for arg in groups:
         label, pattern = arg.split("=", 1)
         gap, loss, std = load(pattern)
         late = slice(4, None)

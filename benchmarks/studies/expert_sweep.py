@@ -1,7 +1,7 @@
 """PPO expert variants on the PointMass envs, several seeds × tasks each: normalised scores
 against the analytic optimum (the issue's bar: every expert ≥ 0.98).
 
-    python benchmarks/expert_sweep.py --seeds 3 --tasks 8 \
+    python benchmarks/studies/expert_sweep.py --seeds 3 --tasks 8 \
         --variant base: --variant noclip:ppo.clip_value=false \
         --variant wide:ppo.n_envs=128,ppo.num_minibatches=16,ppo.lr=1e-3
 
@@ -17,7 +17,7 @@ import sys
 import time
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
 
 import jax  # noqa: E402
 import numpy as np  # noqa: E402

@@ -1,11 +1,11 @@
 """Single-task AIRL with one generator setting on the paper preset's budget: 4 PointMass tasks ×
 2 seeds, 1 analytic-optimum demo each, 1e6 test-task steps, vmapped in one program.
 
-    python benchmarks/generator_check.py --env point_mass --optimizer trpo
-    python benchmarks/generator_check.py --env point_mass --optimizer trpo --reward f_log_pi
+    python benchmarks/studies/generator_check.py --env point_mass --optimizer trpo
+    python benchmarks/studies/generator_check.py --env point_mass --optimizer trpo --reward f_log_pi
 
 Prints the mean / min normalised score and the mean score along the adaptation curve; used to
-choose the TRPO generator's reward (f, the AIRL paper's f − log π, or g: docs/fidelity.md).
+choose the TRPO generator's reward (f, the AIRL paper's f − log π, or g: docs/reports/fidelity.md).
 The recheck on the stochastic experts' demos is a validation run: docs/protocol.md.
 """
 
@@ -17,7 +17,7 @@ import sys
 import time
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
 
 import jax  # noqa: E402
 import jax.numpy as jnp  # noqa: E402

@@ -3,9 +3,9 @@
 Gauss-Newton or by the KL's Hessian, and the GRU's BPTT scan unrolled 1…N steps. The
 variants compute the same numbers (tests/algorithms/test_trpo.py); only their speed differs.
 
-    python benchmarks/trpo_speed.py --algo meta_rnn --variants gauss_newton:1 gauss_newton:10 \
-        hessian:1
-    python benchmarks/trpo_speed.py --algo airl --variants gauss_newton:1 hessian:1
+    python benchmarks/studies/trpo_speed.py --algo meta_rnn \
+        --variants gauss_newton:1 gauss_newton:10 hessian:1
+    python benchmarks/studies/trpo_speed.py --algo airl --variants gauss_newton:1 hessian:1
 
 Prints one line per variant: median seconds per meta-iteration (3 repeats after a compile
 call), env steps/s, and the ratio to the first variant; with ``--out`` appends JSON lines.
@@ -19,7 +19,7 @@ import sys
 import time
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
 
 import jax  # noqa: E402
 

@@ -3,7 +3,7 @@ iterations) of ``--algo`` vmapped over G runs, for each G in ``--groups``, each 
 process: XLA's estimate for one unbatched run (what ``parallel.run_group`` counts), XLA's
 estimate for the vmapped group, and the process's peak resident memory growth while it runs.
 
-    python benchmarks/adapt_memory.py [--preset paper] [--env point_mass_friction]
+    python benchmarks/studies/adapt_memory.py [--preset paper] [--env point_mass_friction]
         [--algo meta_attention] [--groups 1 4 8] [--out FILE.jsonl]
 
 On the CPU the measured growth per run over the one-run estimate is the scale that
@@ -19,7 +19,7 @@ import resource
 import subprocess
 import sys
 
-sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
+sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", ".."))
 
 MIB = 2**20
 

@@ -1,6 +1,6 @@
 """MJX solver settings vs physical plausibility and speed, on this machine.
 
-    python benchmarks/mjx_solver.py [--env half_cheetah_vel] [--envs 64]
+    python benchmarks/studies/mjx_solver.py [--env half_cheetah_vel] [--envs 64]
 
 Random actions (N(0, 1), clipped to [-1, 1]) for one episode in ``--envs`` parallel copies, for
 each Newton (iterations, ls_iterations) setting: env steps/s (median of 3 after a compile
@@ -16,7 +16,7 @@ import sys
 import warnings
 
 warnings.filterwarnings("ignore")
-sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
+sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", ".."))
 
 import jax  # noqa: E402
 import numpy as np  # noqa: E402

@@ -3,7 +3,8 @@
 ``--episodes`` episodes of ``--length`` steps: compile seconds, median ms per iteration after
 it, and XLA's memory estimate of the compiled program (arguments + temporaries).
 
-    python benchmarks/context_cost.py [--preset paper] [--lengths 100 200] [--out FILE.jsonl]
+    python benchmarks/studies/context_cost.py [--preset paper] [--lengths 100 200] \
+        [--out FILE.jsonl]
 
 PointMass's paper trials are 2 × 100 steps; the MuJoCo envs' 2 × 200 (AntVel) are what
 ``--lengths 200`` sizes (the env stays PointMass: only the trial length matters here).
@@ -17,7 +18,7 @@ import os
 import sys
 import time
 
-sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
+sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", ".."))
 
 import jax  # noqa: E402
 
