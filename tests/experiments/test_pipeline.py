@@ -98,7 +98,7 @@ def test_reusing_a_meta_training_allows_only_test_time_differences(cfg):
 
 
 def test_friction_range_on_another_env_is_one_config_error(cfg):
-    with pytest.raises(ConfigError, match="applies to point_mass_friction only"):
+    with pytest.raises(ConfigError, match="applies to point_mass_friction, not point_mass"):
         protocol.build_env(dataclasses.replace(cfg, friction_range=(0.5, 1.0)))
     env = protocol.build_env(
         dataclasses.replace(cfg, env="point_mass_friction", friction_range=(0.5, 1.0))
