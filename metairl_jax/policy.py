@@ -89,18 +89,8 @@ class MLPPolicy(_Policy):
     def value(self, pvars: PolicyVars, obs: jax.Array) -> jax.Array:
         return self.net.apply(pvars.params, pvars.obs_stats.normalize(obs))[2]
 
-    def step(
-        self,
-        pvars,
-        carry,
-        obs,
-        prev_action,
-        prev_done,
-        key,
-        *,
-        deterministic=False,
-        prev_reward=None,
-    ):
+    def step(self, pvars, carry, obs, prev_action, prev_done, key, *, deterministic=False,
+             prev_reward=None):  # fmt: skip
         mean, log_std, value = self.net.apply(pvars.params, pvars.obs_stats.normalize(obs))
         action, log_prob = _sample(key, mean, log_std, deterministic)
         return carry, action, log_prob, value
@@ -115,18 +105,8 @@ class _ContextualPolicy(_Policy):
 
     STEP_METHOD: str | None = None  # the net's method for one step (None: __call__)
 
-    def step(
-        self,
-        pvars,
-        carry,
-        obs,
-        prev_action,
-        prev_done,
-        key,
-        *,
-        deterministic=False,
-        prev_reward=None,
-    ):
+    def step(self, pvars, carry, obs, prev_action, prev_done, key, *, deterministic=False,
+             prev_reward=None):  # fmt: skip
         method = {} if self.STEP_METHOD is None else {"method": self.STEP_METHOD}
         carry, mean, log_std, value = self.net.apply(
             pvars.params,

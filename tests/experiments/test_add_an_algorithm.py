@@ -5,21 +5,13 @@ from __future__ import annotations
 
 import json
 import math
-import re
-import sys
 from pathlib import Path
 
 import pytest
+from cli_helpers import plugin_on_path
 
 ROOT = Path(__file__).resolve().parents[2]
 PAGE = ROOT / "docs" / "add-an-algorithm.md"
-
-
-def _page_module() -> str:
-    """The page's one ``python`` block: the plug-in module, as a user would save it."""
-    blocks = re.findall(r"```python\n(.*?)```", PAGE.read_text(), re.S)
-    assert len(blocks) == 1, "the page holds exactly one python block: the module"
-    return blocks[0]
 
 
 @pytest.fixture
@@ -27,13 +19,8 @@ def plugin(tmp_path, monkeypatch):
     """The page's module on the path; the registry and sys.modules as they were after."""
     from metairl_jax import algorithms
 
-    (tmp_path / "last_task_airl.py").write_text(_page_module())
-    monkeypatch.syspath_prepend(str(tmp_path))
-    before = dict(algorithms.ALGORITHMS)
-    yield "last_task_airl"
-    algorithms.ALGORITHMS.clear()
-    algorithms.ALGORITHMS.update(before)
-    sys.modules.pop("last_task_airl", None)
+    with plugin_on_path(PAGE, "last_task_airl", tmp_path, monkeypatch, [algorithms.ALGORITHMS]):
+        yield "last_task_airl"
 
 
 def test_the_pages_algorithm_runs_through_the_cli_and_is_reported(

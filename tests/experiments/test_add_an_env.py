@@ -5,22 +5,15 @@ from __future__ import annotations
 
 import json
 import math
-import re
-import sys
 from pathlib import Path
 
 import jax
 import numpy as np
 import pytest
+from cli_helpers import plugin_on_path
 
 ROOT = Path(__file__).resolve().parents[2]
 PAGE = ROOT / "docs" / "add-an-env.md"
-
-
-def _page_module() -> str:
-    blocks = re.findall(r"```python\n(.*?)```", PAGE.read_text(), re.S)
-    assert len(blocks) == 1, "the page holds exactly one python block: the module"
-    return blocks[0]
 
 
 @pytest.fixture
@@ -28,14 +21,9 @@ def plugin(tmp_path, monkeypatch):
     """The page's module on the path; the env registry and sys.modules as they were after."""
     from metairl_jax.envs import registry
 
-    (tmp_path / "goal_position.py").write_text(_page_module())
-    monkeypatch.syspath_prepend(str(tmp_path))
-    saved = {k: dict(getattr(registry, k)) for k in ("_REGISTRY", "_LABELS", "_PRESET_BASE")}
-    yield "goal_position"
-    for k, v in saved.items():
-        getattr(registry, k).clear()
-        getattr(registry, k).update(v)
-    sys.modules.pop("goal_position", None)
+    tables = [registry._REGISTRY, registry._LABELS, registry._PRESET_BASE]
+    with plugin_on_path(PAGE, "goal_position", tmp_path, monkeypatch, tables):
+        yield "goal_position"
 
 
 def test_the_pages_env_keeps_the_contract(plugin):
