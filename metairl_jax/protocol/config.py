@@ -243,6 +243,14 @@ def _legacy(data: dict) -> dict:
 
 
 def from_dict(data: dict) -> ExperimentConfig:
+    """The config of ``to_dict``'s form. Raises ``ConfigError`` for a dict with none of its
+    fields (a run folder's config.json holds it under ``"config"``), which would otherwise
+    come back as the default config."""
+    names = {f.name for f in dataclasses.fields(ExperimentConfig)}
+    if not isinstance(data, dict) or not names & set(data):
+        keys = ", ".join(sorted(data)) if isinstance(data, dict) else type(data).__name__
+        raise ConfigError(f"not an ExperimentConfig dict (it has: {keys}); a run folder's "
+                          "config.json holds one under 'config'")  # fmt: skip
     return _rebuild(ExperimentConfig, _legacy(data))
 
 

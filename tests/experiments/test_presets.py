@@ -95,3 +95,14 @@ def test_a_config_for_experts_only_needs_no_test_tasks_and_one_for_algorithms_do
     cfg.check()
     with pytest.raises(ValueError, match="test tasks"):
         cfg.check((get("airl"),))
+
+
+def test_from_dict_refuses_a_dict_that_is_no_config():
+    """A run folder's whole config.json (``{"config": ...}``) is no config: one ConfigError,
+    not the default config."""
+    from metairl_jax.protocol import ConfigError, from_dict, preset, to_dict
+
+    wrapped = {"algos": ["airl"], "config": to_dict(preset("quick", "point_mass"))}
+    with pytest.raises(ConfigError, match="under 'config'"):
+        from_dict(wrapped)
+    assert from_dict(wrapped["config"]) == preset("quick", "point_mass")
