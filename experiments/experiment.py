@@ -467,7 +467,6 @@ def _checked_env(cfg: ExperimentConfig, algos) -> tuple:
         env = protocol.build_env(cfg)
     except ValueError as e:
         raise ConfigError(str(e)) from None
-    protocol.check_budget_divisible(cfg, env)
     notes = pipeline.check_adaptation_budget(cfg, env, algos)
     return env, notes + pipeline.check_context_settings(cfg, algos)
 

@@ -82,21 +82,15 @@ def meta_training_differences(cfg: ExperimentConfig, other: ExperimentConfig) ->
 
 
 def check_adaptation_budget(cfg: ExperimentConfig, env, algos: tuple[str, ...]) -> list[str]:
-    """Each algorithm's test-time AIRL must fit at least one evaluation block (``eval_every``
-    iterations) into ``meta.adapt_timesteps``; found before meta-training, not after it.
-    Returns a note for each algorithm whose budget is rounded down to whole blocks (the run
-    logs them), since the steps beyond the last whole block are not used."""
-    notes = []
-    for spec in specs_of(algos):
-        budget = algorithms.make_budget(spec, cfg.meta, env)
-        try:
-            budget.check(f"{spec.name} on {cfg.env}")
-        except ValueError as e:
-            raise ConfigError(str(e)) from None
-        note = budget.rounding_note(spec.name)
-        if note:
-            notes.append(note)
-    return notes
+    """``protocol.check_run``'s checks against the env (each algorithm's test-time AIRL fits at
+    least one evaluation block of ``eval_every`` iterations into ``meta.adapt_timesteps``; the
+    PPO minibatches split their batch), found before meta-training, not after it. Returns a
+    note for each algorithm whose budget is rounded down to whole blocks (the run logs them),
+    since the steps beyond the last whole block are not used."""
+    specs = specs_of(algos)
+    protocol.check_run(cfg, specs, env)
+    notes = [algorithms.make_budget(s, cfg.meta, env).rounding_note(s.name) for s in specs]
+    return [n for n in notes if n]
 
 
 def check_context_settings(cfg: ExperimentConfig, algos: tuple[str, ...]) -> list[str]:
