@@ -32,7 +32,9 @@ MODELS: dict[str, dict[str, dict]] = {
         "feet": dict(),
     },
 }
-DEFAULT_MODEL = {"half_cheetah_vel": "gym", "ant_vel": "inverse_rl"}
+# The lineage's model where it costs at most 2x a step on the card; inverse_rl's RK4 costs more,
+# so AntVel keeps its contacts and eyes with Euler (docs/reports/fidelity.md, "The MuJoCo models")
+DEFAULT_MODEL = {"half_cheetah_vel": "gym", "ant_vel": "inverse_rl_euler"}
 
 
 def options(env: str, model: str | None) -> tuple[str, dict]:
