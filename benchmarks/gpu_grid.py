@@ -16,7 +16,11 @@ is kept, a cut one resumed with ``--resume``, a new one started. ``--keep-state`
 folders with their demos, and the cut ones with their checkpoints, into ``$OUT/state_TAG.tgz``
 (in parts when too big, no more than a call returns; the compile cache into
 ``state_TAG_cache.tgz`` when it fits and a file is left); carry them back as
-``runs/state_TAG*.tgz`` and the next call continues from them. ``--extra ENV:ALGO='--set
+``runs/state_TAG*.tgz`` and the next call continues from them. Demo files over
+``BIG_DEMOS`` bytes stay behind (MuJoCo's: 72 MB a seed): a resumed run rolls them out again
+from the experts and goes on only where they come out as recorded (their sha256 in the .json;
+``experiments.experiment``). ``--deterministic`` asks XLA for deterministic GPU kernels, which
+that needs on a card. ``--extra ENV:ALGO='--set
 ...'`` adds flags to one run (a hyperparameter chosen on validation tasks for that pair
 only). On a CPU the same command runs the same programs, slower
 (tests/benchmarks/test_gpu_grid.py runs a tiny grid).
@@ -54,6 +58,8 @@ STOP_BEFORE_S = 60  # and is asked to stop at a chunk boundary (--stop-after) th
 STATE_DIR = Path(__file__).resolve().parents[1] / "docs" / "reports" / "data" / "gpu" / "state"
 MAX_RETURNED = 16_000_000  # bytes: a device call returns no bigger file
 MAX_FILES = 8  # and no more files than this
+BIG_DEMOS = 2_000_000  # bytes: a demo file over this is left out of the state
+DETERMINISTIC = "--xla_gpu_deterministic_ops=true"
 ALL_RUN = "all"  # --one-process: the one run folder per env holding every algorithm
 
 
@@ -70,6 +76,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--runs", default="runs", help="where the run folders live")
     p.add_argument("--out", default=os.environ.get("OUT", "/tmp/out"), help="what goes back")
     p.add_argument("--keep-state", action="store_true", help="pack checkpoints to carry back")
+    p.add_argument(
+        "--deterministic",
+        action="store_true",
+        help=f"runs with XLA_FLAGS={DETERMINISTIC} (rollouts repeat bit for bit on one card)",
+    )
     p.add_argument(
         "--one-process",
         action="store_true",
@@ -153,11 +164,21 @@ def _run_folders(runs: Path) -> list[Path]:
     return [c.parent for c in runs.absolute().rglob("config.json")] if runs.is_dir() else []
 
 
+def _big_demos(name: str, size: int) -> bool:
+    name = Path(name).name
+    return name.startswith("demos") and name.endswith(".npz") and size > BIG_DEMOS
+
+
 def _pack(path: Path, folders: list[Path], base: Path, skip=("checkpoints", "demos.npz")):
-    """``skip``: names left out wherever they are; ``.lock`` files (a live process's) always."""
+    """``skip``: names left out wherever they are; ``.lock`` files (a live process's) and
+    demo files too big to come back (``BIG_DEMOS``) always."""
+    left: list[int] = []
 
     def keep(info: tarfile.TarInfo):
         parts = Path(info.name).parts
+        if _big_demos(info.name, info.size):
+            left.append(info.size)
+            return None
         return None if parts[-1] == ".lock" or any(s in parts for s in skip) else info
 
     with tarfile.open(path, "w:gz") as t:
@@ -165,14 +186,19 @@ def _pack(path: Path, folders: list[Path], base: Path, skip=("checkpoints", "dem
             if d.exists():
                 name = str(d.absolute().relative_to(base))  # --runs may be relative
                 t.add(d, arcname=name, filter=keep)
+    if left:
+        print(
+            f"{path.name}: {len(left)} demo files ({sum(left):,} bytes) left out; the runs roll "
+            "them out again from the experts",
+            flush=True,
+        )
 
 
 def _size(path: Path) -> int:
-    return (
-        sum(f.stat().st_size for f in path.rglob("*") if f.is_file())
-        if path.is_dir()
-        else (path.stat().st_size if path.exists() else 0)
-    )
+    """Bytes that ``_pack`` would take from ``path``."""
+    files = (path.rglob("*") if path.is_dir() else [path]) if path.exists() else []
+    sizes = [(f.name, f.stat().st_size) for f in files if f.is_file()]
+    return sum(n for name, n in sizes if not _big_demos(name, n))
 
 
 def _slots(out: Path) -> int:
@@ -220,6 +246,17 @@ def _pack_state(out: Path, tag: str, folders: list[Path], base: Path, slots: int
             print(f"{part.name}: too big to come back ({part.stat().st_size:,} bytes)", flush=True)
 
 
+def run_env(runs: Path, *, deterministic: bool, base=None) -> dict[str, str]:
+    """The environment of the runs: this checkout importable, the compile cache in ``runs``."""
+    env = dict(os.environ if base is None else base, PYTHONUNBUFFERED="1", METAIRL_NO_BAR="1")
+    root = str(Path(__file__).resolve().parents[1])  # the runs import experiments from here
+    env["PYTHONPATH"] = os.pathsep.join(filter(None, [root, env.get("PYTHONPATH")]))
+    env.setdefault("JAX_COMPILATION_CACHE_DIR", str((runs / "jax_cache").absolute()))
+    if deterministic:
+        env["XLA_FLAGS"] = " ".join(filter(None, [env.get("XLA_FLAGS"), DETERMINISTIC]))
+    return env
+
+
 def run_grid(args) -> int:
     deadline = Deadline(args.deadline)
     runs, out = Path(args.runs), Path(args.out)
@@ -228,10 +265,7 @@ def run_grid(args) -> int:
     base = runs.absolute().parent
     extras = _extras(args.extra)
     flags = [f for f in args.run_flags if f != "--"]
-    env = dict(os.environ, PYTHONUNBUFFERED="1", METAIRL_NO_BAR="1")
-    root = str(Path(__file__).resolve().parents[1])  # the runs import experiments from here
-    env["PYTHONPATH"] = os.pathsep.join(filter(None, [root, env.get("PYTHONPATH")]))
-    env.setdefault("JAX_COMPILATION_CACHE_DIR", str((runs / "jax_cache").absolute()))
+    env = run_env(runs, deterministic=args.deterministic)
     py = [sys.executable, "-m", "experiments.run"]
     _unpack_state(runs, args.tag, Path(args.state_dir))
     t0 = time.monotonic()

@@ -30,8 +30,8 @@ from metairl_jax.parallel import make_mesh
 from metairl_jax.protocol import ConfigError, ExperimentConfig, from_dict, to_dict
 from metairl_jax.protocol.stage import Stop, has_checkpoint
 
+from . import common, pipeline, report
 from . import hosts as hosts_mod
-from . import pipeline, report
 from .progress import (
     ContextProgress,
     Log,
@@ -292,12 +292,24 @@ def meta_source(path: str, cfg, algos) -> str:
     return str(path)
 
 
-def ground_truth_reopt(ctx: Context, data) -> None:
+def ground_truth_reopt(ctx: Context, data, shared: Path | None = None) -> None:
     """Table 1's ground-truth row (``protocol.reoptimize_ground_truth``), computed once per
-    run folder into ``reopt_ground_truth.json`` (kept on resume)."""
-    cfg, path = ctx.cfg, ctx.out / "reopt_ground_truth.json"
+    run folder into ``reopt_ground_truth.json`` (kept on resume), and once for every run on
+    the same experts where ``shared`` is their common folder (``common``)."""
+    path = ctx.out / common.GROUND_TRUTH
     if path.exists():
         return
+    with common.locked(shared) as ok:
+        if ok and common.take(shared, ctx.out, common.GROUND_TRUTH):
+            ctx.log(f"ground truth: taken from {shared} (one fresh PPO for every run there)")
+            return
+        _ground_truth_here(ctx, data, path)
+        if ok:
+            common.give(ctx.out, shared, common.GROUND_TRUTH)
+
+
+def _ground_truth_here(ctx: Context, data, path: Path) -> None:
+    cfg = ctx.cfg
     t0 = time.perf_counter()
     loss = protocol.reoptimize_ground_truth(cfg, ctx.env, data, ctx.mesh)
     per_seed = loss.mean(1)
@@ -442,14 +454,56 @@ def _load_data(ctx: Context, sources: Sources, data, experts, resume: bool):
         log("demos reloaded from the run folder")
         return pipeline.read_data(cfg, env, str(out / "demos"))
     if experts is not None:
-        log(f"experts restored from {sources.experts}; rolling out demos")
-        return pipeline.make_data(cfg, env, out, log=log, mesh=ctx.mesh, experts=experts)
+        before = _demo_digests(out) if resume else {}
+        data = _demos_from_experts(ctx, sources, experts)
+        _check_same_demos(ctx, before)
+        return data
     shown = bar(cfg.expert.iterations, f"experts ({cfg.n_tasks} tasks)")
     data = pipeline.make_data(
         cfg, env, out, progress=expert_progress(shown, log), log=log, mesh=ctx.mesh
     )
     shown.close()
     return data
+
+
+def _demos_from_experts(ctx: Context, sources: Sources, experts):
+    """The demo set of these experts for this config: taken from their common folder where
+    another run made it, else rolled out here and left there for the next (``common``)."""
+    cfg, env, out, log = ctx.cfg, ctx.env, ctx.out, ctx.log
+    shared = common.folder(sources.experts, cfg)
+    with common.locked(shared) as ok:
+        if ok and common.take_demos(shared, out):
+            log(f"demos taken from {shared} (rolled out once for every run on these experts)")
+            return pipeline.read_data(cfg, env, str(out / "demos"))
+        log(f"experts restored from {sources.experts}; rolling out demos")
+        data = pipeline.make_data(cfg, env, out, log=log, mesh=ctx.mesh, experts=experts)
+        if ok:
+            common.give_demos(out, shared)
+        return data
+
+
+def _demo_digests(out: Path) -> dict[str, str]:
+    """Each demo file's recorded digest (its .json stays where the .npz was left behind)."""
+    return {
+        name: json.loads((out / name).read_text()).get("sha256", "")
+        for name in common.demo_files(out)
+        if name.endswith(".json")
+    }
+
+
+def _check_same_demos(ctx: Context, before: dict[str, str]) -> None:
+    """A resumed run whose demo files were left behind (too big to carry) rolls them out
+    again; its checkpoints hold only if they come out the same."""
+    after = _demo_digests(ctx.out)
+    if not before or before == after:
+        return
+    if any(has_checkpoint(d) for d in (ctx.out / "checkpoints").glob("*")):
+        raise ConfigError(
+            f"--resume {ctx.out}: its demos.npz was not kept and the demos rolled out again from "
+            "the experts differ from those its checkpoints learned from; carry the demo files "
+            "with the run, or start it anew with --overwrite"
+        )
+    ctx.log("demos rolled out again differ from the recorded ones; nothing had used them yet")
 
 
 def _finished_so_far(out: Path, resume: bool) -> tuple[list, dict]:
@@ -582,7 +636,8 @@ def _run_in(
         data = _load_data(ctx, sources, data, experts, resume)
         data_s = time.perf_counter() - t_data
         if cfg.reoptimize and cfg.reoptimize_shots:
-            ground_truth_reopt(ctx, data)
+            shared = common.folder(sources.experts, cfg) if sources.experts else None
+            ground_truth_reopt(ctx, data, shared)
         rows, extras = _finished_so_far(out, resume)
         for algo in algos:
             Stop.check()

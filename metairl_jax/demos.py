@@ -14,6 +14,7 @@ File format (version 2), two files side by side:
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 import zipfile
@@ -77,6 +78,17 @@ def _tolist(x) -> Any:
     return np.asarray(x).tolist()
 
 
+def arrays_digest(arrays: dict[str, np.ndarray]) -> str:
+    """sha256 of the arrays' names, dtypes, shapes and bytes: the JSON then says whether a
+    demo set rolled out again is the same one (its .npz may stay behind where the .json goes)."""
+    h = hashlib.sha256()
+    for name in sorted(arrays):
+        a = np.ascontiguousarray(arrays[name])
+        h.update(f"{name}:{a.dtype.str}:{a.shape}".encode())
+        h.update(a.tobytes())
+    return h.hexdigest()
+
+
 def save_demos(path: str | os.PathLike, demos: Demos, meta: dict) -> tuple[Path, Path]:
     """Writes ``path.npz`` and ``path.json`` atomically (leaves ``[n_tasks, K, T, ...]``)."""
     base = Path(path).with_suffix("")
@@ -97,6 +109,7 @@ def save_demos(path: str | os.PathLike, demos: Demos, meta: dict) -> tuple[Path,
         "action_size": arrays["action"].shape[-1],
         "has_rewards": bool(np.all(np.isfinite(arrays["reward"]))),
         **{key: _tolist(v) if hasattr(v, "shape") else v for key, v in meta.items()},
+        "sha256": arrays_digest(arrays),
     }
     npz, js = base.with_suffix(".npz"), base.with_suffix(".json")
     atomic_write(npz, lambda f: np.savez(f, **arrays))

@@ -152,6 +152,43 @@ def test_pack_takes_relative_run_folders(tmp_path, monkeypatch):
         assert sorted(t.getnames()) == ["runs/pm_x", "runs/pm_x/results.json"]
 
 
+def test_demo_files_too_big_to_come_back_stay_behind_with_their_json(tmp_path, monkeypatch, capsys):
+    """MuJoCo's demos (72 MB a seed) never fit a returned file: they are left out, the .json
+    that records their digest is kept, and small demo files still travel."""
+    import os
+
+    from benchmarks import gpu_grid
+
+    monkeypatch.setattr(gpu_grid, "BIG_DEMOS", 10_000)
+    run = tmp_path / "runs" / "mj_t_half_cheetah_vel" / "airl"
+    _cut_run(run, os.urandom(1_000))
+    (run / "demos_seed1.npz").write_bytes(os.urandom(20_000))
+    (run / "demos_seed1.json").write_text('{"sha256": "x"}')
+    (run / "demos.npz").write_bytes(os.urandom(5_000))
+    out = tmp_path / "out"
+    out.mkdir()
+    gpu_grid._pack_state(out, "t", [run.parent], tmp_path, slots=3)
+    names = tarfile.open(out / "state_t.tgz").getnames()
+    base = "runs/mj_t_half_cheetah_vel/airl/"
+    assert base + "demos_seed1.json" in names and base + "demos.npz" in names
+    assert base + "demos_seed1.npz" not in names and base + "checkpoints/state.bin" in names
+    assert "1 demo files (20,000 bytes) left out" in capsys.readouterr().out
+    assert gpu_grid._size(run) == sum(
+        f.stat().st_size for f in run.rglob("*") if f.is_file() and f.name != "demos_seed1.npz"
+    )
+
+
+def test_deterministic_asks_xla_for_deterministic_kernels():
+    sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
+    from benchmarks import gpu_grid
+
+    args = gpu_grid.build_parser().parse_args(["--deadline", "1", "--tag", "t", "--deterministic"])
+    base = {"XLA_FLAGS": "--xla_force_host_platform_device_count=2"}
+    env = gpu_grid.run_env(Path("runs"), deterministic=args.deterministic, base=base)
+    assert env["XLA_FLAGS"].split() == [base["XLA_FLAGS"], "--xla_gpu_deterministic_ops=true"]
+    assert "XLA_FLAGS" not in gpu_grid.run_env(Path("runs"), deterministic=False, base={})
+
+
 def test_committed_state_fills_in_only_what_the_runs_folder_lacks(tmp_path):
     """A fresh checkout's grid starts from the state committed under docs/reports/data/gpu/state:
     run folders missing from --runs are unpacked; one already there (a warm machine's, newer)
