@@ -18,6 +18,7 @@ from pathlib import Path
 
 from metairl_jax.algorithms import label as algo_label
 from metairl_jax.envs import label as env_label
+from metairl_jax.evaluate import normalized_score
 
 from .stats import paired_comparison, seed_task_matrix, stratified_bootstrap_ci
 
@@ -77,7 +78,7 @@ def zero_shot_score(row: dict) -> float:
     """``zero_shot_score`` of a row written before it was stored: the same normalisation
     (evaluate.normalized_score) of its ``zero_shot_loss``."""
     zero, ref = row["zero_action_loss"], row["reference_loss"]
-    return (zero - row["zero_shot_loss"]) / max(zero - ref, 1e-8)
+    return float(normalized_score(row["zero_shot_loss"], zero, ref))
 
 
 def _matrix(rows: list, algo: str, k: int, field: str):

@@ -236,10 +236,9 @@ def write_curves_csv(out: Path, rows: list, curves: dict) -> None:
     for r in rows:
         steps = curves.get(r["algo"], {}).get("steps", [])
         curve = np.asarray(r.get("curve") or [], np.float32)
-        # the rows' formula (metairl_jax.evaluate.normalized_score) in float32 numpy, so a run's
-        # last point has exactly its row's score (XLA's vectorised division can differ by an ulp)
+        # in float32, as the rows' scores: a run's last point has exactly its row's score
         zero, ref = np.float32(r["zero_action_loss"]), np.float32(r["reference_loss"])
-        scores = (zero - curve) / np.maximum(zero - ref, np.float32(1e-8))
+        scores = normalized_score(curve, zero, ref)
         for n, loss, score in zip(steps, r.get("curve") or [], scores.tolist(), strict=False):
             w.writerow([r["env"], r["algo"], r["seed"], r["test_task"], r["k"], n, loss, score])
     atomic_write(out / "curves.csv", lambda f: f.write(buf.getvalue().encode()))

@@ -6,6 +6,7 @@ from typing import Any
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 
 from metairl_jax.policy import PolicyVars
 from metairl_jax.rollout import episode_returns, rollout
@@ -46,6 +47,14 @@ def policy_loss(
     return -episode_returns(traj, env.episode_length).mean(axis=1)
 
 
-def normalized_score(loss: jax.Array, zero_loss: jax.Array, ref_loss: jax.Array) -> jax.Array:
-    """(L_zero − L) / (L_zero − L_ref): 1 = as good as the reference, 0 = the zero action."""
-    return (zero_loss - loss) / jnp.maximum(zero_loss - ref_loss, 1e-8)
+def normalized_score(loss, zero_loss, ref_loss):
+    """(L_zero − L) / (L_zero − L_ref): 1 = as good as the reference, 0 = the zero action.
+
+    The one place the score is defined, in float32 as jax computes it. Host numbers (numpy,
+    Python) are computed in numpy: the reports' curves are then bit-equal to the rows'
+    scores, which a vectorised XLA division need not be (by an ulp)."""
+    args = (loss, zero_loss, ref_loss)
+    if not all(isinstance(x, (np.ndarray, np.generic, float, int)) for x in args):
+        return (zero_loss - loss) / jnp.maximum(zero_loss - ref_loss, 1e-8)
+    loss, zero_loss, ref_loss = (np.asarray(x, np.float32) for x in args)
+    return (zero_loss - loss) / np.maximum(zero_loss - ref_loss, np.float32(1e-8))
