@@ -4,7 +4,6 @@ a non-terminal stderr such as a batch log, where bar frames would fill the file)
 
 from __future__ import annotations
 
-import importlib
 import os
 import sys
 import time
@@ -12,15 +11,11 @@ from pathlib import Path
 
 from tqdm import tqdm
 
-from metairl_jax.checks import ConfigError
+from metairl_jax.checks import optional_module
 
 
 def _optional(module: str, flag: str, extra: str):
-
-    try:
-        return importlib.import_module(module)
-    except ImportError:
-        raise ConfigError(f"{flag} needs {extra}: pip install {extra}") from None
+    return optional_module(module, flag, extra)
 
 
 def check_sinks(tensorboard: bool = False, wandb_project: str | None = None) -> None:

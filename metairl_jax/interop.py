@@ -17,10 +17,9 @@ ran out (truncated at its last step). Going back, ``Demos`` need episodes of exa
 
 from __future__ import annotations
 
-import importlib
-
 import numpy as np
 
+from metairl_jax.checks import optional_module
 from metairl_jax.demos import derived_truncation
 from metairl_jax.types import Demos
 
@@ -110,13 +109,7 @@ def episodes_to_demos(episodes: list[dict], episode_length: int) -> Demos:
 
 
 def _need(module: str, extra: str):
-
-    try:
-        return importlib.import_module(module)
-    except ImportError:
-        raise ImportError(
-            f"{module} is not installed: pip install 'metairl-jax[{extra}]'"
-        ) from None
+    return optional_module(module, f"metairl_jax.interop ({extra})", f"'metairl-jax[{extra}]'")
 
 
 def to_imitation(demos: Demos, task_index: int | None = None, with_rewards: bool = True):

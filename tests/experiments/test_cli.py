@@ -77,7 +77,7 @@ BAD = [
     ),
 ]
 if importlib.util.find_spec("wandb") is None:  # wandb is not in the test extra
-    BAD.append((["--wandb", "proj"], "--wandb needs wandb: pip install wandb"))
+    BAD.append((["--wandb", "proj"], "--wandb needs wandb, which is not installed: pip install"))
 
 
 @pytest.mark.parametrize("args, message", BAD)

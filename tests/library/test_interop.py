@@ -109,3 +109,16 @@ def test_minari_dataset_round_trip(demos, point_mass, tmp_path, monkeypatch):
             rtol=1e-6,
             err_msg=name,
         )
+
+
+def test_a_missing_optional_module_is_one_error_of_both_kinds():
+    """One helper for every optional extra: a ConfigError (the CLI's one line) that is also an
+    ImportError (what a Python caller catches), naming the feature and the install."""
+    from metairl_jax.checks import ConfigError, MissingDependency, optional_module
+
+    with pytest.raises(MissingDependency) as e:
+        optional_module("no_such_module_xyz", "--feature", "'metairl-jax[extra]'")
+    assert isinstance(e.value, ConfigError) and isinstance(e.value, ImportError)
+    want = "--feature needs no_such_module_xyz, which is not installed: pip install"
+    assert str(e.value) == want + " 'metairl-jax[extra]'"
+    assert optional_module("json", "--x", "x").dumps([1]) == "[1]"
