@@ -92,7 +92,9 @@ def test_seeds_vmapped_equal_a_loop(data):
     for s in range(2):
         alone, _ = one(jax.tree.map(lambda x, s=s: x[s], states), keys[s], tasks, demos)
         for a, b in zip(jax.tree.leaves(batched), jax.tree.leaves(alone), strict=True):
-            np.testing.assert_allclose(a[s], b, rtol=1e-4, atol=1e-5)
+            # a meta-chunk of Adam and TRPO steps amplifies rounding: on the AMD EPYC without
+            # AVX-512 one weight of 1,024 differs by 4e-5; a wrong seed would differ entirely
+            np.testing.assert_allclose(a[s], b, rtol=1e-3, atol=1e-4)
 
 
 def test_the_inferred_m_tells_held_out_tasks_apart():
@@ -127,7 +129,7 @@ def test_zero_shot_then_fine_tuning_run_on_one_test_task(data):
     ad = P.make_adapter(OPTS, ACFG, env, eval_every=1, eval_episodes=2)
     task, d = jax.tree.map(lambda x: x[0], tasks), jax.tree.map(lambda x: x[0], demos)
     s = jax.jit(ad.init)(st, task, d, 2, jax.random.PRNGKey(1))
-    np.testing.assert_allclose(s.m, P.encode(OPTS, st.encoder, d, 2)[0])
+    np.testing.assert_allclose(s.m, P.encode(OPTS, st.encoder, d, 2)[0], rtol=1e-5)  # jit vs not
     zero = jax.jit(ad.evaluate)(s, task, jax.random.PRNGKey(2), 0)
     s2, train = jax.jit(ad.block)(s, task, d, 2, jax.random.PRNGKey(2), 0)
     assert zero.shape == (1,) and train.shape == (1,) and np.isfinite(train).all()
