@@ -80,11 +80,12 @@ def take_demos(common: Path, run: Path) -> bool:
     """Links the common demo set into ``run``; False while none is made, or where its .npz
     files were left behind (``benchmarks/gpu_grid.py`` carries no file that big)."""
     names = demo_files(common)
-    arrays = {n[: -len(".npz")] for n in names if n.endswith(".npz")}
-    if not (common / DEMOS_DONE).exists() or arrays != {n[: -len(".json")] for n in names
-                                                          if n.endswith(".json")}:  # fmt: skip
+    stems = {
+        suffix: {Path(n).stem for n in names if n.endswith(suffix)} for suffix in (".npz", ".json")
+    }
+    if not (common / DEMOS_DONE).exists() or stems[".npz"] != stems[".json"]:
         return False
-    _link(common, run, demo_files(common))
+    _link(common, run, names)
     return True
 
 

@@ -14,17 +14,13 @@ from tqdm import tqdm
 from metairl_jax.checks import optional_module
 
 
-def _optional(module: str, flag: str, extra: str):
-    return optional_module(module, flag, extra)
-
-
 def check_sinks(tensorboard: bool = False, wandb_project: str | None = None) -> None:
     """Fails with one line, before a run folder is written, when a requested logger is
     missing."""
     if tensorboard:
-        _optional("tensorboardX", "--tensorboard", "tensorboardX")
+        optional_module("tensorboardX", "--tensorboard", "tensorboardX")
     if wandb_project is not None:
-        _optional("wandb", "--wandb", "wandb")
+        optional_module("wandb", "--wandb", "wandb")
 
 
 class Scalars:
@@ -44,10 +40,10 @@ class Scalars:
         self.writer = self.wandb = None
         self._defined: set[str] = set()
         if path is not None:
-            tbx = _optional("tensorboardX", "--tensorboard", "tensorboardX")
+            tbx = optional_module("tensorboardX", "--tensorboard", "tensorboardX")
             self.writer = tbx.SummaryWriter(str(path))
         if wandb_project is not None:
-            wandb = _optional("wandb", "--wandb", "wandb")
+            wandb = optional_module("wandb", "--wandb", "wandb")
             # a resumed run continues the same W&B run (the id comes from the run folder)
             self.wandb = wandb.init(
                 project=wandb_project, name=run_name, id=run_id, config=config, resume="allow"
