@@ -126,6 +126,33 @@ OPTIONS = {
         ("meta.reward_step=0.1", "meta.policy_step=0.1"),
         False,
     ),
+    # PEMIRL's choices (metairl_jax/algorithms/pemirl.py), one after another: its reward
+    # inputs against the preset's PEMIRL, then the public code's encoder terms on what won
+    "pemirl": ("", ("pemirl",), (), False),
+    "pemirl_reward_airl": (
+        "PEMIRL reward inputs",
+        ("pemirl",),
+        ("meta.pemirl.reward_inputs=airl",),
+        False,
+    ),
+    "pemirl_disc_1": (
+        "PEMIRL discriminator into q",
+        ("pemirl",),
+        ("meta.pemirl.reward_inputs=airl", "meta.pemirl.disc_weight=1.0"),
+        False,
+    ),
+    "pemirl_info_demo": (
+        "PEMIRL information term",
+        ("pemirl",),
+        ("meta.pemirl.reward_inputs=airl", "meta.pemirl.info_target=demo"),
+        False,
+    ),
+}
+# options compared with another option rather than with base or previous
+REFERENCES = {
+    "pemirl_reward_airl": "pemirl",
+    "pemirl_disc_1": "pemirl_reward_airl",
+    "pemirl_info_demo": "pemirl_reward_airl",
 }
 
 
@@ -212,6 +239,9 @@ def table(out: Path, names) -> list[dict]:
                     if (out / "previous" / "results.json").exists()
                     else None
                 )
+            elif name in REFERENCES:
+                path = out / REFERENCES[name] / "results.json"
+                ref = json.loads(path.read_text()) if path.exists() else None
             else:
                 ref = _reference(out, algo)
             for k in sorted({shots[0], shots[-1]}):

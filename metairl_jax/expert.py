@@ -52,11 +52,9 @@ def expert_policy(cfg: ExpertConfig, env) -> MLPPolicy:
 
 
 def make_expert(cfg: ExpertConfig, env, reward_fn=None):
-    """Builds the pieces of a chunked PPO run, each jittable and vmappable.
-
-    Returns:
-      ``(init(key) -> PPOState, chunk(state, task, key, n, reward_vars=None) -> (state,
-      metrics [n]), final_loss(state, task, key) -> deterministic loss)``.
+    """Builds the pieces of a chunked PPO run, each jittable and vmappable: the triple
+    ``(init(key) -> PPOState, chunk(state, task, key, n, reward_vars=None) -> (state,
+    metrics [n]), final_loss(state, task, key) -> deterministic loss)``.
     """
     policy = expert_policy(cfg, env)
     ppo_cfg = cfg.annealed_ppo

@@ -10,6 +10,7 @@ on a latent task variable m that an encoder q(m | τ) infers from demos.
                  seeing s ⊕ m_i, the expert samples the tasks' demos ⊕ m_i
         q ← encoder steps on imitation_weight · BC + kl_weight · KL
                  + info_weight · (−log q(m_i | τ^π_i)),  τ^π_i: π's episodes given m_i
+                 + disc_weight · the discriminator's loss, its rows' m drawn from q
     adaptation, one test task, k demos:
         m̂ ← the mean of q(m | all k demos)
         zero-shot: π(a | s, m̂), no gradient step
@@ -35,6 +36,8 @@ from metairl_jax.airl import (
     AIRLConfig,
     AIRLState,
     airl_iterations,
+    demo_log_probs,
+    discriminator_loss,
     init_airl_state,
     init_reward,
     make_airl_policy,
@@ -49,6 +52,8 @@ from metairl_jax.rollout import rollout
 from metairl_jax.types import Demos, RunningStats
 
 PRIORS = ("normal", "point")
+INFO_TARGETS = ("episodes", "demo")
+REWARD_INPUTS = ("state", "airl")
 LOG_STD_RANGE = (-5.0, 2.0)  # the encoder's log std is clipped: a finite KL and sampling
 
 
@@ -68,6 +73,20 @@ class PEMIRLOptions:
     encoder_updates: int = 20  # max_itrs=20 steps per fit
     tasks_per_iteration: int = 0  # B; 0: every training task (the public code draws 50 demos)
     info_episodes: int = 2  # π's episodes per task for the information term, counted as steps
+    # the discriminator's cross-entropy also trains q, through the m each row is conditioned on
+    # (the public code applies cent_loss's gradient to the context encoder at weight 1,
+    # inverse_rl/models/info_airl_state_train.py:162); 0: q learns only from BC, KL and info
+    disc_weight: float = 0.0
+    # whose log q(m | ·) the information term raises: "episodes", π's episodes given m (the
+    # PEMIRL paper's I(m; τ^π), section 4.2); "demo", the demo m was drawn from, as the public
+    # code's gradient for q reads it (info_airl_state_train.py:141-143), which with the KL
+    # term leaves 0.05 σ² and so drives q's spread to 0
+    info_target: str = "episodes"
+    # the reward's inputs: "state", r(s, m) as the public code's state_only=True
+    # (scripts/maze_wall_meta_irl.py:66); "airl", meta.airl's (g(s, a) unless set otherwise), the
+    # inputs the other IRL algorithms' rewards take. PointMass observes only the position, so
+    # r(s, m) there cannot express its velocity cost (docs/algorithms/pemirl.md)
+    reward_inputs: str = "state"
     # "normal": m ~ q(m | τ), KL to N(0, I); "point": m ≡ 0 for every task (PEMIRL reduces to
     # AIRL on s ⊕ 0, the reduction its test checks)
     prior: str = "normal"
@@ -78,10 +97,12 @@ class PEMIRLOptions:
         for name in ("pretrain_steps", "tasks_per_iteration"):
             if not isinstance(getattr(self, name), int) or getattr(self, name) < 0:
                 raise ValueError(f"{label}.{name}={getattr(self, name)!r} must be an integer >= 0")
-        for name in ("info_weight", "imitation_weight", "kl_weight", "encoder_lr"):
+        for name in ("info_weight", "imitation_weight", "kl_weight", "encoder_lr", "disc_weight"):
             if getattr(self, name) < 0:
                 raise ValueError(f"{label}.{name}={getattr(self, name)} must be >= 0")
         choice(f"{label}.prior", self.prior, PRIORS)
+        choice(f"{label}.info_target", self.info_target, INFO_TARGETS)
+        choice(f"{label}.reward_inputs", self.reward_inputs, REWARD_INPUTS)
 
 
 class Encoder(nn.Module):
@@ -236,9 +257,14 @@ class AdaptState(NamedTuple):
     m: jax.Array
 
 
-def airl_config(acfg: AIRLConfig) -> AIRLConfig:
-    """PEMIRL's AIRL: state-only r(s, m) (the public code's ``state_only=True``) on an MLP."""
-    return dataclasses.replace(acfg, use_action=False, policy_kind="mlp", context_reward="none")
+def airl_config(acfg: AIRLConfig, opts: PEMIRLOptions) -> AIRLConfig:
+    """PEMIRL's AIRL on an MLP policy: r(s, m) for ``reward_inputs="state"`` (the public
+    code's ``state_only=True``), else the inputs of ``acfg`` (``meta.airl.use_action``,
+    ``use_next_state``), which the other IRL algorithms use."""
+    acfg = dataclasses.replace(acfg, policy_kind="mlp", context_reward="none")
+    if opts.reward_inputs == "state":
+        return dataclasses.replace(acfg, use_action=False, use_next_state=False)
+    return acfg
 
 
 def _bc_loss(policy, pvars, demos: Demos, m):
@@ -303,7 +329,7 @@ def _pretrain(opts, policy, enc: EncoderVars, tasks_demos: Demos, key) -> Encode
 def init_pemirl(opts: PEMIRLOptions, acfg: AIRLConfig, env, key, tasks_demos: Demos) -> PEMIRLState:
     """The meta-state before meta-training: a fresh reward and policy on s ⊕ m, and the
     encoder after its pretraining on the training tasks' demos ``[n_tasks, K, T]``."""
-    acfg = airl_config(acfg)
+    acfg = airl_config(acfg, opts)
     cenv = ContextEnv(env, opts.latent_dim)
     policy = make_airl_policy(acfg, cenv)
     k_e, k_pre, k_p, k_r = jax.random.split(key, 4)
@@ -314,10 +340,51 @@ def init_pemirl(opts: PEMIRLOptions, acfg: AIRLConfig, env, key, tasks_demos: De
     return PEMIRLState(airl, enc, _encoder_opt(opts).init(enc.params), jnp.zeros((), jnp.int32))
 
 
+def _rows(d: Demos, log_pi: jax.Array) -> dict:
+    """``[B, E, T]`` transitions as the discriminator's flat rows."""
+    flat = lambda x: x.reshape(-1, *x.shape[3:])  # noqa: E731
+    return {
+        "obs": flat(d.obs),
+        "action": flat(d.action),
+        "next_obs": flat(d.next_obs),
+        "terminated": flat(d.terminated),
+        "log_pi": flat(log_pi),
+    }
+
+
+def _disc_through_m(opts, acfg, policy, airl: AIRLState, q, episodes, ep_log_pi, one, demos, key):
+    """The discriminator's cross-entropy as a function of the encoder ``q``, the reward fixed.
+
+    Policy rows (π's episodes ``[B, E, T]``) see m ~ q(m | the demo π was given), expert rows
+    (one random demo per task) m ~ q(m | that demo itself), as the public code builds its batch
+    (inverse_rl/models/info_airl_state_train.py:207-235). log π stays the sampled one."""
+    B, K = demos.obs.shape[:2]
+    k_p, k_e, k_pick = jax.random.split(key, 3)
+    mu, ls = jax.vmap(lambda d: encode(opts, q, d, 1))(one)
+    m_p = _sample(opts, k_p, mu, ls)
+    pick = jax.random.randint(k_pick, (B,), 0, K)
+    ex = jax.tree.map(lambda x: x[jnp.arange(B), pick][:, None], demos)  # [B, 1, T]
+    e_mu, e_ls = jax.vmap(lambda d: encode(opts, q, d, 1))(ex)
+    m_e = _sample(opts, k_e, e_mu, e_ls)
+    pvars = airl.policy.policy
+    ex_log_pi = jax.vmap(lambda d: demo_log_probs(policy, pvars, d))(
+        with_m(ex, jax.lax.stop_gradient(m_e))
+    )
+    rv = airl.reward
+    loss, _ = discriminator_loss(
+        rv.params,
+        rv.obs_stats,
+        acfg,
+        _rows(with_m(episodes, m_p), ep_log_pi),
+        _rows(with_m(ex, m_e), ex_log_pi),
+    )
+    return loss
+
+
 def make_meta_chunk(opts: PEMIRLOptions, acfg: AIRLConfig, env, inner_iterations: int, n: int):
     """``chunk(state, key, tasks, demos) -> (state, metrics [n])``: ``n`` meta-iterations on the
     training set (``tasks``, ``demos [n_tasks, K, T]``); jit it, vmap it over seeds."""
-    acfg = airl_config(acfg)
+    acfg = airl_config(acfg, opts)
     cenv = ContextEnv(env, opts.latent_dim)
     policy = make_airl_policy(acfg, cenv)
     opt = _encoder_opt(opts)
@@ -344,6 +411,7 @@ def make_meta_chunk(opts: PEMIRLOptions, acfg: AIRLConfig, env, inner_iterations
             return rollout(policy, pvars, cenv, single, k, opts.info_episodes)
 
         traj = jax.vmap(own)(ct.task, m, jax.random.split(k_info, B))  # [B, T, E, ...]
+        ep_log_pi = jnp.swapaxes(traj.log_prob, 1, 2)
         base = env.observation_size
         episodes = Demos(
             jnp.swapaxes(traj.obs[..., :base], 1, 2),
@@ -353,17 +421,25 @@ def make_meta_chunk(opts: PEMIRLOptions, acfg: AIRLConfig, env, inner_iterations
         )
 
         def enc_loss(params, k):
-            k_s = jax.random.split(k)[0]
+            k_s, k_d = jax.random.split(k)
             q = st.encoder.replace(params=params)
             mu, ls = jax.vmap(lambda d: encode(opts, q, d, 1))(one)
             m_bc = _sample(opts, k_s, mu, ls)
             bc = jax.vmap(
                 lambda d, mi: _bc_loss(policy, pvars, jax.tree.map(lambda x: x[0], d), mi)
             )(one, m_bc)
-            q_mu, q_ls = jax.vmap(lambda d: encode(opts, q, d, d.obs.shape[0]))(episodes)
-            info = -_log_q(m, q_mu, q_ls)
+            if opts.info_target == "demo":
+                info = -_log_q(m_bc, mu, ls)
+            else:
+                q_mu, q_ls = jax.vmap(lambda d: encode(opts, q, d, d.obs.shape[0]))(episodes)
+                info = -_log_q(m, q_mu, q_ls)
             total = opts.imitation_weight * bc + opts.kl_weight * _kl_to_normal(mu, ls)
-            return jnp.mean(total + opts.info_weight * info), jnp.mean(info)
+            loss = jnp.mean(total + opts.info_weight * info)
+            if opts.disc_weight:
+                loss += opts.disc_weight * _disc_through_m(
+                    opts, acfg, policy, airl, q, episodes, ep_log_pi, one, task_demos, k_d
+                )
+            return loss, jnp.mean(info)
 
         def enc_step(carry, k):
             p, s = carry
@@ -403,7 +479,7 @@ def make_adapter(
     ``n_demos`` demos together), ``block(s, task, demos, n_demos, key, j)`` ``eval_every`` AIRL
     iterations at s ⊕ m̂, ``evaluate(s, task, key, j)`` the deterministic per-episode losses
     (j = 0: zero-shot, π(a | s, m̂) before any gradient step)."""
-    acfg = airl_config(acfg)
+    acfg = airl_config(acfg, opts)
     cenv = ContextEnv(env, opts.latent_dim)
     policy = make_airl_policy(acfg, cenv)
 
@@ -446,7 +522,7 @@ def make_adapter(
 def learned_reward(opts: PEMIRLOptions, acfg: AIRLConfig, state: AdaptState):
     """``(obs, action, next_obs, terminated) -> (f, g)`` of r(·, m̂) on the env's own
     transitions (m̂ appended, as the reward saw it)."""
-    acfg, rv = airl_config(acfg), state.airl.reward
+    acfg, rv = airl_config(acfg, opts), state.airl.reward
 
     def reward(obs, action, next_obs, terminated):
         m = jnp.broadcast_to(state.m, (*obs.shape[:-1], state.m.shape[-1]))
@@ -479,7 +555,7 @@ class PEMIRLTrainer(Trainer):
         B = opts.tasks_per_iteration or n_train_tasks
         if n_train_tasks:
             B = min(B, n_train_tasks)
-        per_iter = airl_config(cfg.airl).steps_per_iteration(env)
+        per_iter = airl_config(cfg.airl, opts).steps_per_iteration(env)
         info = B * opts.info_episodes * env.episode_length
         return cfg.meta_iterations * (cfg.inner_iterations * per_iter + info)
 

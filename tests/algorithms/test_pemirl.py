@@ -67,7 +67,7 @@ def test_a_point_prior_without_information_is_airl_on_s_plus_zero(data):
 
     k_ids, _, _, k_airl, _, _ = jax.random.split(jax.random.split(key, 1)[0], 6)
     ids = jax.random.permutation(k_ids, 4)
-    acfg = P.airl_config(ACFG)
+    acfg = P.airl_config(ACFG, opts)
     cenv = P.ContextEnv(env, opts.latent_dim)
     m = jnp.zeros((4, opts.latent_dim))
     ct = P.ContextTask(jax.tree.map(lambda x: x[ids], tasks), m)
@@ -143,6 +143,65 @@ def test_zero_shot_then_fine_tuning_run_on_one_test_task(data):
     np.testing.assert_array_equal(s2.m, s.m)
 
 
+def test_the_reward_takes_the_inputs_asked_for(data):
+    """``reward_inputs="state"`` gives r(s, m) (the public code's state-only reward);
+    ``"airl"`` the inputs of meta.airl, here g(s, a): only it changes with the action."""
+    env, _, demos = data
+    assert ACFG.use_action
+    obs, nxt = jnp.full((5, env.observation_size), 0.3), jnp.full((5, env.observation_size), 0.5)
+    term = jnp.zeros((5,))
+    out = {}
+    for inputs in P.REWARD_INPUTS:
+        opts = dataclasses.replace(OPTS, reward_inputs=inputs)
+        st = P.init_pemirl(opts, ACFG, env, jax.random.PRNGKey(0), demos)
+        reward = P.learned_reward(opts, ACFG, P.AdaptState(st.airl, jnp.ones(opts.latent_dim)))
+        a0, a1 = jnp.zeros((5, env.action_size)), jnp.ones((5, env.action_size))
+        out[inputs] = [np.asarray(reward(obs, a, nxt, term)[1]) for a in (a0, a1)]
+    np.testing.assert_array_equal(*out["state"])
+    assert not np.allclose(*out["airl"])
+
+
+def _encoder_after(opts, data):
+    env, tasks, demos = data
+    st = P.init_pemirl(opts, ACFG, env, jax.random.PRNGKey(0), demos)
+    after, _ = jax.jit(P.make_meta_chunk(opts, ACFG, env, 1, 2))(
+        st, jax.random.PRNGKey(5), tasks, demos
+    )
+    return st.encoder, after.encoder
+
+
+def test_the_discriminator_term_alone_moves_the_encoder(data):
+    """With BC, KL and the information term weighted 0, the encoder moves only when the
+    discriminator's loss reaches it (``disc_weight``, the public code's cent_loss on q)."""
+    quiet = dataclasses.replace(OPTS, imitation_weight=0.0, kl_weight=0.0, info_weight=0.0)
+    before, after = _encoder_after(quiet, data)
+    for a, b in zip(jax.tree.leaves(before), jax.tree.leaves(after), strict=True):
+        np.testing.assert_array_equal(a, b)
+    before, after = _encoder_after(dataclasses.replace(quiet, disc_weight=1.0), data)
+    moved = [
+        not np.allclose(a, b) for a, b in zip(jax.tree.leaves(before), jax.tree.leaves(after))
+    ]
+    assert any(moved)
+
+
+def test_the_demo_information_term_narrows_q(data):
+    """The public code's reading of the information term, −log q(m | τ_E) at m ~ q(m | τ_E),
+    cancels the KL's −log σ: q narrows, where the KL alone widens it toward σ = 1."""
+    env, _, demos = data
+    base = dataclasses.replace(
+        OPTS, imitation_weight=0.0, kl_weight=0.1, encoder_updates=30, encoder_lr=1e-2
+    )
+
+    def spread(opts):
+        _, enc = _encoder_after(opts, data)
+        one = jax.tree.map(lambda x: x[:, :1], demos)
+        return float(jnp.mean(jax.vmap(lambda d: P.encode(opts, enc, d, 1)[1])(one)))
+
+    kl_only = spread(dataclasses.replace(base, info_weight=0.0))
+    demo = spread(dataclasses.replace(base, info_weight=0.1, info_target="demo"))
+    assert demo < kl_only - 0.1
+
+
 def test_options_check_their_fields():
     P.PEMIRLOptions().check()
     with pytest.raises(ValueError, match="meta.pemirl.prior='flat': choose normal or point"):
@@ -151,6 +210,10 @@ def test_options_check_their_fields():
         P.PEMIRLOptions(latent_dim=0).check()
     with pytest.raises(ValueError, match="meta.pemirl.info_weight=-1 must be >= 0"):
         P.PEMIRLOptions(info_weight=-1).check()
+    with pytest.raises(ValueError, match="meta.pemirl.reward_inputs='sa': choose state or airl"):
+        P.PEMIRLOptions(reward_inputs="sa").check()
+    with pytest.raises(ValueError, match="meta.pemirl.disc_weight=-1 must be >= 0"):
+        P.PEMIRLOptions(disc_weight=-1).check()
 
 
 def test_the_cli_runs_it_with_table1_and_epic(tmp_path, tiny_cli_args, tiny_pma_run):
