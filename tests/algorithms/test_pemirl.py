@@ -178,10 +178,8 @@ def test_the_discriminator_term_alone_moves_the_encoder(data):
     for a, b in zip(jax.tree.leaves(before), jax.tree.leaves(after), strict=True):
         np.testing.assert_array_equal(a, b)
     before, after = _encoder_after(dataclasses.replace(quiet, disc_weight=1.0), data)
-    moved = [
-        not np.allclose(a, b) for a, b in zip(jax.tree.leaves(before), jax.tree.leaves(after))
-    ]
-    assert any(moved)
+    leaves = zip(jax.tree.leaves(before), jax.tree.leaves(after), strict=True)
+    assert any(not np.allclose(a, b) for a, b in leaves)
 
 
 def test_the_demo_information_term_narrows_q(data):
