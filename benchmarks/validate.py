@@ -29,7 +29,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from experiments.claims import CONTEXTUAL, zero_shot_score  # noqa: E402
+from experiments.claims import has_theta_fixed, zero_shot_score  # noqa: E402
 
 REWARD_ALGOS = ("airl", "policy_meta_airl")
 # What every option starts from: the generator the sweep's reference runs (base, previous)
@@ -126,8 +126,7 @@ OPTIONS = {
         ("meta.reward_step=0.1", "meta.policy_step=0.1"),
         False,
     ),
-    # PEMIRL's choices (metairl_jax/algorithms/pemirl.py), one after another: its reward
-    # inputs against the preset's PEMIRL, then the public code's encoder terms on what won
+    # PEMIRL's choices (metairl_jax/algorithms/pemirl.py), each against the preset's PEMIRL
     "pemirl": ("", ("pemirl",), (), False),
     "pemirl_reward_airl": (
         "PEMIRL reward inputs",
@@ -138,21 +137,30 @@ OPTIONS = {
     "pemirl_disc_1": (
         "PEMIRL discriminator into q",
         ("pemirl",),
-        ("meta.pemirl.reward_inputs=airl", "meta.pemirl.disc_weight=1.0"),
+        ("meta.pemirl.disc_weight=1.0",),
         False,
     ),
     "pemirl_info_demo": (
         "PEMIRL information term",
         ("pemirl",),
-        ("meta.pemirl.reward_inputs=airl", "meta.pemirl.info_target=demo"),
+        ("meta.pemirl.info_target=demo",),
+        False,
+    ),
+    # the quick preset's generator (and the public code's entropy_weight=1.0,
+    # scripts/maze_wall_meta_irl.py:28): f − log π, against the sweep's f + entropy bonus
+    "pemirl_f_log_pi": (
+        "PEMIRL generator reward",
+        ("pemirl",),
+        ("meta.airl.generator_reward=f_log_pi", "meta.airl.ppo.ent_coef=0.0"),
         False,
     ),
 }
 # options compared with another option rather than with base or previous
 REFERENCES = {
     "pemirl_reward_airl": "pemirl",
-    "pemirl_disc_1": "pemirl_reward_airl",
-    "pemirl_info_demo": "pemirl_reward_airl",
+    "pemirl_disc_1": "pemirl",
+    "pemirl_info_demo": "pemirl",
+    "pemirl_f_log_pi": "pemirl",
 }
 
 
@@ -247,7 +255,7 @@ def table(out: Path, names) -> list[dict]:
             for k in sorted({shots[0], shots[-1]}):
                 rec = {"option": name, "group": OPTIONS[name][0], "algo": algo, "k": k}
                 rec.update(_cells(res["summary"][algo], k))
-                if algo in CONTEXTUAL:
+                if has_theta_fixed(algo):
                     rec["theta_fixed"] = _theta_fixed(res["rows"], algo, k)
                 rec["vs_reference"] = _paired(res["rows"], ref, algo, k)
                 reopt = [

@@ -53,6 +53,8 @@ class GymnasiumEnv(gymnasium.Env):
     ):
         self.env = make(env, **env_kwargs) if isinstance(env, str) else env
         if task is None:
+            if isinstance(task_index, bool) or not isinstance(task_index, int) or task_index < 0:
+                raise ValueError(f"task_index: expected an integer >= 0, got {task_index!r}")
             tasks = self.env.sample_tasks(jax.random.PRNGKey(seed), task_index + 1)
             task = jax.tree.map(lambda a: a[task_index], tasks)
         self.task = task

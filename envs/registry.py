@@ -76,4 +76,11 @@ def make(name: str, **kwargs: Any):
     """Builds the env called ``name``; ``kwargs`` override its dataclass fields."""
     if name not in _REGISTRY:
         raise ValueError(f"unknown env {name!r}; valid envs: {', '.join(names())}")
-    return _REGISTRY[name](**kwargs)
+    cls = _REGISTRY[name]
+    fields = getattr(cls, "__dataclass_fields__", None)
+    unknown = sorted(set(kwargs) - set(fields)) if fields is not None else []
+    if unknown:
+        raise ValueError(
+            f"{name} has no field {', '.join(map(repr, unknown))}; its fields: {', '.join(fields)}"
+        )
+    return cls(**kwargs)

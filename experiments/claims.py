@@ -16,6 +16,7 @@ import dataclasses
 import json
 from pathlib import Path
 
+from metairl_jax.algorithms import ALGORITHMS
 from metairl_jax.algorithms import label as algo_label
 from metairl_jax.envs import label as env_label
 from metairl_jax.evaluate import normalized_score
@@ -26,7 +27,13 @@ from .stats import paired_comparison, seed_task_matrix, stratified_bootstrap_ci
 # PointMass, the PPO expert on MuJoCo): our reading, the paper gives no tolerance.
 NEAR_OPTIMAL_TOL = 0.05
 READINGS = {"fine-tuned": "score", "θ fixed": "zero_shot_score"}
-CONTEXTUAL = ("meta_rnn", "meta_rnn_reward", "meta_attention")
+
+
+def has_theta_fixed(algo: str) -> bool:
+    """Whether ``algo`` has a θ-fixed reading (``AlgorithmSpec.zero_shot_reading``: the
+    contextual policies and the algorithms that infer the task, PEMIRL)."""
+    spec = ALGORITHMS.get(algo)
+    return spec is not None and spec.zero_shot_reading
 
 
 @dataclasses.dataclass(frozen=True)
@@ -89,7 +96,7 @@ def _matrix(rows: list, algo: str, k: int, field: str):
 
 
 def _field(algo: str, reading: str) -> str:
-    return READINGS[reading] if algo in CONTEXTUAL else "score"
+    return READINGS[reading] if has_theta_fixed(algo) else "score"
 
 
 def decide(claim: Claim, rows: list, k: int, reading: str = "fine-tuned") -> dict | None:
@@ -127,7 +134,7 @@ def evaluate(rows: list, env: str, shots) -> list[dict]:
         if claim.envs is not None and env not in claim.envs:
             continue
         involved = (claim.algo, *claim.others)
-        readings = ["fine-tuned"] + (["θ fixed"] if set(involved) & set(CONTEXTUAL) else [])
+        readings = ["fine-tuned"] + (["θ fixed"] if any(map(has_theta_fixed, involved)) else [])
         for k in claim.shots or shots:
             if k not in shots:
                 continue

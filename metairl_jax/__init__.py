@@ -67,6 +67,9 @@ _API = {
     "normalized_score": ("metairl_jax.evaluate", "normalized_score"),
 }
 
+# names whose module needs an optional extra: (the module it imports, what pip installs)
+_EXTRAS = {"GymnasiumEnv": ("gymnasium", "'metairl-jax[gym]'")}
+
 # submodules reachable as attributes (``mj.protocol.adapt_all``) without an import of their own
 _SUBMODULES = ("algorithms", "protocol")
 
@@ -80,6 +83,10 @@ def __getattr__(name: str):
     if name not in _API:
         raise AttributeError(f"module 'metairl_jax' has no attribute {name!r}")
     module, attr = _API[name]
+    if name in _EXTRAS:  # one line naming the extra, not a traceback from inside the module
+        from metairl_jax.checks import optional_module
+
+        optional_module(_EXTRAS[name][0], f"mj.{name}", _EXTRAS[name][1])
     value = getattr(importlib.import_module(module), attr)
     globals()[name] = value  # the next lookup skips this function
     return value

@@ -25,6 +25,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from metairl_jax import inputs
 from metairl_jax.fileio import atomic_write
 from metairl_jax.policy import PolicyVars
 from metairl_jax.rollout import rollout
@@ -43,6 +44,8 @@ class DemoFileError(ValueError):
 def optimal_demos(env, task, key: jax.Array, n_demos: int) -> Demos:
     """``n_demos`` episodes of an env's analytic optimum (``env.optimal_action(task)``, e.g.
     PointMass): ``Demos`` with leaves ``[n_demos, T, ...]``, no PPO needed."""
+    inputs.count("n_demos", n_demos)
+    inputs.tasks("task", task, env, batched=False)
     a_star = env.optimal_action(task)
 
     def episode(k):
@@ -58,6 +61,8 @@ def optimal_demos(env, task, key: jax.Array, n_demos: int) -> Demos:
 
 def collect_demos(policy, pvars: PolicyVars, env, task, key, n_demos: int, *, deterministic=True):
     """``n_demos`` expert episodes of one task: ``Demos`` with leaves ``[n_demos, T, ...]``."""
+    inputs.count("n_demos", n_demos)
+    inputs.tasks("task", task, env, batched=False)
     traj = rollout(
         policy, pvars, env, task, key, n_demos, n_episodes=1, deterministic=deterministic
     )

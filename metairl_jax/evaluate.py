@@ -8,6 +8,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from metairl_jax import inputs
 from metairl_jax.policy import PolicyVars
 from metairl_jax.rollout import episode_returns, rollout
 
@@ -33,6 +34,8 @@ def policy_loss(
     Returns:
       ``[episodes_per_trial]`` losses; for feed-forward policies use element ``-1`` (= the only).
     """
+    inputs.count("n_episodes", n_episodes)
+    inputs.count("episodes_per_trial", episodes_per_trial)
     traj = rollout(
         policy,
         pvars,

@@ -28,6 +28,7 @@ import jax.numpy as jnp
 import numpy as np
 from flax import struct
 
+from metairl_jax import inputs
 from metairl_jax.airl import (
     AIRLState,
     RewardVars,
@@ -48,6 +49,7 @@ from metairl_jax.algorithms.spec import (
     tree_take,
     uses_airl_context,
 )
+from metairl_jax.checks import ConfigError
 from metairl_jax.evaluate import policy_loss
 from metairl_jax.policy import PolicyVars
 from metairl_jax.reptile import interpolate, meta_batch_mean, transfer_stats
@@ -196,7 +198,26 @@ def block_key(key, j):
     return jax.random.fold_in(jax.random.fold_in(key, 2), j)
 
 
+def _checked(init, env):
+    """``init`` that first checks one test task, its demos ``[K, T]`` and k against ``env``
+    (at trace time: under jit and vmap the shapes are the per-run ones)."""
+
+    def checked(ms, task, demos: Demos, n_demos, key, *args, **kwargs):
+        inputs.tasks("task", task, env, batched=False)
+        (k_available,) = inputs.demos("demos", demos, env, leading=1)
+        inputs.shots("n_demos", n_demos, k_available)
+        return init(ms, task, demos, n_demos, key, *args, **kwargs)
+
+    return checked
+
+
 def make_adapter(spec: AlgorithmSpec, cfg: MetaConfig, env) -> Adapter:
+    adapter = _make_adapter(spec, cfg, env)
+    return adapter._replace(init=_checked(adapter.init, env))
+
+
+def _make_adapter(spec: AlgorithmSpec, cfg: MetaConfig, env) -> Adapter:
+    _check_config(spec, cfg)
     spec = resolve_spec(spec, cfg)
     budget = make_budget(spec, cfg, env)
     budget.check(spec.name)
@@ -319,10 +340,37 @@ def make_adapt(spec: AlgorithmSpec, cfg: MetaConfig, env):
     return adapt
 
 
+def _check_config(spec: AlgorithmSpec, cfg) -> None:
+    from metairl_jax.algorithms.config import MetaConfig  # config.py imports this module
+
+    if not isinstance(spec, AlgorithmSpec):
+        raise inputs.InputTypeError(
+            f"spec: expected an AlgorithmSpec (mj.get_algorithm(name)), got {type(spec).__name__}"
+        )
+    if not isinstance(cfg, MetaConfig):
+        raise inputs.InputTypeError(f"cfg: expected a MetaConfig, got {type(cfg).__name__}")
+    try:
+        cfg.check(recurrent=spec.contextual)
+    except ConfigError:
+        raise
+    except ValueError as e:  # the dataclasses' checks name the field: one ConfigError
+        raise ConfigError(str(e)) from None
+
+
+def check_meta_inputs(spec: AlgorithmSpec, cfg: MetaConfig, env, tasks, demos) -> None:
+    """The config, the training tasks ``[n_tasks]`` and their demos ``[n_tasks, K, T]``,
+    checked against ``env`` before anything compiles (``metairl_jax.inputs``)."""
+    _check_config(spec, cfg)
+    n = inputs.tasks("tasks", tasks, env, batched=True)
+    n_demo_tasks, _ = inputs.demos("demos", demos, env, leading=2)
+    inputs.same_count("tasks", n, "demos", n_demo_tasks)
+
+
 def meta_train(spec: AlgorithmSpec, cfg: MetaConfig, env, tasks: Any, demos: Demos, key):
     """Whole meta-training of one seed in one call (tests, small runs); the CLI instead runs
     ``make_meta_chunk`` chunk by chunk to report progress and checkpoint."""
     k_init, k_run = jax.random.split(key)
+    check_meta_inputs(spec, cfg, env, tasks, demos)
     ms = init_meta_state(spec, cfg, env, k_init, demos.obs.shape[0], tasks=tasks, demos=demos)
     if not spec.meta_trains:
         return ms, {}
