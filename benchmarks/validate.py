@@ -37,6 +37,9 @@ REWARD_ALGOS = ("airl", "policy_meta_airl")
 # option's own --set items come after, so the generator options still set theirs.
 SWEEP_BASE = ("meta.airl.generator_reward=f", "meta.airl.ppo.ent_coef=0.01")
 
+# PEMIRL's encoder as it was before its options below were run: no discriminator term
+PEMIRL_BEFORE = ("meta.pemirl.disc_weight=0.0",)
+
 # name: (group, algorithms, --set items, test-time only). Lineage values cited in
 # docs/protocol.md's table; "base" is the preset as it stands.
 OPTIONS = {
@@ -127,11 +130,12 @@ OPTIONS = {
         False,
     ),
     # PEMIRL's choices (metairl_jax/algorithms/pemirl.py), each against the preset's PEMIRL
-    "pemirl": ("", ("pemirl",), (), False),
+    # PEMIRL before this sweep (PEMIRL_BEFORE): its options are each one change from it
+    "pemirl": ("", ("pemirl",), PEMIRL_BEFORE, False),
     "pemirl_reward_airl": (
         "PEMIRL reward inputs",
         ("pemirl",),
-        ("meta.pemirl.reward_inputs=airl",),
+        (*PEMIRL_BEFORE, "meta.pemirl.reward_inputs=airl"),
         False,
     ),
     "pemirl_disc_1": (
@@ -143,15 +147,16 @@ OPTIONS = {
     "pemirl_info_demo": (
         "PEMIRL information term",
         ("pemirl",),
-        ("meta.pemirl.info_target=demo",),
+        (*PEMIRL_BEFORE, "meta.pemirl.info_target=demo"),
         False,
     ),
     # the quick preset's generator (and the public code's entropy_weight=1.0,
-    # scripts/maze_wall_meta_irl.py:28): f − log π, against the sweep's f + entropy bonus
+    # scripts/maze_wall_meta_irl.py:28): f − log π, against f + entropy bonus 0.01 (the sweep's
+    # and, chosen here, PEMIRL's own default)
     "pemirl_f_log_pi": (
         "PEMIRL generator reward",
         ("pemirl",),
-        ("meta.airl.generator_reward=f_log_pi", "meta.airl.ppo.ent_coef=0.0"),
+        (*PEMIRL_BEFORE, "meta.pemirl.generator_reward=f_log_pi", "meta.pemirl.entropy_bonus=0.0"),
         False,
     ),
 }
@@ -212,17 +217,22 @@ def _reference(out: Path, algo: str) -> dict | None:
     return None
 
 
-def _paired(rows: list, ref: dict | None, algo: str, k: int) -> dict | None:
+def _paired(rows: list, ref: dict | None, algo: str, k: int, field: str = "score") -> dict | None:
     """The option against its reference on the same seeds, tasks and demos: the paired IQM
-    difference of the scores with its 95 % interval (experiments/stats.py)."""
+    difference of ``field`` (the score, or ``zero_shot_score``: the θ-fixed reading) with its
+    95 % interval (experiments/stats.py)."""
     from experiments.stats import paired_comparison, seed_task_matrix
 
     if ref is None:
         return None
-    mine = seed_task_matrix([r for r in rows if r["algo"] == algo and r["k"] == k], "score")
-    theirs = seed_task_matrix(
-        [r for r in ref["rows"] if r["algo"] == algo and r["k"] == k], "score"
-    )
+
+    def matrix(rs):
+        sel = [r for r in rs if r["algo"] == algo and r["k"] == k]
+        if field == "zero_shot_score":
+            sel = [{**r, field: r.get(field, zero_shot_score(r))} for r in sel]
+        return seed_task_matrix(sel, field)
+
+    mine, theirs = matrix(rows), matrix(ref["rows"])
     if mine is None or theirs is None or mine.shape != theirs.shape:
         return None
     return paired_comparison(mine, theirs)
@@ -255,9 +265,12 @@ def table(out: Path, names) -> list[dict]:
             for k in sorted({shots[0], shots[-1]}):
                 rec = {"option": name, "group": OPTIONS[name][0], "algo": algo, "k": k}
                 rec.update(_cells(res["summary"][algo], k))
+                rec["vs_reference"] = _paired(res["rows"], ref, algo, k)
                 if has_theta_fixed(algo):
                     rec["theta_fixed"] = _theta_fixed(res["rows"], algo, k)
-                rec["vs_reference"] = _paired(res["rows"], ref, algo, k)
+                    rec["theta_fixed_vs_reference"] = _paired(
+                        res["rows"], ref, algo, k, "zero_shot_score"
+                    )
                 reopt = [
                     r["reopt_loss"] < r["zero_action_loss"]
                     for r in res["rows"]
@@ -298,11 +311,18 @@ def _fmt(rec: dict) -> str:
     below = rec.get("reopt_below_zero_action")
     if below is not None:
         reopt += f" ({below[0]}/{below[1]} below the zero action)"
-    c = rec.get("vs_reference")
-    vs = "—" if c is None else f"{c['iqm_diff']:+.3f} [{c['diff_low']:+.3f}, {c['diff_high']:+.3f}]"
-    if c is not None and c["decided"]:
-        vs = f"**{vs}**"
+    vs = _diff(rec.get("vs_reference"))
+    t = rec.get("theta_fixed_vs_reference")
+    if t is not None:
+        vs += f" (θ fixed {_diff(t)})"
     return f"{score} | {iqm} | {vs} | {reopt}"
+
+
+def _diff(c: dict | None) -> str:
+    if c is None:
+        return "—"
+    vs = f"{c['iqm_diff']:+.3f} [{c['diff_low']:+.3f}, {c['diff_high']:+.3f}]"
+    return f"**{vs}**" if c["decided"] else vs
 
 
 def write_table(out: Path, recs: list[dict], header: str) -> str:
@@ -310,7 +330,8 @@ def write_table(out: Path, recs: list[dict], header: str) -> str:
         header,
         "",
         "| option | algorithm | k | score mean ± std (contextual: θ fixed too) | "
-        "score IQM [95 % interval] | IQM Δ vs the preset [paired 95 % interval] | "
+        "score IQM [95 % interval] | IQM Δ vs the preset [paired 95 % interval] "
+        "(contextual: θ fixed too) | "
         "reoptimised loss |",
         "|---|---|---|---|---|---|---|",
     ]
@@ -369,12 +390,12 @@ def _slim(out: Path, names) -> None:
     import shutil
 
     for name in names:
-        for part in ("checkpoints", "experts", "demos.npz", "curves.csv"):
-            path = out / name / part
-            if path.is_dir():
-                shutil.rmtree(path)
-            elif path.exists():
-                path.unlink()
+        for part in ("checkpoints", "experts", "demos*.npz", "curves.csv"):
+            for path in (out / name).glob(part):
+                if path.is_dir():
+                    shutil.rmtree(path)
+                else:
+                    path.unlink()
 
 
 if __name__ == "__main__":

@@ -33,6 +33,7 @@ import optax
 from flax import struct
 
 from metairl_jax.airl import (
+    GENERATOR_REWARDS,
     AIRLConfig,
     AIRLState,
     airl_iterations,
@@ -75,8 +76,9 @@ class PEMIRLOptions:
     info_episodes: int = 2  # π's episodes per task for the information term, counted as steps
     # the discriminator's cross-entropy also trains q, through the m each row is conditioned on
     # (the public code applies cent_loss's gradient to the context encoder at weight 1,
-    # inverse_rl/models/info_airl_state_train.py:162); 0: q learns only from BC, KL and info
-    disc_weight: float = 0.0
+    # inverse_rl/models/info_airl_state_train.py:162), kept on validation tasks: it raises the
+    # θ-fixed reading (docs/algorithms/pemirl.md); 0: q learns only from BC, KL and info
+    disc_weight: float = 1.0
     # whose log q(m | ·) the information term raises: "episodes", π's episodes given m (the
     # PEMIRL paper's I(m; τ^π), section 4.2); "demo", the demo m was drawn from, as the public
     # code's gradient for q reads it (info_airl_state_train.py:141-143), which with the KL
@@ -87,6 +89,13 @@ class PEMIRLOptions:
     # inputs the other IRL algorithms' rewards take. PointMass observes only the position, so
     # r(s, m) there cannot express its velocity cost (docs/algorithms/pemirl.md)
     reward_inputs: str = "state"
+    # The generator's reward: "airl", meta.airl's (the quick preset's f − log π, as the public
+    # code's entropy_weight=1.0, scripts/maze_wall_meta_irl.py:28); else f, f_log_pi or g with
+    # entropy_bonus as the generator's entropy coefficient (PPO's and TRPO's). f with 0.01 was
+    # chosen on validation tasks: with f − log π the meta-training drifts far past the zero
+    # action (docs/algorithms/pemirl.md)
+    generator_reward: str = "f"
+    entropy_bonus: float = 0.01
     # "normal": m ~ q(m | τ), KL to N(0, I); "point": m ≡ 0 for every task (PEMIRL reduces to
     # AIRL on s ⊕ 0, the reduction its test checks)
     prior: str = "normal"
@@ -97,12 +106,20 @@ class PEMIRLOptions:
         for name in ("pretrain_steps", "tasks_per_iteration"):
             if not isinstance(getattr(self, name), int) or getattr(self, name) < 0:
                 raise ValueError(f"{label}.{name}={getattr(self, name)!r} must be an integer >= 0")
-        for name in ("info_weight", "imitation_weight", "kl_weight", "encoder_lr", "disc_weight"):
+        for name in (
+            "info_weight",
+            "imitation_weight",
+            "kl_weight",
+            "encoder_lr",
+            "disc_weight",
+            "entropy_bonus",
+        ):
             if getattr(self, name) < 0:
                 raise ValueError(f"{label}.{name}={getattr(self, name)} must be >= 0")
         choice(f"{label}.prior", self.prior, PRIORS)
         choice(f"{label}.info_target", self.info_target, INFO_TARGETS)
         choice(f"{label}.reward_inputs", self.reward_inputs, REWARD_INPUTS)
+        choice(f"{label}.generator_reward", self.generator_reward, ("airl", *GENERATOR_REWARDS))
 
 
 class Encoder(nn.Module):
@@ -260,8 +277,16 @@ class AdaptState(NamedTuple):
 def airl_config(acfg: AIRLConfig, opts: PEMIRLOptions) -> AIRLConfig:
     """PEMIRL's AIRL on an MLP policy: r(s, m) for ``reward_inputs="state"`` (the public
     code's ``state_only=True``), else the inputs of ``acfg`` (``meta.airl.use_action``,
-    ``use_next_state``), which the other IRL algorithms use."""
+    ``use_next_state``), which the other IRL algorithms use; the generator's reward and
+    entropy bonus of ``opts`` unless ``generator_reward="airl"``."""
     acfg = dataclasses.replace(acfg, policy_kind="mlp", context_reward="none")
+    if opts.generator_reward != "airl":
+        acfg = dataclasses.replace(
+            acfg,
+            generator_reward=opts.generator_reward,
+            ppo=dataclasses.replace(acfg.ppo, ent_coef=opts.entropy_bonus),
+            trpo=dataclasses.replace(acfg.trpo, ent_coef=opts.entropy_bonus),
+        )
     if opts.reward_inputs == "state":
         return dataclasses.replace(acfg, use_action=False, use_next_state=False)
     return acfg

@@ -99,14 +99,17 @@ def test_seeds_vmapped_equal_a_loop(data):
 
 def test_the_inferred_m_tells_held_out_tasks_apart():
     """A linear probe from m̂ (one demo each) to v_g, fit on the training tasks, reaches
-    R² ≥ 0.8 on held-out tasks after pretraining and two meta-iterations; the untrained
-    encoder's m̂ does not (its random features of the demo's steps reach about 0.6)."""
+    R² ≥ 0.8 on held-out tasks after pretraining and two meta-iterations of the encoder's own
+    terms (BC, KL, information); the untrained encoder's m̂ does not (its random features of
+    the demo's steps reach about 0.6). With the discriminator's term as well (the default)
+    the code m̂ takes is the one the reward reads, no longer linear in v_g: docs/algorithms/
+    pemirl.md gives the probe's R² then."""
     env = make("point_mass")
     tasks = env.sample_tasks(jax.random.PRNGKey(0), 40)
     demos = stacked_optimal_demos(env, tasks, jax.random.PRNGKey(1), 2)
     train, held = slice(0, 30), slice(30, 40)
     tr_t, tr_d = (jax.tree.map(lambda x: x[train], t) for t in (tasks, demos))
-    opts = dataclasses.replace(OPTS, pretrain_steps=300, tasks_per_iteration=8)
+    opts = dataclasses.replace(OPTS, pretrain_steps=300, tasks_per_iteration=8, disc_weight=0.0)
     v = np.asarray(tasks.goal_velocity)
 
     def probe(encoder):
@@ -173,7 +176,9 @@ def _encoder_after(opts, data):
 def test_the_discriminator_term_alone_moves_the_encoder(data):
     """With BC, KL and the information term weighted 0, the encoder moves only when the
     discriminator's loss reaches it (``disc_weight``, the public code's cent_loss on q)."""
-    quiet = dataclasses.replace(OPTS, imitation_weight=0.0, kl_weight=0.0, info_weight=0.0)
+    quiet = dataclasses.replace(
+        OPTS, imitation_weight=0.0, kl_weight=0.0, info_weight=0.0, disc_weight=0.0
+    )
     before, after = _encoder_after(quiet, data)
     for a, b in zip(jax.tree.leaves(before), jax.tree.leaves(after), strict=True):
         np.testing.assert_array_equal(a, b)
@@ -187,7 +192,12 @@ def test_the_demo_information_term_narrows_q(data):
     cancels the KL's −log σ: q narrows, where the KL alone widens it toward σ = 1."""
     env, _, demos = data
     base = dataclasses.replace(
-        OPTS, imitation_weight=0.0, kl_weight=0.1, encoder_updates=30, encoder_lr=1e-2
+        OPTS,
+        imitation_weight=0.0,
+        kl_weight=0.1,
+        disc_weight=0.0,
+        encoder_updates=30,
+        encoder_lr=1e-2,
     )
 
     def spread(opts):
