@@ -26,6 +26,7 @@ nav:
       - PEMIRL: algorithms/pemirl.md
   - Add an algorithm: add-an-algorithm.md
   - Add an env: add-an-env.md
+  - Your own Brax env: your-own-env.md
   - Several GPUs: multi-gpu.md
   - Design: design.md
   - Testing: testing.md

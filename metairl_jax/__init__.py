@@ -62,6 +62,8 @@ _API = {
     "to_minari": ("metairl_jax.interop", "to_minari"),
     "from_minari": ("metairl_jax.interop", "from_minari"),
     "GymnasiumEnv": ("metairl_jax.envs.gym_adapter", "GymnasiumEnv"),
+    # any Brax PipelineEnv on MJX, with what a task changes, as a task family
+    "BraxTaskFamily": ("metairl_jax.envs.brax_adapter", "BraxTaskFamily"),
     # evaluation
     "policy_loss": ("metairl_jax.evaluate", "policy_loss"),
     "normalized_score": ("metairl_jax.evaluate", "normalized_score"),
