@@ -35,3 +35,18 @@ def plugin_on_path(page, name, tmp_path, monkeypatch, registries):
             r.clear()
             r.update(before)
         sys.modules.pop(name, None)
+
+
+def env_registry_tables() -> list:
+    """The env registry's tables, which a plug-in env's registration changes."""
+    from metairl_jax.envs import registry
+
+    return [registry._REGISTRY, registry._LABELS, registry._PRESET_BASE]
+
+
+@contextmanager
+def env_plugin_on_path(page, name, tmp_path, monkeypatch):
+    """``page``'s env module saved as ``name.py`` on the path; the env registry as it was,
+    after."""
+    with plugin_on_path(page, name, tmp_path, monkeypatch, env_registry_tables()):
+        yield name

@@ -10,7 +10,7 @@ from pathlib import Path
 import jax
 import numpy as np
 import pytest
-from cli_helpers import plugin_on_path
+from cli_helpers import env_plugin_on_path
 
 ROOT = Path(__file__).resolve().parents[2]
 PAGE = ROOT / "docs" / "add-an-env.md"
@@ -19,10 +19,7 @@ PAGE = ROOT / "docs" / "add-an-env.md"
 @pytest.fixture
 def plugin(tmp_path, monkeypatch):
     """The page's module on the path; the env registry and sys.modules as they were after."""
-    from metairl_jax.envs import registry
-
-    tables = [registry._REGISTRY, registry._LABELS, registry._PRESET_BASE]
-    with plugin_on_path(PAGE, "goal_position", tmp_path, monkeypatch, tables):
+    with env_plugin_on_path(PAGE, "goal_position", tmp_path, monkeypatch):
         yield "goal_position"
 
 

@@ -12,7 +12,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
-from cli_helpers import plugin_on_path
+from cli_helpers import env_plugin_on_path
 
 ROOT = Path(__file__).resolve().parents[2]
 PAGE = ROOT / "docs" / "your-own-env.md"
@@ -20,10 +20,7 @@ PAGE = ROOT / "docs" / "your-own-env.md"
 
 @pytest.fixture
 def plugin(tmp_path, monkeypatch):
-    from metairl_jax.envs import registry
-
-    tables = [registry._REGISTRY, registry._LABELS, registry._PRESET_BASE]
-    with plugin_on_path(PAGE, "cart_target", tmp_path, monkeypatch, tables):
+    with env_plugin_on_path(PAGE, "cart_target", tmp_path, monkeypatch):
         yield "cart_target"
 
 
@@ -91,6 +88,8 @@ def test_the_pages_family_runs_every_paper_algorithm_through_the_cli(
 def test_hopper_is_a_goal_velocity_family(tmp_path, tiny_cli_args):
     """brax's hopper through the adapter: the reward is −|v − v_g| − 1e-3‖a‖² on the root's
     velocity, and a tiny AIRL run finishes through the CLI."""
+    from cli_helpers import env_registry_tables
+
     from experiments.run import main
     from metairl_jax.envs import registry
     from metairl_jax.envs.brax_adapter import hopper_vel
@@ -102,7 +101,7 @@ def test_hopper_is_a_goal_velocity_family(tmp_path, tiny_cli_args):
     after = jax.jit(jax.vmap(env.step))(s, a, tasks)
     want = -np.abs(after.velocity - tasks.goal_velocity) - 1e-3 * 3 * 0.04
     np.testing.assert_allclose(after.reward, want, rtol=1e-5)
-    saved = [dict(t) for t in (registry._REGISTRY, registry._LABELS, registry._PRESET_BASE)]
+    saved = [(t, dict(t)) for t in env_registry_tables()]
     try:
         registry.register("hopper_vel", hopper_vel, presets_from="half_cheetah_vel")
         out = tmp_path / "hopper"
