@@ -406,6 +406,44 @@ def _disc_through_m(opts, acfg, policy, airl: AIRLState, q, episodes, ep_log_pi,
     return loss
 
 
+class EncoderBatch(NamedTuple):
+    """What a meta-iteration's encoder steps read: one demo of each task ``one [B, 1, T]`` and
+    the m drawn from it ``[B, latent_dim]``, π's episodes given m ``[B, E, T]`` (base obs) with
+    their log π ``[B, E, T]``, and the tasks' demos ``[B, K, T]``."""
+
+    one: Demos
+    m: jax.Array
+    episodes: Demos
+    ep_log_pi: jax.Array
+    demos: Demos
+
+
+def encoder_loss(opts, acfg, policy, airl: AIRLState, enc: EncoderVars, params, b, key):
+    """``(loss, mean information term)`` of the encoder ``params``: imitation_weight · BC of π
+    given m ~ q(m | τ), kl_weight · KL(q ‖ N(0, I)), info_weight · the information term
+    (``info_target``) and disc_weight · the discriminator's loss through m."""
+    k_s, k_d = jax.random.split(key)
+    q = enc.replace(params=params)
+    pvars = airl.policy.policy
+    mu, ls = jax.vmap(lambda d: encode(opts, q, d, 1))(b.one)
+    m_bc = _sample(opts, k_s, mu, ls)
+    bc = jax.vmap(lambda d, mi: _bc_loss(policy, pvars, jax.tree.map(lambda x: x[0], d), mi))(
+        b.one, m_bc
+    )
+    if opts.info_target == "demo":
+        info = -_log_q(m_bc, mu, ls)
+    else:
+        q_mu, q_ls = jax.vmap(lambda d: encode(opts, q, d, d.obs.shape[0]))(b.episodes)
+        info = -_log_q(b.m, q_mu, q_ls)
+    total = opts.imitation_weight * bc + opts.kl_weight * _kl_to_normal(mu, ls)
+    loss = jnp.mean(total + opts.info_weight * info)
+    if opts.disc_weight:
+        loss += opts.disc_weight * _disc_through_m(
+            opts, acfg, policy, airl, q, b.episodes, b.ep_log_pi, b.one, b.demos, k_d
+        )
+    return loss, jnp.mean(info)
+
+
 def make_meta_chunk(opts: PEMIRLOptions, acfg: AIRLConfig, env, inner_iterations: int, n: int):
     """``chunk(state, key, tasks, demos) -> (state, metrics [n])``: ``n`` meta-iterations on the
     training set (``tasks``, ``demos [n_tasks, K, T]``); jit it, vmap it over seeds."""
@@ -445,26 +483,10 @@ def make_meta_chunk(opts: PEMIRLOptions, acfg: AIRLConfig, env, inner_iterations
             jnp.swapaxes(traj.terminated, 1, 2),
         )
 
+        batch = EncoderBatch(one, m, episodes, ep_log_pi, task_demos)
+
         def enc_loss(params, k):
-            k_s, k_d = jax.random.split(k)
-            q = st.encoder.replace(params=params)
-            mu, ls = jax.vmap(lambda d: encode(opts, q, d, 1))(one)
-            m_bc = _sample(opts, k_s, mu, ls)
-            bc = jax.vmap(
-                lambda d, mi: _bc_loss(policy, pvars, jax.tree.map(lambda x: x[0], d), mi)
-            )(one, m_bc)
-            if opts.info_target == "demo":
-                info = -_log_q(m_bc, mu, ls)
-            else:
-                q_mu, q_ls = jax.vmap(lambda d: encode(opts, q, d, d.obs.shape[0]))(episodes)
-                info = -_log_q(m, q_mu, q_ls)
-            total = opts.imitation_weight * bc + opts.kl_weight * _kl_to_normal(mu, ls)
-            loss = jnp.mean(total + opts.info_weight * info)
-            if opts.disc_weight:
-                loss += opts.disc_weight * _disc_through_m(
-                    opts, acfg, policy, airl, q, episodes, ep_log_pi, one, task_demos, k_d
-                )
-            return loss, jnp.mean(info)
+            return encoder_loss(opts, acfg, policy, airl, st.encoder, params, batch, k)
 
         def enc_step(carry, k):
             p, s = carry
@@ -598,12 +620,14 @@ __all__ = [
     "ContextEnv",
     "ContextTask",
     "Encoder",
+    "EncoderBatch",
     "EncoderVars",
     "PEMIRLOptions",
     "PEMIRLState",
     "PEMIRLTrainer",
     "airl_config",
     "encode",
+    "encoder_loss",
     "init_encoder",
     "init_pemirl",
     "learned_reward",

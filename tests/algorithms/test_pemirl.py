@@ -9,7 +9,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from metairl_jax.airl import airl_iterations, make_airl_policy
+from metairl_jax.airl import airl_iterations, demo_log_probs, make_airl_policy
 from metairl_jax.algorithms import pemirl as P
 from metairl_jax.envs import make
 from tests.conftest import SMALL_META, stacked_optimal_demos
@@ -164,50 +164,49 @@ def test_the_reward_takes_the_inputs_asked_for(data):
     assert not np.allclose(*out["airl"])
 
 
-def _encoder_after(opts, data):
-    env, tasks, demos = data
-    st = P.init_pemirl(opts, ACFG, env, jax.random.PRNGKey(0), demos)
-    after, _ = jax.jit(P.make_meta_chunk(opts, ACFG, env, 1, 2))(
-        st, jax.random.PRNGKey(5), tasks, demos
+def _encoder_grad(opts, data):
+    """The gradient of ``encoder_loss`` for the encoder after pretraining, on a batch of the
+    data's demos (π's "episodes" are the demos too: any transitions of the tasks do)."""
+    env, _, demos = data
+    st = jax.jit(lambda k: P.init_pemirl(opts, ACFG, env, k, demos))(jax.random.PRNGKey(0))
+    acfg = P.airl_config(ACFG, opts)
+    policy = make_airl_policy(acfg, P.ContextEnv(env, opts.latent_dim))
+    one = jax.tree.map(lambda x: x[:, :1], demos)
+    m = jax.vmap(lambda d: P.encode(opts, st.encoder, d, 1)[0])(one)
+    log_pi = jax.vmap(lambda d, mi: demo_log_probs(policy, st.airl.policy.policy, P.with_m(d, mi)))(
+        demos, m
     )
-    return st.encoder, after.encoder
+    batch = P.EncoderBatch(one, m, demos, log_pi, demos)
+
+    def loss(params):
+        return P.encoder_loss(
+            opts, acfg, policy, st.airl, st.encoder, params, batch, jax.random.PRNGKey(3)
+        )[0]
+
+    return jax.jit(jax.grad(loss))(st.encoder.params)
+
+
+QUIET = dataclasses.replace(OPTS, imitation_weight=0.0, kl_weight=0.0, info_weight=0.0)
 
 
 def test_the_discriminator_term_alone_moves_the_encoder(data):
-    """With BC, KL and the information term weighted 0, the encoder moves only when the
-    discriminator's loss reaches it (``disc_weight``, the public code's cent_loss on q)."""
-    quiet = dataclasses.replace(
-        OPTS, imitation_weight=0.0, kl_weight=0.0, info_weight=0.0, disc_weight=0.0
-    )
-    before, after = _encoder_after(quiet, data)
-    for a, b in zip(jax.tree.leaves(before), jax.tree.leaves(after), strict=True):
-        np.testing.assert_array_equal(a, b)
-    before, after = _encoder_after(dataclasses.replace(quiet, disc_weight=1.0), data)
-    leaves = zip(jax.tree.leaves(before), jax.tree.leaves(after), strict=True)
-    assert any(not np.allclose(a, b) for a, b in leaves)
+    """With BC, the KL and the information term weighted 0, the encoder's gradient is the
+    discriminator's loss through m (``disc_weight``, the public code's cent_loss on q): none
+    without it."""
+    off = _encoder_grad(dataclasses.replace(QUIET, disc_weight=0.0), data)
+    assert all(not np.any(g) for g in jax.tree.leaves(off))
+    on = _encoder_grad(dataclasses.replace(QUIET, disc_weight=1.0), data)
+    assert any(np.abs(g).max() > 1e-6 for g in jax.tree.leaves(on))
 
 
 def test_the_demo_information_term_narrows_q(data):
-    """The public code's reading of the information term, −log q(m | τ_E) at m ~ q(m | τ_E),
-    cancels the KL's −log σ: q narrows, where the KL alone widens it toward σ = 1."""
-    env, _, demos = data
-    base = dataclasses.replace(
-        OPTS,
-        imitation_weight=0.0,
-        kl_weight=0.1,
-        disc_weight=0.0,
-        encoder_updates=30,
-        encoder_lr=1e-2,
-    )
-
-    def spread(opts):
-        _, enc = _encoder_after(opts, data)
-        one = jax.tree.map(lambda x: x[:, :1], demos)
-        return float(jnp.mean(jax.vmap(lambda d: P.encode(opts, enc, d, 1)[1])(one)))
-
-    kl_only = spread(dataclasses.replace(base, info_weight=0.0))
-    demo = spread(dataclasses.replace(base, info_weight=0.1, info_target="demo"))
-    assert demo < kl_only - 0.1
+    """The public code's reading of the information term, −log q(m | τ_E) at m ~ q(m | τ_E)
+    (reparameterised), has gradient exactly info_weight on each log σ of q: it narrows q,
+    against the KL's pull toward σ = 1. The log-std head's bias shows it, over the KL's own."""
+    kl = dataclasses.replace(QUIET, kl_weight=0.1, disc_weight=0.0)
+    demo = dataclasses.replace(kl, info_weight=0.1, info_target="demo")
+    bias = [g["params"]["Dense_3"]["bias"] for g in (_encoder_grad(o, data) for o in (kl, demo))]
+    np.testing.assert_allclose(bias[1] - bias[0], 0.1, rtol=1e-4)
 
 
 def test_options_check_their_fields():
