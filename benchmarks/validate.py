@@ -221,18 +221,13 @@ def _paired(rows: list, ref: dict | None, algo: str, k: int, field: str = "score
     """The option against its reference on the same seeds, tasks and demos: the paired IQM
     difference of ``field`` (the score, or ``zero_shot_score``: the θ-fixed reading) with its
     95 % interval (experiments/stats.py)."""
-    from experiments.stats import paired_comparison, seed_task_matrix
+    from experiments.claims import reading_matrix
+    from experiments.stats import paired_comparison
 
     if ref is None:
         return None
-
-    def matrix(rs):
-        sel = [r for r in rs if r["algo"] == algo and r["k"] == k]
-        if field == "zero_shot_score":
-            sel = [{**r, field: r.get(field, zero_shot_score(r))} for r in sel]
-        return seed_task_matrix(sel, field)
-
-    mine, theirs = matrix(rows), matrix(ref["rows"])
+    mine = reading_matrix(rows, algo, k, field)
+    theirs = reading_matrix(ref["rows"], algo, k, field)
     if mine is None or theirs is None or mine.shape != theirs.shape:
         return None
     return paired_comparison(mine, theirs)

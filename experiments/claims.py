@@ -88,7 +88,9 @@ def zero_shot_score(row: dict) -> float:
     return float(normalized_score(row["zero_shot_loss"], zero, ref))
 
 
-def _matrix(rows: list, algo: str, k: int, field: str):
+def reading_matrix(rows: list, algo: str, k: int, field: str):
+    """``[seeds, tasks]`` of ``field`` (``score``, or ``zero_shot_score`` derived where a row
+    lacks it) for ``algo`` at ``k``; None without rows."""
     sel = [r for r in rows if r["algo"] == algo and r["k"] == k]
     if field == "zero_shot_score":
         sel = [r if field in r else {**r, field: zero_shot_score(r)} for r in sel]
@@ -102,7 +104,7 @@ def _field(algo: str, reading: str) -> str:
 def decide(claim: Claim, rows: list, k: int, reading: str = "fine-tuned") -> dict | None:
     """The verdict of ``claim`` at ``k`` (None when the rows lack an algorithm it needs):
     ``verdict`` "reproduced" | "refuted" | "undecided", and the intervals behind it."""
-    mine = _matrix(rows, claim.algo, k, _field(claim.algo, reading))
+    mine = reading_matrix(rows, claim.algo, k, _field(claim.algo, reading))
     if mine is None:
         return None
     if claim.kind == "near_optimal":
@@ -112,7 +114,7 @@ def decide(claim: Claim, rows: list, k: int, reading: str = "fine-tuned") -> dic
         return {"verdict": verdict, "iqm": est, "low": lo, "high": hi, "against": {}}
     against = {}
     for other in claim.others:
-        theirs = _matrix(rows, other, k, _field(other, reading))
+        theirs = reading_matrix(rows, other, k, _field(other, reading))
         if theirs is None or theirs.shape != mine.shape:
             return None
         against[other] = paired_comparison(mine, theirs)

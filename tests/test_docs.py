@@ -233,9 +233,9 @@ def test_each_algorithm_page_holds_its_files_pseudo_code(name):
 
 def test_readme_python_quickstart_is_the_example():
     """The README's Python block is examples/quickstart.py's first part, verbatim."""
-    readme = (ROOT / "README.md").read_text()
-    body = readme[readme.index("## Python quickstart") :]
-    code = body[body.index("```python\n") + 10 : body.index("\n```", body.index("```python"))]
+    from tests.conftest import readme_python_block
+
+    code = readme_python_block()
     example = ROOT / "examples" / "quickstart.py"
     assert code.strip() in example.read_text(), "README block differs from examples/quickstart.py"
 

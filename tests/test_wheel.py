@@ -81,18 +81,12 @@ def test_an_uninstalled_checkout_finds_its_envs_and_experiments_under_metairl_ja
     assert out == [str(ROOT / "envs" / "__init__.py"), str(ROOT / "experiments" / "rundir.py")]
 
 
-def _readme_quickstart() -> str:
-    readme = (ROOT / "README.md").read_text()
-    body = readme[readme.index("## Python quickstart") :]
-    return body[body.index("```python\n") + 10 : body.index("\n```", body.index("```python"))]
-
-
 @pytest.mark.slow  # a fresh virtualenv installs jax and the rest: minutes (docs/testing.md)
 def test_the_wheel_runs_in_a_fresh_virtualenv_away_from_the_checkout(tmp_path):
     """The wheel alone, in a new virtualenv (no system packages, no checkout on the path, run
     from an empty folder): every public name resolves, ``metairl run`` finishes a tiny run,
     and the README's Python quickstart prints its 1-shot score."""
-    from tests.conftest import TINY_CLI_ARGS
+    from tests.conftest import TINY_CLI_ARGS, readme_python_block
 
     wheel = _wheel(tmp_path / "dist")
     venv = tmp_path / "venv"
@@ -131,7 +125,7 @@ def test_the_wheel_runs_in_a_fresh_virtualenv_away_from_the_checkout(tmp_path):
     log = run(str(metairl), "run", "--algo", "airl", "--out", "tiny", *TINY_CLI_ARGS)
     print(log[-600:])
     assert (work / "tiny" / "results.json").is_file() and "done:" in log
-    (work / "quickstart.py").write_text(_readme_quickstart())
+    (work / "quickstart.py").write_text(readme_python_block())
     out = run(str(py), "quickstart.py")
     print(out)
     score = float(re.search(r"1-shot loss [-\d.]+, normalised score ([-\d.]+)", out).group(1))
