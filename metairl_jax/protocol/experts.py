@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 
 import jax
@@ -162,8 +163,20 @@ def demo_meta(cfg: ExperimentConfig, env, tasks, expert_loss, zero, ref) -> dict
     }
 
 
+@functools.lru_cache(maxsize=16)
+def _zero_action_losses(env):
+    """One jitted program per env for a batch of tasks (each batch shape compiles once)."""
+    return jax.jit(jax.vmap(env.zero_action_loss))
+
+
 def reference_losses(env, tasks, expert_loss: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    zero = np.asarray(env.zero_action_loss(tasks))
+    """Each task's zero-action loss and reference loss (the optimum where the env has one,
+    else the experts'). ``zero_action_loss`` is of one task (envs/base.py), so it is vmapped."""
+    try:
+        batched = _zero_action_losses(env)
+    except TypeError:  # an unhashable user env: compiled on each call
+        batched = jax.jit(jax.vmap(env.zero_action_loss))
+    zero = np.asarray(batched(tasks))
     if hasattr(env, "optimal_loss"):
         ref = np.asarray(env.optimal_loss(tasks))
     else:

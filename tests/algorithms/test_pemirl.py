@@ -49,7 +49,10 @@ def test_the_encoder_reads_the_first_k_demos_together(data):
     params = P.init_encoder(OPTS, env, jax.random.PRNGKey(0))
     one = jax.tree.map(lambda x: x[0], demos)  # [K=3, T]
     mean2, _ = P.encode(OPTS, params, one, 2)
-    other = jax.tree.map(lambda x: x.at[2].set(x[2] + 5.0), one)  # beyond k = 2
+    def shift(x):  # the third demo, beyond k = 2; masks stay as they are
+        return x.at[2].set(x[2] + 5.0) if jnp.issubdtype(x.dtype, jnp.floating) else x
+
+    other = jax.tree.map(shift, one)
     np.testing.assert_allclose(P.encode(OPTS, params, other, 2)[0], mean2, rtol=1e-6)
     swapped = jax.tree.map(lambda x: x[jnp.array([1, 0, 2])], one)
     np.testing.assert_allclose(P.encode(OPTS, params, swapped, 2)[0], mean2, rtol=1e-5)

@@ -102,14 +102,12 @@ def test_hopper_is_a_goal_velocity_family(tmp_path, tiny_cli_args):
     want = -np.abs(after.velocity - tasks.goal_velocity) - 1e-3 * 3 * 0.04
     np.testing.assert_allclose(after.reward, want, rtol=1e-5)
     saved = [(t, dict(t)) for t in env_registry_tables()]
-    try:
-        registry.register("hopper_vel", hopper_vel, presets_from="half_cheetah_vel")
+    try:  # the quick preset's PointMass config, which the tiny flags cut to seconds of work
+        registry.register("hopper_vel", hopper_vel, presets_from="point_mass")
         out = tmp_path / "hopper"
         args = [*tiny_cli_args, "--set", "expert.ppo.n_envs=4", "--set", "meta.airl.ppo.n_envs=4"]
         assert main(["--env", "hopper_vel", "--algo", "airl", "--out", str(out), *args]) == 0
     finally:
-        for t, before in zip(
-            (registry._REGISTRY, registry._LABELS, registry._PRESET_BASE), saved, strict=True
-        ):
+        for t, before in saved:
             t.clear()
             t.update(before)

@@ -45,3 +45,24 @@ def test_a_bad_config_is_one_config_error_before_any_compile(point_mass):
     ):
         with pytest.raises(protocol.ConfigError, match=field):
             protocol.check_run(bad, (spec,), point_mass)
+
+
+def test_reference_losses_take_an_env_whose_zero_action_loss_is_of_one_task():
+    """envs/base.py's protocol: ``zero_action_loss`` is of one task (the Brax adapter's is);
+    the protocol vmaps it over a run's tasks."""
+    import jax
+    import jax.numpy as jnp
+
+    from metairl_jax.protocol.experts import reference_losses
+
+    class OneTask:  # no optimal_loss: the experts are the reference
+        name = "one_task"
+
+        def zero_action_loss(self, task):
+            assert task.goal_velocity.shape == (2,), "called with a batch"
+            return jnp.sum(task.goal_velocity)
+
+    tasks = mj.make_env("point_mass").sample_tasks(jax.random.PRNGKey(0), 3)
+    zero, ref = reference_losses(OneTask(), tasks, np.arange(3.0))
+    np.testing.assert_allclose(zero, np.asarray(tasks.goal_velocity).sum(1), rtol=1e-6)
+    np.testing.assert_array_equal(ref, np.arange(3.0))
