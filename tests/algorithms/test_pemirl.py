@@ -49,6 +49,7 @@ def test_the_encoder_reads_the_first_k_demos_together(data):
     params = P.init_encoder(OPTS, env, jax.random.PRNGKey(0))
     one = jax.tree.map(lambda x: x[0], demos)  # [K=3, T]
     mean2, _ = P.encode(OPTS, params, one, 2)
+
     def shift(x):  # the third demo, beyond k = 2; masks stay as they are
         return x.at[2].set(x[2] + 5.0) if jnp.issubdtype(x.dtype, jnp.floating) else x
 
