@@ -148,6 +148,15 @@ def test_zero_shot_then_fine_tuning_run_on_one_test_task(data):
     ]
     assert any(changed)  # fine-tuning moves the reward; m̂ stays
     np.testing.assert_array_equal(s2.m, s.m)
+    # what reoptimisation and EPIC read (the protocol's learned_reward): r(·, m̂) on the env's
+    # own transitions, with m̂ appended as the reward saw it, so another m̂ gives another reward
+    cfg = dataclasses.replace(SMALL_META, pemirl=OPTS)
+    f, g = P.SPEC.trainer.learned_reward(P.SPEC, cfg, s2)(*(x[0] for x in d[:4]))
+    assert f.shape == d.obs.shape[1:2] and np.isfinite([f, g]).all()
+    f_other, _ = P.SPEC.trainer.learned_reward(P.SPEC, cfg, s2._replace(m=s2.m + 1.0))(
+        *(x[0] for x in d[:4])
+    )
+    assert not np.allclose(f, f_other)
 
 
 def test_the_reward_takes_the_inputs_asked_for(data):
@@ -227,6 +236,7 @@ def test_options_check_their_fields():
         P.PEMIRLOptions(disc_weight=-1).check()
 
 
+@pytest.mark.slow  # ~165 s on the 2-core CPU; docs/testing.md lists what keeps its path in CI
 def test_the_cli_runs_it_with_table1_and_epic(tmp_path, tiny_cli_args, tiny_pma_run):
     """``--algo pemirl`` through the shared protocol: rows with both readings (zero-shot and
     fine-tuned), Table 1's reoptimisation of r(·, m̂) and EPIC, on the tiny run's experts; the

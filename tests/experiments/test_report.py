@@ -176,3 +176,20 @@ def test_spearman_matches_a_hand_ranking():
     # ranks (1, 2, 3, 4) vs (2, 1, 4, 3): 1 − 6·4 / (4·15) = 0.6
     np.testing.assert_allclose(_spearman([1, 2, 3, 4], [2, 1, 4, 3]), 0.6)
     assert np.isnan(_spearman([1, 1, 1], [1, 2, 3]))
+
+
+def test_an_algorithm_that_infers_the_task_gets_its_theta_fixed_row(tiny_pma_run):
+    """PEMIRL's rows as the report reads them (the tiny run's rows under PEMIRL's name: the
+    same fields, zero_shot_loss among them): a θ-fixed row beside the fine-tuned one, and the
+    sentence saying what θ fixed means for it. The slow CLI test of tests/algorithms/
+    test_pemirl.py makes a real PEMIRL run's folder."""
+    from experiments.report import report_md
+
+    text = (tiny_pma_run / "results.json").read_text().replace('"policy_meta_airl"', '"pemirl"')
+    res = json.loads(text)
+    assert res["algos"] == ["pemirl"] and all("zero_shot_loss" in r for r in res["rows"])
+    report = report_md(res, None)
+    assert "| PEMIRL, θ fixed |" in report and "| PEMIRL |" in report
+    assert "PEMIRL too: the task inferred from the k demos" in report
+    plain = report_md(json.loads((tiny_pma_run / "results.json").read_text()), None)
+    assert "θ fixed |" not in plain  # PolicyMetaAIRL fine-tunes only
