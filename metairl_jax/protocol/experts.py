@@ -163,22 +163,28 @@ def demo_meta(cfg: ExperimentConfig, env, tasks, expert_loss, zero, ref) -> dict
     }
 
 
-@functools.lru_cache(maxsize=16)
-def _zero_action_losses(env):
-    """One jitted program per env for a batch of tasks (each batch shape compiles once)."""
-    return jax.jit(jax.vmap(env.zero_action_loss))
+@functools.lru_cache(maxsize=32)
+def _over_tasks(env, method: str):
+    """``env.method`` vmapped and jitted: one program per env and method (each batch shape
+    compiles once)."""
+    return jax.jit(jax.vmap(getattr(env, method)))
+
+
+def _per_task(env, method: str, tasks) -> np.ndarray:
+    """``env.method`` of each task, compiled (an MJX episode op by op would take minutes)."""
+    try:
+        batched = _over_tasks(env, method)
+    except TypeError:  # an unhashable user env: compiled on each call
+        batched = jax.jit(jax.vmap(getattr(env, method)))
+    return np.asarray(batched(tasks))
 
 
 def reference_losses(env, tasks, expert_loss: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Each task's zero-action loss and reference loss (the optimum where the env has one,
-    else the experts'). ``zero_action_loss`` is of one task (envs/base.py), so it is vmapped."""
-    try:
-        batched = _zero_action_losses(env)
-    except TypeError:  # an unhashable user env: compiled on each call
-        batched = jax.jit(jax.vmap(env.zero_action_loss))
-    zero = np.asarray(batched(tasks))
-    if hasattr(env, "optimal_loss"):
-        ref = np.asarray(env.optimal_loss(tasks))
+    else the experts'). The env's methods are of one task (envs/base.py), so they are vmapped."""
+    zero = _per_task(env, "zero_action_loss", tasks)
+    if hasattr(env, "optimal_loss"):  # analytic: op by op, as the recorded runs computed it
+        ref = np.asarray(jax.vmap(env.optimal_loss)(tasks))
     else:
         ref = expert_loss
     return zero, ref

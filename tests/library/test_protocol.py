@@ -48,8 +48,8 @@ def test_a_bad_config_is_one_config_error_before_any_compile(point_mass):
 
 
 def test_reference_losses_take_an_env_whose_zero_action_loss_is_of_one_task():
-    """envs/base.py's protocol: ``zero_action_loss`` is of one task (the Brax adapter's is);
-    the protocol vmaps it over a run's tasks."""
+    """envs/base.py's protocol: ``zero_action_loss`` and ``optimal_loss`` are of one task (the
+    Brax adapter's is); the protocol vmaps them over a run's tasks."""
     import jax
     import jax.numpy as jnp
 
@@ -62,7 +62,14 @@ def test_reference_losses_take_an_env_whose_zero_action_loss_is_of_one_task():
             assert task.goal_velocity.shape == (2,), "called with a batch"
             return jnp.sum(task.goal_velocity)
 
+    class WithOptimum(OneTask):
+        def optimal_loss(self, task):
+            assert task.goal_velocity.shape == (2,), "called with a batch"
+            return jnp.max(task.goal_velocity)
+
     tasks = mj.make_env("point_mass").sample_tasks(jax.random.PRNGKey(0), 3)
+    v = np.asarray(tasks.goal_velocity)
     zero, ref = reference_losses(OneTask(), tasks, np.arange(3.0))
-    np.testing.assert_allclose(zero, np.asarray(tasks.goal_velocity).sum(1), rtol=1e-6)
+    np.testing.assert_allclose(zero, v.sum(1), rtol=1e-6)
     np.testing.assert_array_equal(ref, np.arange(3.0))
+    np.testing.assert_allclose(reference_losses(WithOptimum(), tasks, None)[1], v.max(1))
