@@ -164,14 +164,19 @@ def _run_folders(runs: Path) -> list[Path]:
     return [c.parent for c in runs.absolute().rglob("config.json")] if runs.is_dir() else []
 
 
-def _big_demos(name: str, size: int) -> bool:
+def _demo_file(name: str) -> bool:
+    """A run's demos: ``demos.npz``, or ``demos_seedN.npz`` when every seed draws its own."""
     name = Path(name).name
-    return name.startswith("demos") and name.endswith(".npz") and size > BIG_DEMOS
+    return name.startswith("demos") and name.endswith(".npz")
 
 
-def _pack(path: Path, folders: list[Path], base: Path, skip=("checkpoints", "demos.npz")):
-    """``skip``: names left out wherever they are; ``.lock`` files (a live process's) and
-    demo files too big to come back (``BIG_DEMOS``) always."""
+def _big_demos(name: str, size: int) -> bool:
+    return _demo_file(name) and size > BIG_DEMOS
+
+
+def _pack(path: Path, folders: list[Path], base: Path, results_only: bool = True):
+    """``results_only``: checkpoints and demo files left out wherever they are; ``.lock``
+    files (a live process's) and demo files too big to come back (``BIG_DEMOS``) always."""
     left: list[int] = []
 
     def keep(info: tarfile.TarInfo):
@@ -179,7 +184,9 @@ def _pack(path: Path, folders: list[Path], base: Path, skip=("checkpoints", "dem
         if _big_demos(info.name, info.size):
             left.append(info.size)
             return None
-        return None if parts[-1] == ".lock" or any(s in parts for s in skip) else info
+        if results_only and ("checkpoints" in parts or _demo_file(info.name)):
+            return None
+        return None if parts[-1] == ".lock" else info
 
     with tarfile.open(path, "w:gz") as t:
         for d in folders:
@@ -206,17 +213,27 @@ def _slots(out: Path) -> int:
 
 
 def _pieces(folders: list[Path]) -> list[Path]:
-    """What the state holds, whole runs each: a finished run without its checkpoints (the grid
-    only keeps its results; a cut one needs them to resume), first, as it is small."""
-    pieces = [
-        s for d in folders if d.exists() for s in (sorted(d.iterdir()) if d.is_dir() else [d])
-    ]
+    """What the state holds, in the order it is packed while a call's files last: first what
+    is small and needed by all, the finished runs' results without checkpoints or demos (the
+    grid only reads their results) and the experts' folder (parameters and keys) without its
+    training checkpoints; then each cut run whole, checkpoints and demos, to resume from."""
     small, runs = [], []
-    for s in pieces:
-        if s.is_dir() and RunDir(s).state == FINISHED:
-            small += [f for f in sorted(s.iterdir()) if f.name != "checkpoints"]
+    for d in folders:
+        if not d.exists():
+            continue
+        if not d.is_dir():
+            small.append(d)
+        elif RunDir(d).state == FINISHED:  # the experts' folder: every run reads it
+            small += [f for f in sorted(d.iterdir()) if f.name != "checkpoints"]
         else:
-            (runs if s.is_dir() else small).append(s)
+            for s in sorted(d.iterdir()):
+                if s.is_dir() and RunDir(s).state == FINISHED:
+                    small += [
+                        f for f in sorted(s.iterdir())
+                        if f.name != "checkpoints" and not _demo_file(f.name)
+                    ]  # fmt: skip
+                else:
+                    (runs if s.is_dir() else small).append(s)
     return small + runs
 
 
@@ -226,7 +243,7 @@ def _pack_state(out: Path, tag: str, folders: list[Path], base: Path, slots: int
     runs. A call returns at most ``slots`` more files: parts beyond that are named and dropped."""
     pieces = _pieces(folders)
     whole = out / f"state_{tag}.tgz"
-    _pack(whole, pieces, base, skip=())
+    _pack(whole, pieces, base, results_only=False)
     if whole.stat().st_size < MAX_RETURNED:
         return
     whole.unlink()
@@ -241,7 +258,7 @@ def _pack_state(out: Path, tag: str, folders: list[Path], base: Path, slots: int
             names = " ".join(str(p.absolute().relative_to(base)) for p in group)
             print(f"{part.name}: not packed, a call returns no more files: {names}", flush=True)
             continue
-        _pack(part, group, base, skip=())
+        _pack(part, group, base, results_only=False)
         if part.stat().st_size >= MAX_RETURNED:
             print(f"{part.name}: too big to come back ({part.stat().st_size:,} bytes)", flush=True)
 
@@ -349,14 +366,17 @@ def run_grid(args) -> int:
                     stdout=f, stderr=subprocess.STDOUT, env=env, check=False,
                 )  # fmt: skip
         packed += [top, experts_dir(e), runs / f"{experts_dir(e).name}.log"]
-    if args.keep_state:  # one returned file is kept for the results archive below
-        _pack_state(out, args.tag, packed, base, _slots(out) - 1)
+    results = out / f"{pre}_{args.tag}.tgz"  # first: what a call must never lose
+    _pack(results, packed, base)
+    if results.stat().st_size >= MAX_RETURNED:
+        print(f"{results.name}: too big to come back ({results.stat().st_size:,} bytes)")
+    if args.keep_state:
+        _pack_state(out, args.tag, packed, base, _slots(out))
         cache = out / f"state_{args.tag}_cache.tgz"
-        if _slots(out) > 1:  # the compile cache only saves time: it comes last
-            _pack(cache, [runs / "jax_cache"], base, skip=())
+        if _slots(out) > 0:  # the compile cache only saves time: it comes last
+            _pack(cache, [runs / "jax_cache"], base, results_only=False)
             if cache.stat().st_size >= MAX_RETURNED:
                 cache.unlink()
-    _pack(out / f"{pre}_{args.tag}.tgz", packed, base)
     for f in sorted(out.iterdir()):
         print(f"{f.name} {f.stat().st_size:,} bytes", flush=True)
     return 0

@@ -137,6 +137,63 @@ def test_the_state_leaves_out_finished_checkpoints_and_what_cannot_come_back(
     assert "state_t_02.tgz: not packed" in said and f"pm_t_point_mass/{missing}" in said, said
 
 
+def _finished_run(folder, algos) -> None:
+    folder.mkdir(parents=True, exist_ok=True)
+    (folder / "config.json").write_text(json.dumps({"algos": algos}))
+    (folder / "results.json").write_text(json.dumps({"algos": algos}))
+
+
+def test_seeds_with_their_own_demos_leave_results_and_experts_first_in_the_state(
+    tmp_path, monkeypatch, capsys
+):
+    """Each of 20 seeds draws its own demos (``demos_seedN.npz`` in every run folder): a
+    finished run's demos and checkpoints never travel, the experts' parameters come before the
+    cut runs, and what the call cannot return is a cut run, named (a device call once lost the
+    finished results and the experts behind 70 MB of finished runs' demos)."""
+    import os
+
+    from benchmarks import gpu_grid
+
+    monkeypatch.setattr(gpu_grid, "MAX_RETURNED", 30_000)
+    runs = tmp_path / "runs"
+    top = runs / "pm_t_point_mass"
+    for algo in ("airl", "pemirl"):
+        _finished_run(top / algo, [algo])
+        for seed in range(3):
+            (top / algo / f"demos_seed{seed}.npz").write_bytes(os.urandom(9_000))
+            (top / algo / f"demos_seed{seed}.json").write_text("{}")
+        _cut_run(top / algo, os.urandom(9_000))  # a finished run's checkpoints stay behind
+        _finished_run(top / algo, [algo])
+    for algo in ("meta_rnn", "meta_rnn_reward"):
+        _cut_run(top / algo, os.urandom(25_500))  # one part each
+    experts = runs / "pm_exp_point_mass"
+    _finished_run(experts, ["expert"])
+    (experts / "experts.json").write_text("{}")
+    (experts / "experts").mkdir()
+    (experts / "experts" / "params.npz").write_bytes(os.urandom(2_000))
+    (experts / "checkpoints").mkdir()
+    (experts / "checkpoints" / "ppo.bin").write_bytes(os.urandom(9_000))
+    out = tmp_path / "out"
+    out.mkdir()
+    gpu_grid._pack_state(out, "t", [top, experts], tmp_path, slots=2)
+    names = [n for p in sorted(out.iterdir()) for n in tarfile.open(p).getnames()]
+    for algo in ("airl", "pemirl"):
+        assert f"runs/pm_t_point_mass/{algo}/results.json" in names
+        assert f"runs/pm_t_point_mass/{algo}/demos_seed0.json" in names
+    assert "runs/pm_exp_point_mass/experts/params.npz" in names
+    assert not [n for n in names if "demos_seed" in n and n.endswith(".npz")], names
+    assert not [n for n in names if n.startswith("runs/pm_exp_point_mass/checkpoints")], names
+    packed_cut = [a for a in ("meta_rnn", "meta_rnn_reward")
+                  if f"runs/pm_t_point_mass/{a}/checkpoints/state.bin" in names]  # fmt: skip
+    assert len(packed_cut) == 1, names
+    assert "not packed" in capsys.readouterr().out
+    # the results archive leaves out every demo file, per seed too
+    gpu_grid._pack(out / "r.tgz", [top, experts], tmp_path)
+    got = tarfile.open(out / "r.tgz").getnames()
+    assert "runs/pm_t_point_mass/pemirl/results.json" in got
+    assert not [n for n in got if n.endswith(".npz") and "demos" in n], got
+
+
 def test_pack_takes_relative_run_folders(tmp_path, monkeypatch):
     """The default ``--runs runs`` is relative to the working folder; the archive names are
     still relative to the folder above it (a device call once lost its results to this)."""
