@@ -159,9 +159,53 @@ OPTIONS = {
         (*PEMIRL_BEFORE, "meta.pemirl.generator_reward=f_log_pi", "meta.pemirl.entropy_bonus=0.0"),
         False,
     ),
+    # PEMIRL as its preset stands, the reference of the two options below; at the paper
+    # preset its meta-training loss grows with every meta-iteration (docs/algorithms/pemirl.md)
+    "pemirl_preset": ("", ("pemirl",), (), False),
+    # r(s, s', m): PointMass observes only the position, so r(s, m)'s shaping can express only a
+    # velocity-linear reward, which the generator can exploit without end; s' gives the
+    # action-free reward the velocity (the fidelity issue's g(s, s') for PointMass)
+    "pemirl_reward_s_next": (
+        "PEMIRL reward inputs (paper preset)",
+        ("pemirl",),
+        (
+            "meta.pemirl.reward_inputs=airl",
+            "meta.airl.use_action=false",
+            "meta.airl.use_next_state=true",
+        ),
+        False,
+    ),
+    # the generator on g(s, m) alone, without the shaping that carries the velocity-linear term
+    # (population-irl's g + entropy bonus, pirl/irl/airl.py)
+    "pemirl_generator_g": (
+        "PEMIRL generator reward (paper preset)",
+        ("pemirl",),
+        ("meta.pemirl.generator_reward=g",),
+        False,
+    ),
+    # g(s, a, m), the inputs of the other algorithms' rewards: a reward that sees the action can
+    # charge for it (the quick preset rejected it, with the discriminator kept out of q)
+    "pemirl_reward_sa": (
+        "PEMIRL reward inputs (paper preset)",
+        ("pemirl",),
+        ("meta.pemirl.reward_inputs=airl",),
+        False,
+    ),
+    # f alone, as the paper preset's TRPO generator of the other algorithms (rllab's TRPO has no
+    # entropy term), against f with the bonus of 0.01 chosen on the quick preset's PPO
+    "pemirl_entropy_0": (
+        "PEMIRL generator reward (paper preset)",
+        ("pemirl",),
+        ("meta.pemirl.entropy_bonus=0.0",),
+        False,
+    ),
 }
 # options compared with another option rather than with base or previous
 REFERENCES = {
+    "pemirl_reward_sa": "pemirl_preset",
+    "pemirl_entropy_0": "pemirl_preset",
+    "pemirl_reward_s_next": "pemirl_preset",
+    "pemirl_generator_g": "pemirl_preset",
     "pemirl_reward_airl": "pemirl",
     "pemirl_disc_1": "pemirl",
     "pemirl_info_demo": "pemirl",

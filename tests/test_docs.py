@@ -152,25 +152,56 @@ def test_fidelity_validation_table_is_the_stored_validation_runs():
     assert seen == 4
 
 
-def test_readme_headline_is_the_k1_column_of_the_fidelity_grids():
+# the 20-seed grids (docs/reports/fidelity.md, "20 seeds"), the README's headline
+S20 = {"point_mass": "h200_s20/point_mass", "point_mass_friction": "h200_s20/point_mass_friction"}
+S20_NAMES = ("PointMass", "PointMassFriction")
+
+
+def _md_table_after(text: str, marker: str) -> str:
+    body = text[text.index(marker) :]
+    body = body[body.index("| algorithm") :]
+    return body[: body.index("\n\n")]
+
+
+def _s20_reports() -> dict[str, str]:
+    gpu = ROOT / "docs" / "reports" / "data" / "gpu"
+    return {env: (gpu / run / "report.md").read_text() for env, run in S20.items()}
+
+
+def test_the_20_seed_tables_are_the_stored_reports():
+    doc = (ROOT / "docs" / "reports" / "fidelity.md").read_text()
+    doc = doc[doc.index("### The PointMass paper grids with 20 seeds") :]
+    for (env, report), name in zip(_s20_reports().items(), S20_NAMES, strict=True):
+        mine = doc[doc.index(f"Normalised score, {name} (mean") :]
+        for ours, theirs in (
+            ("Normalised score", "## Normalised score"),
+            ("IQM over seed", "Interquartile mean"),
+            ("Table 1, ", "## Table 1"),
+        ):
+            assert _md_table_after(mine, ours) == _md_table_after(report, theirs), (env, theirs)
+
+
+def test_readme_headline_is_the_k1_column_of_the_20_seed_grids():
     readme = (ROOT / "README.md").read_text()
-    body = readme[readme.index("## Headline result") :]
-    reports = {
-        env: (ROOT / "docs" / "reports" / "data" / "gpu" / run / "report.md").read_text()
-        for env, run in SIX.items()
-    }
+    table = _md_table_after(readme, "## Headline result")
+    reports = _s20_reports()
     seen = 0
-    for name in (*NAMES.values(), *BEYOND):
-        line = next(ln for ln in body.splitlines() if ln.startswith(f"| {name} |"))
-        cells = [c.strip() for c in line.strip("|").split("|")][1:]
-        if name in BEYOND:
-            want = [_score_row(reports[env], name) for env in SIX]
-        else:
-            want = [_fidelity_row(_PM, name), _fidelity_row(_FR, name)]
-        k1 = [w.split("|")[0].strip().replace("best ", "") for w in want]
-        assert cells == k1, name
+    for line in table.splitlines()[2:]:
+        name, *cells = [c.strip() for c in line.strip("|").split("|")]
+        want = []
+        for report in reports.values():
+            score = _md_table_after(report, "## Normalised score")
+            iqm = _md_table_after(report, "Interquartile mean")
+            if f"| {name} |" in score:
+                want += [_score_row(report, name).split("|")[0].strip()]
+                row = next(ln for ln in iqm.splitlines() if ln.startswith(f"| {name} |"))
+                want += [row[len(f"| {name} |") :].split("|")[0].strip()]
+            else:
+                want += ["not yet ‡", ""]
+        got = [c.replace(" †", "").replace("−", "-") for c in cells]
+        assert got == want, name
         seen += 1
-    assert seen == 6
+    assert seen == 7
 
 
 def _anchors(md: str) -> set[str]:

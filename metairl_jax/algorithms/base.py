@@ -149,7 +149,8 @@ def make_meta_chunk(spec: AlgorithmSpec, cfg: MetaConfig, env, n_iterations: int
         pol = spec.policy.update(ms.policy, states.policy.policy, ids, cfg, prior)
         reward = ms.reward
         if spec.transfer_reward:
-            reward = interpolate(ms.reward, meta_batch_mean(states.reward), cfg.reward_step)
+            step = cfg.reward_step if spec.reward_step is None else spec.reward_step
+            reward = interpolate(ms.reward, meta_batch_mean(states.reward), step)
         # the global reward is what the next task starts from: its normaliser count capped
         reward = transfer_stats(reward, prior)
         # Metrics of the last inner iteration, averaged over the meta-batch.

@@ -39,11 +39,19 @@ class MetaAIRLOptions:
     # below a quarter, so a quarter (docs/reports/fidelity.md, item 16). 0 adapts both from
     # the start.
     frozen_fraction: float = 0.25
+    # Its own Reptile step for φ where validation tasks chose one apart from the other
+    # algorithms' (the paper preset's PointMassFriction: 0.5, docs/reports/fidelity.md, "The
+    # Reptile step chosen on validation tasks"); None takes meta.reward_step. Its policies are
+    # per task, so no policy step applies.
+    reward_step: float | None = None
 
     def check(self, label: str = "meta.meta_airl") -> None:
         choice(f"{label}.policy", self.policy, tuple(META_AIRL_POLICIES))
         if not 0.0 <= self.frozen_fraction < 1.0:
             raise ValueError(f"{label}.frozen_fraction={self.frozen_fraction} must be in [0, 1)")
+        step = self.reward_step
+        if step is not None and (isinstance(step, bool) or not 0 < step <= 1):
+            raise ValueError(f"{label}.reward_step={step!r} must be None or in (0, 1]")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -71,6 +79,7 @@ def configure(spec: AlgorithmSpec, cfg: MetaConfig) -> AlgorithmSpec:
         spec,
         policy=META_AIRL_POLICIES[cfg.meta_airl.policy],
         frozen_reward_fraction=cfg.meta_airl.frozen_fraction,
+        reward_step=cfg.meta_airl.reward_step,
     )
 
 

@@ -89,6 +89,8 @@ class AlgorithmSpec:
     policy: PolicyTransfer = FreshPolicy()
     transfer_reward: bool = True
     frozen_reward_fraction: float = 0.0  # test time: a policy-only phase first (Meta-AIRL)
+    # its own Reptile step for φ (Meta-AIRL's option); None: MetaConfig.reward_step
+    reward_step: float | None = None
     context_reward: bool = False  # its contextual policy reads r̂_{t−1} (MetaConfig.context)
     configure: Callable[[AlgorithmSpec, MetaConfig], AlgorithmSpec] | None = None
     trainer: Trainer | None = None  # its own meta-training and adaptation (not Reptile)

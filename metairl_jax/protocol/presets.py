@@ -53,12 +53,17 @@ _PAPER_META = MetaConfig(
     inner_iterations=10,
     meta_batch=1,
     # Reptile step 0.1 for φ and θ (the paper gives none), chosen on validation tasks against
-    # 0.5 (docs/protocol.md); Meta-AIRL on PointMassFriction chose 0.5 (run with --set).
+    # 0.5 (docs/protocol.md); Meta-AIRL on PointMassFriction chose 0.5 (_PAPER_FRICTION_META).
     reward_step=0.1,
     policy_step=0.1,
     adapt_timesteps=1_000_000,
     eval_every=10,
     recurrent=RecurrentOptions(trials=50, minibatches=5),
+)
+# Meta-AIRL's own reward step on PointMassFriction, its validation choice; every other
+# algorithm there keeps 0.1
+_PAPER_FRICTION_META = dataclasses.replace(
+    _PAPER_META, meta_airl=dataclasses.replace(_PAPER_META.meta_airl, reward_step=0.5)
 )
 
 # MuJoCo (MJX) tasks. PPO there scales rewards by 0.1 and does not clip the value (see
@@ -171,7 +176,7 @@ PRESETS: dict[str, dict[str, ExperimentConfig]] = {
             n_val_tasks=5,
             shots=(1, 2, 4, 8, 16),
             expert=_POINT_MASS_EXPERT,
-            meta=_PAPER_META,
+            meta=_PAPER_FRICTION_META if env == "point_mass_friction" else _PAPER_META,
             reoptimize_shots=(1, 16),
         )
         for env in ("point_mass", "point_mass_friction")

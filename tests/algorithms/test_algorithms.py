@@ -84,6 +84,34 @@ def test_task_specific_policies_indexed_by_task(setup):
     assert sum(changed) == 1  # B = 1: exactly the sampled task's policy was trained
 
 
+def test_meta_airl_s_own_reward_step_replaces_the_shared_one_for_it_alone(setup):
+    """``meta_airl.reward_step`` moves Meta-AIRL's φ as ``reward_step`` would, and no other
+    algorithm's (the paper preset's PointMassFriction takes 0.5 for Meta-AIRL alone)."""
+    env, tr_t, tr_d, *_ = setup
+    base = dataclasses.replace(SMALL, meta_iterations=1, inner_iterations=1)
+
+    def reward_after_one(algo, **kw):
+        cfg = dataclasses.replace(base, **kw)
+        spec = algorithms.get(algo)
+        ms = algorithms.init_meta_state(spec, cfg, env, jax.random.PRNGKey(0), 4)
+        ms, _ = jax.jit(algorithms.make_meta_chunk(spec, cfg, env, 1))(
+            ms, jax.random.PRNGKey(1), tr_t, tr_d
+        )
+        return jax.tree.leaves(ms.reward.params)
+
+    own = algorithms.MetaAIRLOptions(reward_step=0.5)
+    shared_half = reward_after_one("meta_airl", reward_step=0.5)
+    chex.assert_trees_all_equal(
+        reward_after_one("meta_airl", reward_step=0.1, meta_airl=own), shared_half
+    )
+    tenth = reward_after_one("meta_airl", reward_step=0.1)
+    assert any(bool(np.any(a != b)) for a, b in zip(tenth, shared_half, strict=True))
+    chex.assert_trees_all_equal(
+        reward_after_one("policy_meta_airl", reward_step=0.1, meta_airl=own),
+        reward_after_one("policy_meta_airl", reward_step=0.1),
+    )
+
+
 @pytest.mark.parametrize("algo", ["policy_meta_airl", "meta_rnn", "meta_attention"])
 def test_no_retrace_across_meta_iterations(setup, algo):
     env, tr_t, tr_d, *_ = setup

@@ -92,6 +92,10 @@ def test_paper_presets_follow_the_paper():
         assert cfg.seed_demos and cfg.meta.recurrent.pooled_stats  # items 19, 17
         # a quarter frozen: population-irl's half was decidedly worse on validation (item 16)
         assert cfg.meta.meta_airl.frozen_fraction == 0.25
+        # the Reptile step chosen on validation tasks: 0.1, Meta-AIRL's own 0.5 on Friction
+        assert cfg.meta.reward_step == 0.1 or env not in ("point_mass", "point_mass_friction")
+        own = cfg.meta.meta_airl.reward_step
+        assert own == (0.5 if env == "point_mass_friction" else None), env
     for env in ("half_cheetah_vel", "ant_vel"):
         assert preset("paper", env).reoptimize_shots == (1, 100)  # Table 1 is Ant 100-shot
 

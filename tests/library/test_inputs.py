@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 import metairl_jax as mj
+from metairl_jax.algorithms import MetaAIRLOptions
 from metairl_jax.checks import ConfigError, MissingDependency
 from metairl_jax.inputs import InputTypeError
 
@@ -100,6 +101,14 @@ CASES = {
         lambda pm: _meta_train(pm, cfg=dataclasses.replace(pm[3], meta_iterations=0)),
         ConfigError,
         "meta.meta_iterations must be a positive integer, got 0",
+    ),
+    "meta_train: Meta-AIRL's own reward step out of range": (
+        lambda pm: _meta_train(
+            pm,
+            cfg=dataclasses.replace(pm[3], meta_airl=MetaAIRLOptions(reward_step=1.5)),
+        ),
+        ConfigError,
+        "meta.meta_airl.reward_step=1.5 must be None or in (0, 1]",
     ),
     "meta_train: not a MetaConfig": (
         lambda pm: _meta_train(pm, cfg=mj.preset("quick", "point_mass")),
