@@ -11,6 +11,7 @@ import pytest
 from conftest import SMALL_META as SMALL
 from conftest import train_and_test_task
 from metairl_jax import algorithms
+from metairl_jax.algorithms.spec import resolve_spec
 
 
 @pytest.fixture(scope="module")
@@ -89,27 +90,25 @@ def test_meta_airl_s_own_reward_step_replaces_the_shared_one_for_it_alone(setup)
     algorithm's (the paper preset's PointMassFriction takes 0.5 for Meta-AIRL alone)."""
     env, tr_t, tr_d, *_ = setup
     base = dataclasses.replace(SMALL, meta_iterations=1, inner_iterations=1)
+    spec = algorithms.get("meta_airl")
 
-    def reward_after_one(algo, **kw):
+    def rewards(**kw):
         cfg = dataclasses.replace(base, **kw)
-        spec = algorithms.get(algo)
         ms = algorithms.init_meta_state(spec, cfg, env, jax.random.PRNGKey(0), 4)
-        ms, _ = jax.jit(algorithms.make_meta_chunk(spec, cfg, env, 1))(
+        after, _ = jax.jit(algorithms.make_meta_chunk(spec, cfg, env, 1))(
             ms, jax.random.PRNGKey(1), tr_t, tr_d
         )
-        return jax.tree.leaves(ms.reward.params)
+        return jax.tree.leaves(ms.reward.params), jax.tree.leaves(after.reward.params)
 
     own = algorithms.MetaAIRLOptions(reward_step=0.5)
-    shared_half = reward_after_one("meta_airl", reward_step=0.5)
-    chex.assert_trees_all_equal(
-        reward_after_one("meta_airl", reward_step=0.1, meta_airl=own), shared_half
-    )
-    tenth = reward_after_one("meta_airl", reward_step=0.1)
-    assert any(bool(np.any(a != b)) for a, b in zip(tenth, shared_half, strict=True))
-    chex.assert_trees_all_equal(
-        reward_after_one("policy_meta_airl", reward_step=0.1, meta_airl=own),
-        reward_after_one("policy_meta_airl", reward_step=0.1),
-    )
+    before, with_own = rewards(reward_step=0.1, meta_airl=own)
+    _, shared_half = rewards(reward_step=0.5)
+    chex.assert_trees_all_equal(with_own, shared_half)  # 0.5, not the shared 0.1
+    assert any(bool(np.any(a != b)) for a, b in zip(before, with_own, strict=True))
+    cfg = dataclasses.replace(base, meta_airl=own)
+    for algo in algorithms.ALGORITHMS:  # the step reaches Reptile through the spec
+        step = resolve_spec(algorithms.get(algo), cfg).reward_step
+        assert step == (0.5 if algo == "meta_airl" else None), algo
 
 
 @pytest.mark.parametrize("algo", ["policy_meta_airl", "meta_rnn", "meta_attention"])
