@@ -29,3 +29,27 @@ def test_a_study_prints_its_help(name):
     )
     assert out.returncode == 0, out.stderr[-2000:]
     assert "usage" in out.stdout.lower()
+
+
+def test_policy_spread_reads_the_last_checkpoint_s_log_std(tmp_path, capsys):
+    """The study reads the policy's log std of the last meta-training checkpoint, per seed."""
+    import numpy as np
+    import orbax.checkpoint as ocp
+
+    sys.path.insert(0, str(STUDIES))
+    import policy_spread
+
+    ck = ocp.StandardCheckpointer()
+    for step, width in ((5, 0.1), (6, 0.8)):
+        tree = {
+            "airl": {
+                "policy": {"policy": {"params": {"log_std": np.full((2, 3), width)}}},
+                "reward": {"params": {"log_std": np.zeros((2, 3))}},  # not the policy's
+            }
+        }
+        ck.save((tmp_path / "checkpoints" / "pemirl" / str(step) / "default").absolute(), tree)
+        ck.wait_until_finished()
+    step, per_seed = policy_spread.log_std(tmp_path, "pemirl")
+    assert step == 6 and np.allclose(per_seed, [0.8, 0.8])
+    assert policy_spread.main([str(tmp_path)]) == 0
+    assert "2.23" in capsys.readouterr().out  # e^0.8
