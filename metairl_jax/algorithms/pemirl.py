@@ -93,7 +93,8 @@ class PEMIRLOptions:
     # code's entropy_weight=1.0, scripts/maze_wall_meta_irl.py:28); else f, f_log_pi or g with
     # entropy_bonus as the generator's entropy coefficient (PPO's and TRPO's). f with 0.01 was
     # chosen on validation tasks: with f − log π the meta-training drifts far past the zero
-    # action (docs/algorithms/pemirl.md)
+    # action (docs/algorithms/pemirl.md). The paper presets' TRPO generator takes a bonus of 0:
+    # TRPO's fixed-KL steps turned 0.01 into an ever wider Gaussian ("At the paper preset")
     generator_reward: str = "f"
     entropy_bonus: float = 0.01
     # "normal": m ~ q(m | τ), KL to N(0, I); "point": m ≡ 0 for every task (PEMIRL reduces to

@@ -9,6 +9,7 @@ import dataclasses
 
 from metairl_jax.airl import AIRLConfig
 from metairl_jax.algorithms import MetaConfig, RecurrentOptions
+from metairl_jax.algorithms.pemirl import PEMIRLOptions
 from metairl_jax.checks import ConfigError
 from metairl_jax.envs import presets_from
 from metairl_jax.expert import ExpertConfig
@@ -44,6 +45,11 @@ _POINT_MASS_EXPERT = ExpertConfig(
 # The IRL generator is TRPO (the paper's Appendix 8.1) on the reward f, its entropy left out as
 # in rllab's TRPO: the AIRL paper's f − log π diverged on PointMass (docs/reports/fidelity.md,
 # item 1).
+# PEMIRL under a TRPO generator: no entropy bonus. TRPO scales each step to its KL bound, so
+# once the discriminator says little, the quick preset's 0.01 widened the Gaussian without end;
+# 0 was chosen on validation tasks (docs/algorithms/pemirl.md, "At the paper preset")
+_TRPO_PEMIRL = PEMIRLOptions(entropy_bonus=0.0)
+
 _PAPER_META = MetaConfig(
     airl=AIRLConfig(
         ppo=PPOConfig(n_envs=100, lr=3e-3, update_epochs=4, num_minibatches=20, clip_value=False),
@@ -59,6 +65,7 @@ _PAPER_META = MetaConfig(
     adapt_timesteps=1_000_000,
     eval_every=10,
     recurrent=RecurrentOptions(trials=50, minibatches=5),
+    pemirl=_TRPO_PEMIRL,
 )
 # Meta-AIRL's own reward step on PointMassFriction, its validation choice; every other
 # algorithm there keeps 0.1
@@ -156,7 +163,9 @@ def _mjx_presets(name: str, env: str) -> ExperimentConfig:
     meta = _mjx_meta(
         n_envs, trials, meta_iterations=100, meta_batch=1, reward_step=0.1, policy_step=0.1
     )  # meta-batch 1: the PointMass paper preset's Reptile step
-    meta = dataclasses.replace(meta, airl=dataclasses.replace(meta.airl, optimizer="trpo"))
+    meta = dataclasses.replace(
+        meta, airl=dataclasses.replace(meta.airl, optimizer="trpo"), pemirl=_TRPO_PEMIRL
+    )  # PEMIRL's TRPO choice of PointMass, not validated on MuJoCo (docs/protocol.md)
     return ExperimentConfig(**common, train_demos=100, meta=meta)
 
 

@@ -94,6 +94,8 @@ def test_paper_presets_follow_the_paper():
         assert cfg.meta.meta_airl.frozen_fraction == 0.25
         # the Reptile step chosen on validation tasks: 0.1, Meta-AIRL's own 0.5 on Friction
         assert cfg.meta.reward_step == 0.1 or env not in ("point_mass", "point_mass_friction")
+        # PEMIRL's TRPO generator without the entropy bonus (its validation, pemirl.md)
+        assert cfg.meta.pemirl.entropy_bonus == 0.0, env
         own = cfg.meta.meta_airl.reward_step
         assert own == (0.5 if env == "point_mass_friction" else None), env
     for env in ("half_cheetah_vel", "ant_vel"):
