@@ -32,7 +32,9 @@ def log_std(run: Path, algo: str) -> tuple[int, np.ndarray]:
     import orbax.checkpoint as ocp
 
     folder = run / "checkpoints" / algo
-    steps = sorted(int(p.name) for p in folder.iterdir() if p.name.isdigit()) if folder.is_dir() else []
+    steps = (
+        sorted(int(p.name) for p in folder.iterdir() if p.name.isdigit()) if folder.is_dir() else []
+    )
     if not steps:
         raise SystemExit(f"{folder}: no meta-training checkpoint")
     tree = ocp.StandardCheckpointer().restore((folder / str(steps[-1]) / "default").absolute())
