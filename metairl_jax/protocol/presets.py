@@ -40,16 +40,16 @@ _POINT_MASS_EXPERT = ExpertConfig(
     ppo=PPOConfig(n_envs=128, lr=1e-3, update_epochs=4, num_minibatches=32), restarts=3
 )
 
-# The paper's budgets (shared/PAPER.md): batch 10,000 timesteps, 10 inner AIRL iterations,
-# test-task interaction capped at 1e6 timesteps, 10 demos per training task (100 for MuJoCo).
-# The IRL generator is TRPO (the paper's Appendix 8.1) on the reward f, its entropy left out as
-# in rllab's TRPO: the AIRL paper's f − log π diverged on PointMass (docs/reports/fidelity.md,
-# item 1).
 # PEMIRL under a TRPO generator: no entropy bonus. TRPO scales each step to its KL bound, so
 # once the discriminator says little, the quick preset's 0.01 widened the Gaussian without end;
 # 0 was chosen on validation tasks (docs/algorithms/pemirl.md, "At the paper preset")
 _TRPO_PEMIRL = PEMIRLOptions(entropy_bonus=0.0)
 
+# The paper's budgets (shared/PAPER.md): batch 10,000 timesteps, 10 inner AIRL iterations,
+# test-task interaction capped at 1e6 timesteps, 10 demos per training task (100 for MuJoCo).
+# The IRL generator is TRPO (the paper's Appendix 8.1) on the reward f, its entropy left out as
+# in rllab's TRPO: the AIRL paper's f − log π diverged on PointMass (docs/reports/fidelity.md,
+# item 1).
 _PAPER_META = MetaConfig(
     airl=AIRLConfig(
         ppo=PPOConfig(n_envs=100, lr=3e-3, update_epochs=4, num_minibatches=20, clip_value=False),
