@@ -369,7 +369,8 @@ def run_grid(args) -> int:
     results = out / f"{pre}_{args.tag}.tgz"  # first: what a call must never lose
     _pack(results, packed, base)
     if results.stat().st_size >= MAX_RETURNED:
-        print(f"{results.name}: too big to come back ({results.stat().st_size:,} bytes)")
+        size = results.stat().st_size
+        print(f"{results.name}: too big to come back ({size:,} bytes)", flush=True)
     if args.keep_state:
         _pack_state(out, args.tag, packed, base, _slots(out))
         cache = out / f"state_{args.tag}_cache.tgz"

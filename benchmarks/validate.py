@@ -162,9 +162,8 @@ OPTIONS = {
     # PEMIRL as its preset stands, the reference of the two options below; at the paper
     # preset its meta-training loss grows with every meta-iteration (docs/algorithms/pemirl.md)
     "pemirl_preset": ("", ("pemirl",), (), False),
-    # r(s, s', m): PointMass observes only the position, so r(s, m)'s shaping can express only a
-    # velocity-linear reward, which the generator can exploit without end; s' gives the
-    # action-free reward the velocity (the fidelity issue's g(s, s') for PointMass)
+    # r(s, s', m): PointMass observes only the position, so s' gives the action-free reward the
+    # velocity (the fidelity issue's g(s, s') for PointMass); it did not stop the drift
     "pemirl_reward_s_next": (
         "PEMIRL reward inputs (paper preset)",
         ("pemirl",),
@@ -175,8 +174,8 @@ OPTIONS = {
         ),
         False,
     ),
-    # the generator on g(s, m) alone, without the shaping that carries the velocity-linear term
-    # (population-irl's g + entropy bonus, pirl/irl/airl.py)
+    # the generator on g(s, m) alone, without the shaping (population-irl's g + entropy bonus,
+    # pirl/irl/airl.py)
     "pemirl_generator_g": (
         "PEMIRL generator reward (paper preset)",
         ("pemirl",),

@@ -157,12 +157,6 @@ S20 = {"point_mass": "h200_s20/point_mass", "point_mass_friction": "h200_s20/poi
 S20_NAMES = ("PointMass", "PointMassFriction")
 
 
-def _md_table_after(text: str, marker: str) -> str:
-    body = text[text.index(marker) :]
-    body = body[body.index("| algorithm") :]
-    return body[: body.index("\n\n")]
-
-
 def _s20_reports() -> dict[str, str]:
     gpu = ROOT / "docs" / "reports" / "data" / "gpu"
     return {env: (gpu / run / "report.md").read_text() for env, run in S20.items()}
@@ -178,26 +172,23 @@ def test_the_20_seed_tables_are_the_stored_reports():
             ("IQM over seed", "Interquartile mean"),
             ("Table 1, ", "## Table 1"),
         ):
-            assert _md_table_after(mine, ours) == _md_table_after(report, theirs), (env, theirs)
+            assert _table_after(mine, ours) == _table_after(report, theirs), (env, theirs)
 
 
 def test_readme_headline_is_the_k1_column_of_the_20_seed_grids():
     readme = (ROOT / "README.md").read_text()
-    table = _md_table_after(readme, "## Headline result")
-    reports = _s20_reports()
+    per_env = [
+        (
+            {r[0]: r[1] for r in _table_after(report, "## Normalised score")},
+            {r[0]: r[1] for r in _table_after(report, "Interquartile mean")},
+        )
+        for report in _s20_reports().values()
+    ]
     seen = 0
-    for line in table.splitlines()[2:]:
-        name, *cells = [c.strip() for c in line.strip("|").split("|")]
+    for name, *cells in _table_after(readme, "## Headline result"):
         want = []
-        for report in reports.values():
-            score = _md_table_after(report, "## Normalised score")
-            iqm = _md_table_after(report, "Interquartile mean")
-            if f"| {name} |" in score:
-                want += [_score_row(report, name).split("|")[0].strip()]
-                row = next(ln for ln in iqm.splitlines() if ln.startswith(f"| {name} |"))
-                want += [row[len(f"| {name} |") :].split("|")[0].strip()]
-            else:
-                want += ["not yet ‡", ""]
+        for score, iqm in per_env:
+            want += [score[name], iqm[name]] if name in score else ["not yet ‡", ""]
         got = [c.replace(" †", "").replace("−", "-") for c in cells]
         assert got == want, name
         seen += 1
