@@ -198,9 +198,27 @@ OPTIONS = {
         ("meta.pemirl.entropy_bonus=0.0",),
         False,
     ),
+    # Meta-RNN as the paper preset stands (step 0.1, pooled normaliser), the reference of the
+    # two below: the step was first chosen on test tasks, the normaliser by design
+    "meta_rnn_preset": ("", ("meta_rnn",), (), False),
+    "meta_rnn_step_0.5": (
+        "Meta-RNN reward step (paper preset)",
+        ("meta_rnn",),
+        ("meta.reward_step=0.5", "meta.policy_step=0.5"),
+        False,
+    ),
+    # the last task's statistics, as Meta-RNN ran before the pooled normaliser
+    "meta_rnn_pooled_off": (
+        "Meta-RNN normaliser (paper preset)",
+        ("meta_rnn",),
+        ("meta.recurrent.pooled_stats=false",),
+        False,
+    ),
 }
 # options compared with another option rather than with base or previous
 REFERENCES = {
+    "meta_rnn_step_0.5": "meta_rnn_preset",
+    "meta_rnn_pooled_off": "meta_rnn_preset",
     "pemirl_reward_sa": "pemirl_preset",
     "pemirl_entropy_0": "pemirl_preset",
     "pemirl_reward_s_next": "pemirl_preset",

@@ -550,6 +550,7 @@ def run_experiment(
         sources = Sources(stored.get("demos"), stored.get("experts"), stored.get("meta_from"))
     else:
         sources = _check_sources(cfg, algos, sources)
+        cfg = pipeline.with_option_groups(cfg, algos)
     if hosts.multi:
         if algos == ("expert",):
             raise ConfigError("--algo expert runs on one host; multi-host runs the meta-IRL algos")

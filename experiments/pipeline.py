@@ -43,6 +43,11 @@ def specs_of(algos: tuple[str, ...]) -> tuple[algorithms.AlgorithmSpec, ...]:
     return tuple(algorithms.get(a) for a in algos if a != "expert")
 
 
+def with_option_groups(cfg: ExperimentConfig, algos) -> ExperimentConfig:
+    """``cfg`` with the plug-in option groups of ``algos`` written out (``MetaConfig``)."""
+    return dataclasses.replace(cfg, meta=cfg.meta.with_groups_of(specs_of(algos)))
+
+
 def validate(cfg: ExperimentConfig, algos: tuple[str, ...]) -> None:
     """Checks the config before anything is compiled (``ExperimentConfig.check`` and the
     configs inside it); raises ``ConfigError`` naming the fix."""

@@ -26,7 +26,7 @@ from metairl_jax.protocol.stage import Stop
 
 from . import hosts as hosts_mod
 from .experiment import RunError, Sources, run_experiment
-from .pipeline import algo_choices
+from .pipeline import algo_choices, with_option_groups
 from .runtime import quiet, use_all_cpu_cores, use_compile_cache
 
 
@@ -329,9 +329,10 @@ def config_from_args(args):
     return apply_sets(cfg, args.set), algos, demo_path
 
 
-def config_listing(cfg) -> str:
-    """``FIELD = VALUE`` for every (dotted) field of ``cfg``: the names ``--set`` takes."""
-
+def config_listing(cfg, algos=()) -> str:
+    """``FIELD = VALUE`` for every (dotted) field of ``cfg``, the option groups of the plug-ins
+    among ``algos`` included: the names ``--set`` takes."""
+    cfg = with_option_groups(cfg, algos)
     return "\n".join(f"{k} = {v!r}" for k, v in flat_fields(to_dict(cfg)).items())
 
 
@@ -349,7 +350,7 @@ def run(args) -> int:
         return 0
     cfg, algos, demo_path = config_from_args(args)
     if args.print_config:
-        print(config_listing(cfg))
+        print(config_listing(cfg, algos))
         return 0
     sources = Sources(demos=demo_path, experts=args.experts, meta_from=args.meta_from)
     out = args.out or f"runs/{args.algo.replace(',', '+')}-{cfg.env}-{cfg.preset}"

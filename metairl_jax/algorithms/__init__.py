@@ -64,6 +64,16 @@ def register(spec: AlgorithmSpec) -> AlgorithmSpec:
         raise ValueError(f"{spec.name}: family {spec.family!r} not in {FAMILIES}")
     if spec.name in ALGORITHMS or spec.name in ("expert", "all", "extended"):
         raise ValueError(f"algorithm {spec.name!r} is already registered or reserved")
+    if spec.options is not None:
+        groups = {f.name for f in dataclasses.fields(MetaConfig)}
+        if not (dataclasses.is_dataclass(spec.options) and not isinstance(spec.options, type)):
+            raise ValueError(f"{spec.name}: options must be a dataclass instance (its defaults)")
+        if spec.name in groups:
+            raise ValueError(f"{spec.name}: meta.{spec.name} is a MetaConfig field already")
+        nested = [f.name for f in dataclasses.fields(spec.options)
+                  if dataclasses.is_dataclass(getattr(spec.options, f.name))]  # fmt: skip
+        if nested:  # the config stores the group as plain (field, value) pairs
+            raise ValueError(f"{spec.name}: options field(s) {nested} must be plain values")
     index = spec.rng_index
     if index < 0:
         index = 1000 + zlib.crc32(spec.name.encode()) % 1_000_000

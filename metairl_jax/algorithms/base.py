@@ -352,6 +352,7 @@ def _check_config(spec: AlgorithmSpec, cfg) -> None:
         raise inputs.InputTypeError(f"cfg: expected a MetaConfig, got {type(cfg).__name__}")
     try:
         cfg.check(recurrent=spec.contextual)
+        cfg.check_options(spec)
     except ConfigError:
         raise
     except ValueError as e:  # the dataclasses' checks name the field: one ConfigError

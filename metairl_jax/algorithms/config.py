@@ -5,6 +5,7 @@ dataclasses)."""
 from __future__ import annotations
 
 import dataclasses
+from typing import Any
 
 from metairl_jax.airl import AIRLConfig
 from metairl_jax.algorithms.context import ContextOptions
@@ -45,6 +46,41 @@ class MetaConfig:
     context: ContextOptions = ContextOptions()
     meta_attention: MetaAttentionOptions = MetaAttentionOptions()
     pemirl: PEMIRLOptions = PEMIRLOptions()
+    # A plug-in algorithm's own group (``AlgorithmSpec.options``) as ``--set meta.NAME.FIELD``
+    # left it: (NAME, ((FIELD, value), ...)) pairs of plain values, so that a config holding
+    # them hashes, saves and loads without the plug-in's module. ``options(spec)`` reads them.
+    extensions: tuple[tuple[str, tuple[tuple[str, Any], ...]], ...] = ()
+
+    def options(self, spec):
+        """``spec``'s option group: its defaults (``spec.options``, a frozen dataclass) with
+        what this config set for it. The built-in algorithms' groups are fields of their own
+        (``cfg.meta_airl``, ``cfg.pemirl``, ...)."""
+        if spec.options is None:
+            raise ValueError(f"algorithm {spec.name!r} has no option group (AlgorithmSpec.options)")
+        items = dict(dict(self.extensions).get(spec.name, ()))
+        return dataclasses.replace(spec.options, **items) if items else spec.options
+
+    def with_options(self, spec, group) -> MetaConfig:
+        """This config with ``group`` (an instance of ``spec.options``'s class) as ``spec``'s."""
+        if not isinstance(group, type(spec.options)):
+            raise TypeError(f"{spec.name}: options must be a {type(spec.options).__name__}")
+        items = tuple((f.name, getattr(group, f.name)) for f in dataclasses.fields(group))
+        rest = tuple(e for e in self.extensions if e[0] != spec.name)
+        return dataclasses.replace(self, extensions=tuple(sorted((*rest, (spec.name, items)))))
+
+    def with_groups_of(self, specs) -> MetaConfig:
+        """This config with the option group of each of ``specs`` that has one written out in
+        full (its defaults where nothing set it), so a run records what it ran with."""
+        cfg = self
+        for spec in specs:
+            if spec.options is not None:
+                cfg = cfg.with_options(spec, cfg.options(spec))
+        return cfg
+
+    def check_options(self, spec, label: str = "meta") -> None:
+        """A plug-in's own group, by its ``check(label)`` where it has one."""
+        if spec.options is not None and hasattr(spec.options, "check"):
+            self.options(spec).check(f"{label}.{spec.name}")
 
     def check(self, recurrent: bool = False, label: str = "meta") -> None:
         """``recurrent``: a GRU algorithm runs (its trials are minibatched whole)."""

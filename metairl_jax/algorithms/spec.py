@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Callable
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import jax
 import jax.numpy as jnp
@@ -97,6 +97,10 @@ class AlgorithmSpec:
     # It reads a new task from the demos without gradient steps (PEMIRL's inferred m), so its
     # zero-shot evaluation is a reading of its own, reported beside the fine-tuned one.
     infers_task: bool = False
+    # A plug-in's own option group: a frozen dataclass instance of its defaults (with an
+    # optional ``check(label)``). ``--set meta.NAME.FIELD=V`` sets it; ``configure`` or the
+    # trainer reads it with ``cfg.options(spec)``. The built-in groups are MetaConfig fields.
+    options: Any = None
     # What the registry (metairl_jax/algorithms/__init__.py) and the reports read: the name
     # shown in tables and figures; the index every one of its RNG streams folds in (fixed
     # once results exist: reordering the registry must not move a seed; -1 lets ``register``

@@ -105,6 +105,8 @@ class ExperimentConfig:
         self.expert.check("expert")
         self.reopt.check("reopt")
         self.meta.check(recurrent=any(s.contextual for s in specs))
+        for spec in specs:
+            self.meta.check_options(spec)
         if self.n_val_tasks < 0:
             raise ValueError(f"validation tasks must be >= 0, got {self.n_val_tasks}")
         if self.eval_split not in ("test", "validation"):
@@ -166,9 +168,18 @@ def override(cfg, dotted: str, value: str, *, full: str = ""):
     full = full or dotted
     head, _, rest = dotted.partition(".")
     fields = {f.name: f for f in dataclasses.fields(cfg)}
+    if isinstance(cfg, MetaConfig):  # set through meta.NAME.FIELD, not as a whole
+        fields.pop("extensions")
+    if head not in fields and isinstance(cfg, MetaConfig) and head in _plugin_groups():
+        spec = _plugin_groups()[head]
+        if not rest:
+            raise ConfigError(f"config field {full!r} is a group; set one of its fields")
+        return cfg.with_options(spec, override(cfg.options(spec), rest, value, full=full))
     if head not in fields:
+        groups = ", ".join(_plugin_groups()) if isinstance(cfg, MetaConfig) else ""
         raise ConfigError(
             f"unknown config field {dotted!r} in {type(cfg).__name__}; fields: {', '.join(fields)}"
+            + (f"; plug-in groups: {groups}" if groups else "")
         )
     current = getattr(cfg, head)
     if rest:
@@ -195,8 +206,23 @@ def apply_sets(cfg, items) -> ExperimentConfig:
     return cfg
 
 
+def _plugin_groups() -> dict:
+    """The registered algorithms with an option group of their own (``AlgorithmSpec.options``),
+    by name: ``meta.NAME`` beside the built-in groups."""
+    from metairl_jax.algorithms import ALGORITHMS
+
+    return {n: s for n, s in ALGORITHMS.items() if s.options is not None}
+
+
 def to_dict(cfg) -> dict:
-    return dataclasses.asdict(cfg)
+    """``cfg`` as nested dicts; a plug-in's group (``MetaConfig.extensions``) sits under
+    ``meta`` beside the built-in ones, under the name ``--set`` gives it."""
+    d = dataclasses.asdict(cfg)
+    meta = d.get("meta", d if isinstance(cfg, MetaConfig) else None)
+    if isinstance(meta, dict) and "extensions" in meta:
+        for name, items in meta.pop("extensions"):
+            meta[name] = {k: v for k, v in items}
+    return d
 
 
 def flat_fields(d: dict, prefix: str = "") -> dict:
@@ -212,9 +238,21 @@ def to_json(cfg) -> str:
     return json.dumps(to_dict(cfg), indent=1, sort_keys=True)
 
 
+def _frozen(v):
+    """A JSON value as a hashable config value (lists → tuples)."""
+    return tuple(_frozen(x) for x in v) if isinstance(v, list | tuple) else v
+
+
 def _rebuild(cls, data: dict):
     hints = typing.get_type_hints(cls)
     kw = {}
+    if cls is MetaConfig:  # groups that are no field: plug-ins' (to_dict)
+        names = {f.name for f in dataclasses.fields(cls)}
+        extra = {k: v for k, v in data.items() if k not in names and isinstance(v, dict)}
+        kw["extensions"] = tuple(
+            (k, tuple((f, _frozen(x)) for f, x in v.items())) for k, v in sorted(extra.items())
+        )
+        data = {k: v for k, v in data.items() if k != "extensions"}
     for f in dataclasses.fields(cls):
         if f.name not in data:
             continue
