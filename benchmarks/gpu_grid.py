@@ -26,7 +26,7 @@ only). On a CPU the same command runs the same programs, slower
 (tests/benchmarks/test_gpu_grid.py runs a tiny grid).
 
 The device keeps nothing and a new checkout has no ``runs/``: copy a call's ``state_TAG*.tgz``
-into ``--state-dir`` (docs/reports/data/gpu/state/) and commit them; the next call, in any
+into ``--state-dir`` (benchmarks/results/gpu/state/) and commit them; the next call, in any
 later session, unpacks from there the run folders its ``--runs`` lacks. Each run is asked to
 stop at a chunk boundary (``--stop-after``) ``STOP_BEFORE_S`` before the deadline, SIGINT
 ``GRACE_S`` before it.
@@ -55,7 +55,7 @@ GRACE_S = 40  # a cut process gets SIGINT this long before the deadline, to chec
 STOP_BEFORE_S = 60  # and is asked to stop at a chunk boundary (--stop-after) this long before it
 # Neither the device machine nor a new checkout keeps ignored folders, so the state a grid
 # continues from is committed here (docs/reports/data/gpu/README.md, "Grid state ...").
-STATE_DIR = Path(__file__).resolve().parents[1] / "docs" / "reports" / "data" / "gpu" / "state"
+STATE_DIR = Path(__file__).resolve().parent / "results" / "gpu" / "state"
 MAX_RETURNED = 16_000_000  # bytes: a device call returns no bigger file
 MAX_FILES = 8  # and no more files than this
 BIG_DEMOS = 2_000_000  # bytes: a demo file over this is left out of the state

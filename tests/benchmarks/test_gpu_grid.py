@@ -247,7 +247,7 @@ def test_deterministic_asks_xla_for_deterministic_kernels():
 
 
 def test_committed_state_fills_in_only_what_the_runs_folder_lacks(tmp_path):
-    """A fresh checkout's grid starts from the state committed under docs/reports/data/gpu/state:
+    """A fresh checkout's grid starts from the state committed under benchmarks/results/gpu/state:
     run folders missing from --runs are unpacked; one already there (a warm machine's, newer)
     is left as it is, and the committed archives stay in place."""
     import os
@@ -307,7 +307,7 @@ def test_a_cut_grid_committed_continues_from_a_fresh_clone_to_the_uninterrupted_
     assert not (cut / "runs" / "pm_exp_point_mass" / "experts.json").exists()
     assert "experts ready: none" in r.stdout, r.stdout
     repo = tmp_path / "repo"
-    state = repo / "docs" / "reports" / "data" / "gpu" / "state"
+    state = repo / "benchmarks" / "results" / "gpu" / "state"
     state.mkdir(parents=True)
     for p in (cut / "out").glob("state_t*.tgz"):
         p.rename(state / p.name)
@@ -317,7 +317,7 @@ def test_a_cut_grid_committed_continues_from_a_fresh_clone_to_the_uninterrupted_
     clone = tmp_path / "clone"
     subprocess.run(["git", "clone", "-q", str(repo), str(clone)], check=True, capture_output=True)
     assert not (clone / "runs").exists()
-    r = _grid(clone, "t", "--state-dir", str(clone / "docs" / "reports" / "data" / "gpu" / "state"))
+    r = _grid(clone, "t", "--state-dir", str(clone / "benchmarks" / "results" / "gpu" / "state"))
     assert r.returncode == 0, r.stdout + r.stderr
     assert "unpacked the committed state_t" in r.stdout, r.stdout
     log = (clone / "runs" / "pm_exp_point_mass" / "run.log").read_text()
