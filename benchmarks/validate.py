@@ -198,20 +198,21 @@ OPTIONS = {
         ("meta.pemirl.entropy_bonus=0.0",),
         False,
     ),
-    # Meta-RNN as the paper preset stands (step 0.1, pooled normaliser), the reference of the
-    # two below: the step was first chosen on test tasks, the normaliser by design
-    "meta_rnn_preset": ("", ("meta_rnn",), (), False),
+    # Meta-RNN as the paper preset stood before these two options (the shared step 0.1 for φ,
+    # the pooled normaliser), their reference: the step had been chosen on test tasks, the
+    # normaliser by design. The preset now has its own step 0.5 (meta.meta_rnn.reward_step).
+    "meta_rnn_preset": ("", ("meta_rnn",), ("meta.meta_rnn.reward_step=None",), False),
     "meta_rnn_step_0.5": (
         "Meta-RNN reward step (paper preset)",
         ("meta_rnn",),
-        ("meta.reward_step=0.5", "meta.policy_step=0.5"),
+        ("meta.meta_rnn.reward_step=0.5",),
         False,
     ),
     # the last task's statistics, as Meta-RNN ran before the pooled normaliser
     "meta_rnn_pooled_off": (
         "Meta-RNN normaliser (paper preset)",
         ("meta_rnn",),
-        ("meta.recurrent.pooled_stats=false",),
+        ("meta.meta_rnn.reward_step=None", "meta.recurrent.pooled_stats=false"),
         False,
     ),
 }

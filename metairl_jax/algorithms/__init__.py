@@ -34,7 +34,7 @@ from metairl_jax.algorithms.context import (
 )
 from metairl_jax.algorithms.meta_airl import MetaAIRLOptions, TaskSpecificPolicy
 from metairl_jax.algorithms.meta_attention import MetaAttentionOptions
-from metairl_jax.algorithms.meta_rnn import ContinuousPolicy, RecurrentOptions
+from metairl_jax.algorithms.meta_rnn import ContinuousPolicy, MetaRNNOptions, RecurrentOptions
 from metairl_jax.algorithms.policy_meta_airl import GlobalPolicy
 from metairl_jax.algorithms.spec import (
     AlgorithmSpec,
@@ -117,6 +117,7 @@ __all__ = [
     "FreshPolicy",
     "GlobalPolicy",
     "MetaAIRLOptions",
+    "MetaRNNOptions",
     "MetaAttentionOptions",
     "MetaConfig",
     "PolicyTransfer",

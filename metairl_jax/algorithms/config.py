@@ -11,7 +11,7 @@ from metairl_jax.airl import AIRLConfig
 from metairl_jax.algorithms.context import ContextOptions
 from metairl_jax.algorithms.meta_airl import MetaAIRLOptions
 from metairl_jax.algorithms.meta_attention import MetaAttentionOptions
-from metairl_jax.algorithms.meta_rnn import RecurrentOptions
+from metairl_jax.algorithms.meta_rnn import MetaRNNOptions, RecurrentOptions
 from metairl_jax.algorithms.pemirl import PEMIRLOptions
 from metairl_jax.checks import positive
 
@@ -38,10 +38,11 @@ class MetaConfig:
     # own data outweighs it after a few iterations (metairl_jax/reptile.py:transfer_stats).
     transfer_stats_batches: float = 1.0
     # The algorithms' own options, each group beside its algorithm: Meta-AIRL's policy and
-    # frozen phase (meta_airl.py); the contextual policies' trials and normaliser
-    # (meta_rnn.py); what r̂ is for the reward-conditioned ones (context.py); whether
+    # frozen phase (meta_airl.py); Meta-RNN's own step and the contextual policies' trials and
+    # normaliser (meta_rnn.py); what r̂ is for the reward-conditioned ones (context.py); whether
     # Meta-Attention reads r̂ (meta_attention.py); PEMIRL's encoder and weights (pemirl.py).
     meta_airl: MetaAIRLOptions = MetaAIRLOptions()
+    meta_rnn: MetaRNNOptions = MetaRNNOptions()
     recurrent: RecurrentOptions = RecurrentOptions()
     context: ContextOptions = ContextOptions()
     meta_attention: MetaAttentionOptions = MetaAttentionOptions()
@@ -99,6 +100,7 @@ class MetaConfig:
             if not 0 < v <= 1:
                 raise ValueError(f"{label}.{name}={v} must be in (0, 1]")
         self.meta_airl.check(f"{label}.meta_airl")
+        self.meta_rnn.check(f"{label}.meta_rnn")
         self.recurrent.check(f"{label}.recurrent", minibatched=recurrent)
         self.context.check(f"{label}.context")
         self.meta_attention.check(f"{label}.meta_attention")

@@ -60,6 +60,21 @@ class RecurrentOptions:
 
 
 @dataclasses.dataclass(frozen=True)
+class MetaRNNOptions:
+    """Meta-RNN's own choices (``--set meta.meta_rnn.FIELD=VALUE``)."""
+
+    # Its Reptile step α for φ where validation tasks chose one apart from the other
+    # algorithms' (the paper presets: 0.5, docs/reports/fidelity.md, "Meta-RNN's reward step at
+    # the paper preset"); None takes meta.reward_step. Its θ moves with β = 1.
+    reward_step: float | None = None
+
+    def check(self, label: str = "meta.meta_rnn") -> None:
+        step = self.reward_step
+        if step is not None and (isinstance(step, bool) or not 0 < step <= 1):
+            raise ValueError(f"{label}.reward_step={step!r} must be None or in (0, 1]")
+
+
+@dataclasses.dataclass(frozen=True)
 class ContinuousPolicy(GlobalPolicy):
     """θ carried from task to task (Reptile with β = 1); with ``RecurrentOptions.pooled_stats``
     the normaliser pools each inner run's own data into the meta one instead of being
@@ -76,13 +91,26 @@ class ContinuousPolicy(GlobalPolicy):
         return 1.0
 
 
+def configure(spec: AlgorithmSpec, cfg: MetaConfig) -> AlgorithmSpec:
+    return dataclasses.replace(spec, reward_step=cfg.meta_rnn.reward_step)
+
+
 SPEC = AlgorithmSpec(
     "meta_rnn",
     policy_kind="gru",
     policy=ContinuousPolicy(),
+    configure=configure,
     label="Meta-RNN",
     rng_index=3,
     family="paper",
 )
 
-__all__ = ["SPEC", "ContinuousPolicy", "RecurrentOptions", "make_adapt", "meta_train"]
+__all__ = [
+    "SPEC",
+    "ContinuousPolicy",
+    "MetaRNNOptions",
+    "RecurrentOptions",
+    "configure",
+    "make_adapt",
+    "meta_train",
+]

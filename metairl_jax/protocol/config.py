@@ -139,6 +139,8 @@ def _coerce(value: str, annotation: Any, current: Any) -> Any:
         parsed = ast.literal_eval(value)
     except (ValueError, SyntaxError):
         parsed = value  # bare strings
+    if value.strip() == "None" and "None" in str(annotation):  # an optional field's unset
+        return None
     if isinstance(current, bool):
         if value.lower() in ("true", "false"):
             return value.lower() == "true"

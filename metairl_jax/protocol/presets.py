@@ -8,7 +8,7 @@ from __future__ import annotations
 import dataclasses
 
 from metairl_jax.airl import AIRLConfig
-from metairl_jax.algorithms import MetaConfig, RecurrentOptions
+from metairl_jax.algorithms import MetaConfig, MetaRNNOptions, RecurrentOptions
 from metairl_jax.algorithms.pemirl import PEMIRLOptions
 from metairl_jax.checks import ConfigError
 from metairl_jax.envs import presets_from
@@ -59,12 +59,14 @@ _PAPER_META = MetaConfig(
     inner_iterations=10,
     meta_batch=1,
     # Reptile step 0.1 for φ and θ (the paper gives none), chosen on validation tasks against
-    # 0.5 (docs/protocol.md); Meta-AIRL on PointMassFriction chose 0.5 (_PAPER_FRICTION_META).
+    # 0.5 (docs/protocol.md); Meta-AIRL on PointMassFriction chose 0.5 (_PAPER_FRICTION_META),
+    # and Meta-RNN 0.5 for its φ on PointMass (every paper preset takes it: meta_rnn below).
     reward_step=0.1,
     policy_step=0.1,
     adapt_timesteps=1_000_000,
     eval_every=10,
     recurrent=RecurrentOptions(trials=50, minibatches=5),
+    meta_rnn=MetaRNNOptions(reward_step=0.5),
     pemirl=_TRPO_PEMIRL,
 )
 # Meta-AIRL's own reward step on PointMassFriction, its validation choice; every other
@@ -164,8 +166,11 @@ def _mjx_presets(name: str, env: str) -> ExperimentConfig:
         n_envs, trials, meta_iterations=100, meta_batch=1, reward_step=0.1, policy_step=0.1
     )  # meta-batch 1: the PointMass paper preset's Reptile step
     meta = dataclasses.replace(
-        meta, airl=dataclasses.replace(meta.airl, optimizer="trpo"), pemirl=_TRPO_PEMIRL
-    )  # PEMIRL's TRPO choice of PointMass, not validated on MuJoCo (docs/protocol.md)
+        meta,
+        airl=dataclasses.replace(meta.airl, optimizer="trpo"),
+        pemirl=_TRPO_PEMIRL,
+        meta_rnn=_PAPER_META.meta_rnn,
+    )  # PEMIRL's and Meta-RNN's choices on PointMass, not validated on MuJoCo (docs/protocol.md)
     return ExperimentConfig(**common, train_demos=100, meta=meta)
 
 

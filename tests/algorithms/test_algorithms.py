@@ -85,12 +85,22 @@ def test_task_specific_policies_indexed_by_task(setup):
     assert sum(changed) == 1  # B = 1: exactly the sampled task's policy was trained
 
 
-def test_meta_airl_s_own_reward_step_replaces_the_shared_one_for_it_alone(setup):
-    """``meta_airl.reward_step`` moves Meta-AIRL's φ as ``reward_step`` would, and no other
-    algorithm's (the paper preset's PointMassFriction takes 0.5 for Meta-AIRL alone)."""
+@pytest.mark.parametrize(
+    "algo, group, options",
+    [
+        ("meta_airl", "meta_airl", algorithms.MetaAIRLOptions(reward_step=0.5)),
+        ("meta_rnn", "meta_rnn", algorithms.MetaRNNOptions(reward_step=0.5)),
+    ],
+)
+def test_an_algorithm_s_own_reward_step_replaces_the_shared_one_for_it_alone(
+    setup, algo, group, options
+):
+    """``meta_airl.reward_step`` (``meta_rnn.reward_step``) moves that algorithm's φ as
+    ``reward_step`` would, and no other algorithm's (the paper presets: Meta-AIRL's 0.5 on
+    PointMassFriction, Meta-RNN's 0.5)."""
     env, tr_t, tr_d, *_ = setup
     base = dataclasses.replace(SMALL, meta_iterations=1, inner_iterations=1)
-    spec = algorithms.get("meta_airl")
+    spec = algorithms.get(algo)
 
     def rewards(**kw):
         cfg = dataclasses.replace(base, **kw)
@@ -100,15 +110,14 @@ def test_meta_airl_s_own_reward_step_replaces_the_shared_one_for_it_alone(setup)
         )
         return jax.tree.leaves(ms.reward.params), jax.tree.leaves(after.reward.params)
 
-    own = algorithms.MetaAIRLOptions(reward_step=0.5)
-    before, with_own = rewards(reward_step=0.1, meta_airl=own)
+    before, with_own = rewards(reward_step=0.1, **{group: options})
     _, shared_half = rewards(reward_step=0.5)
     chex.assert_trees_all_equal(with_own, shared_half)  # 0.5, not the shared 0.1
     assert any(bool(np.any(a != b)) for a, b in zip(before, with_own, strict=True))
-    cfg = dataclasses.replace(base, meta_airl=own)
-    for algo in algorithms.ALGORITHMS:  # the step reaches Reptile through the spec
-        step = resolve_spec(algorithms.get(algo), cfg).reward_step
-        assert step == (0.5 if algo == "meta_airl" else None), algo
+    cfg = dataclasses.replace(base, **{group: options})
+    for other in algorithms.ALGORITHMS:  # the step reaches Reptile through the spec
+        step = resolve_spec(algorithms.get(other), cfg).reward_step
+        assert step == (0.5 if other == algo else None), other
 
 
 @pytest.mark.parametrize("algo", ["policy_meta_airl", "meta_rnn", "meta_attention"])

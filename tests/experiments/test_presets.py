@@ -15,6 +15,16 @@ def test_set_parses_booleans_in_any_case():
         assert apply_sets(cfg, [f"reoptimize={value}"]).reoptimize is want
 
 
+def test_set_none_unsets_an_optional_field_and_only_an_optional_one():
+    from metairl_jax.protocol import ConfigError, apply_sets, preset
+
+    cfg = preset("paper", "point_mass")
+    assert cfg.meta.meta_rnn.reward_step == 0.5
+    assert apply_sets(cfg, ["meta.meta_rnn.reward_step=None"]).meta.meta_rnn.reward_step is None
+    with pytest.raises(ConfigError, match="expected an integer, got 'None'"):
+        apply_sets(cfg, ["seeds=None"])
+
+
 def _all_presets():
     from metairl_jax.protocol import PRESETS
 

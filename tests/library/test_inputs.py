@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 import metairl_jax as mj
-from metairl_jax.algorithms import MetaAIRLOptions
+from metairl_jax.algorithms import MetaAIRLOptions, MetaRNNOptions
 from metairl_jax.checks import ConfigError, MissingDependency
 from metairl_jax.inputs import InputTypeError
 
@@ -109,6 +109,13 @@ CASES = {
         ),
         ConfigError,
         "meta.meta_airl.reward_step=1.5 must be None or in (0, 1]",
+    ),
+    "meta_train: Meta-RNN's own reward step out of range": (
+        lambda pm: _meta_train(
+            pm, cfg=dataclasses.replace(pm[3], meta_rnn=MetaRNNOptions(reward_step=0.0))
+        ),
+        ConfigError,
+        "meta.meta_rnn.reward_step=0.0 must be None or in (0, 1]",
     ),
     "meta_train: not a MetaConfig": (
         lambda pm: _meta_train(pm, cfg=mj.preset("quick", "point_mass")),
