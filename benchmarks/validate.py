@@ -215,9 +215,17 @@ OPTIONS = {
         ("meta.meta_rnn.reward_step=None", "meta.recurrent.pooled_stats=false"),
         False,
     ),
+    # the same at Meta-RNN's own step 0.5, which the preset took from the option above
+    "meta_rnn_pooled_off_step_0.5": (
+        "Meta-RNN normaliser (paper preset)",
+        ("meta_rnn",),
+        ("meta.meta_rnn.reward_step=0.5", "meta.recurrent.pooled_stats=false"),
+        False,
+    ),
 }
 # options compared with another option rather than with base or previous
 REFERENCES = {
+    "meta_rnn_pooled_off_step_0.5": "meta_rnn_step_0.5",
     "meta_rnn_step_0.5": "meta_rnn_preset",
     "meta_rnn_pooled_off": "meta_rnn_preset",
     "pemirl_reward_sa": "pemirl_preset",

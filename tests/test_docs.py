@@ -152,38 +152,54 @@ def test_fidelity_validation_table_is_the_stored_validation_runs():
     assert seen == 4
 
 
-# the 20-seed grids (docs/reports/fidelity.md, "20 seeds"), the README's headline
-S20 = {"point_mass": "h200_s20/point_mass", "point_mass_friction": "h200_s20/point_mass_friction"}
-S20_NAMES = ("PointMass", "PointMassFriction")
+# the README's headline, per env: the 20-seed reports it reads, the newest first (a row comes
+# from the first that has it; docs/reports/fidelity.md, "20 seeds" and "run34")
+S20 = {
+    "point_mass": ("h200_s20b/point_mass_pemirl", "h200_s20/point_mass"),
+    "point_mass_friction": ("h200_s20b/point_mass_friction",),
+}
 
 
-def _s20_reports() -> dict[str, str]:
+def _s20_rows(marker: str) -> list[dict]:
     gpu = ROOT / "docs" / "reports" / "data" / "gpu"
-    return {env: (gpu / run / "report.md").read_text() for env, run in S20.items()}
+    out = []
+    for runs in S20.values():
+        rows = {}
+        for run in runs:
+            for r in _table_after((gpu / run / "report.md").read_text(), marker):
+                rows.setdefault(r[0], r[1])
+        out.append(rows)
+    return out
+
+
+# fidelity.md's 20-seed tables: (stored report, the section they follow, the env's name)
+RUN33 = "### The PointMass paper grids with 20 seeds"
+S20_TABLES = (
+    ("h200_s20/point_mass", RUN33, "PointMass"),
+    ("h200_s20/point_mass_friction", RUN33, "PointMassFriction"),
+    ("h200_s20b/point_mass_friction", "### PointMassFriction on new experts", "PointMassFriction"),
+    ("h200_s20b/point_mass_pemirl", "PEMIRL on PointMass at a bonus of 0", "PointMass"),
+)
 
 
 def test_the_20_seed_tables_are_the_stored_reports():
-    doc = (ROOT / "docs" / "reports" / "fidelity.md").read_text()
-    doc = doc[doc.index("### The PointMass paper grids with 20 seeds") :]
-    for (env, report), name in zip(_s20_reports().items(), S20_NAMES, strict=True):
+    fidelity = (ROOT / "docs" / "reports" / "fidelity.md").read_text()
+    for run, section, name in S20_TABLES:
+        report = (ROOT / "docs" / "reports" / "data" / "gpu" / run / "report.md").read_text()
+        doc = fidelity[fidelity.index(section) :]
         mine = doc[doc.index(f"Normalised score, {name} (mean") :]
         for ours, theirs in (
             ("Normalised score", "## Normalised score"),
             ("IQM over seed", "Interquartile mean"),
             ("Table 1, ", "## Table 1"),
         ):
-            assert _table_after(mine, ours) == _table_after(report, theirs), (env, theirs)
+            assert _table_after(mine, ours) == _table_after(report, theirs), (run, theirs)
 
 
 def test_readme_headline_is_the_k1_column_of_the_20_seed_grids():
     readme = (ROOT / "README.md").read_text()
-    per_env = [
-        (
-            {r[0]: r[1] for r in _table_after(report, "## Normalised score")},
-            {r[0]: r[1] for r in _table_after(report, "Interquartile mean")},
-        )
-        for report in _s20_reports().values()
-    ]
+    scores, iqms = _s20_rows("## Normalised score"), _s20_rows("Interquartile mean")
+    per_env = list(zip(scores, iqms, strict=True))
     seen = 0
     for name, *cells in _table_after(readme, "## Headline result"):
         want = []
@@ -447,5 +463,6 @@ def test_the_options_table_in_fidelity_is_the_stored_sweep():
     rows = [r for r in table.splitlines() if r.startswith("| ") and not r.startswith("| option")]
     assert len(rows) > 20
     start = doc.index("The full table (`docs/reports/data/validation/quick_point_mass/table.md`")
-    copied = [r for r in doc[start:].split("\n\n## ")[0].splitlines() if r.startswith("| ")]
+    section = doc[start:].split("\n\n## ")[0].split("\n\n### ")[0]  # up to the next heading
+    copied = [r for r in section.splitlines() if r.startswith("| ")]
     assert copied[2:] == rows[1:], "rerun validate.py --table-only and copy its table here"
