@@ -64,8 +64,8 @@ class MetaRNNOptions:
     """Meta-RNN's own choices (``--set meta.meta_rnn.FIELD=VALUE``)."""
 
     # Its Reptile step α for φ where validation tasks chose one apart from the other
-    # algorithms' (the paper presets: 0.5, docs/reports/fidelity.md, "Meta-RNN's reward step at
-    # the paper preset"); None takes meta.reward_step. Its θ moves with β = 1.
+    # algorithms' (the PointMass and MuJoCo paper presets: 0.5; docs/reports/fidelity.md,
+    # "Meta-RNN's reward step and normaliser"); None takes meta.reward_step. θ moves with β = 1.
     reward_step: float | None = None
 
     def check(self, label: str = "meta.meta_rnn") -> None:
