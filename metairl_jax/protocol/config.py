@@ -170,15 +170,17 @@ def override(cfg, dotted: str, value: str, *, full: str = ""):
     full = full or dotted
     head, _, rest = dotted.partition(".")
     fields = {f.name: f for f in dataclasses.fields(cfg)}
+    plugins = {}
     if isinstance(cfg, MetaConfig):  # set through meta.NAME.FIELD, not as a whole
         fields.pop("extensions")
-    if head not in fields and isinstance(cfg, MetaConfig) and head in _plugin_groups():
-        spec = _plugin_groups()[head]
+        plugins = _plugin_groups()
+    if head not in fields and head in plugins:
+        spec = plugins[head]
         if not rest:
             raise ConfigError(f"config field {full!r} is a group; set one of its fields")
         return cfg.with_options(spec, override(cfg.options(spec), rest, value, full=full))
     if head not in fields:
-        groups = ", ".join(_plugin_groups()) if isinstance(cfg, MetaConfig) else ""
+        groups = ", ".join(plugins)
         raise ConfigError(
             f"unknown config field {dotted!r} in {type(cfg).__name__}; fields: {', '.join(fields)}"
             + (f"; plug-in groups: {groups}" if groups else "")
