@@ -200,6 +200,29 @@ def _config_differences(a: dict, b: dict) -> dict:
     return {k: fb.get(k) for k in fa.keys() | fb.keys() if fa.get(k) != fb.get(k)}
 
 
+def _reads(algo: str, field: str) -> bool:
+    """Whether ``algo`` reads the dotted config ``field``: an option group named after an
+    algorithm (``meta.meta_rnn.*``, a plug-in's ``meta.NAME.*``) is that algorithm's alone, so a
+    difference there is no setting of the others (a merged report would list it for each)."""
+    parts = field.split(".")
+    owner = parts[1] if len(parts) > 2 and parts[0] == "meta" else None
+    return owner is None or owner not in registry.names() or owner == algo
+
+
+def algo_overrides(first: dict, configs: dict[str, dict]) -> dict[str, dict]:
+    """Per algorithm (``configs``: its run's config), the fields it reads on which the runs
+    differ, with its own value; none where they agree (``first``: the config a merged report
+    prints, whose values the others are "the rest as above" of)."""
+    own = {
+        a: {k: v for k, v in _config_differences(first, c).items() if _reads(a, k)}
+        for a, c in configs.items()
+    }
+    fields = sorted({k for d in own.values() for k in d})
+    flat0 = flat_fields(first)
+    per_algo = {a: {k: own[a].get(k, flat0.get(k)) for k in fields if _reads(a, k)} for a in own}
+    return {a: d for a, d in per_algo.items() if d}
+
+
 def merge_algos(out: Path, parts: list[Path], report: bool = True) -> dict:
     """Merges run folders that ran *different algorithms* on the same config and data (e.g.
     one process per algorithm on one GPU, each with ``--experts`` from one expert run) into
@@ -219,18 +242,14 @@ def merge_algos(out: Path, parts: list[Path], report: bool = True) -> dict:
     for r in res:  # a folder from before a config field existed has that field's default
         r["config"] = to_dict(from_dict(r["config"]))
     first = res[0]
-    own = {}  # per algorithm: the meta.* hyperparameters it ran with where they differ
     for p, r in zip(parts, res, strict=True):
-        diff = _config_differences(first["config"], r["config"])
-        if any(not k.startswith("meta.") for k in diff):
+        if any(
+            not k.startswith("meta.") for k in _config_differences(first["config"], r["config"])
+        ):
             raise ConfigError(f"{p}: its config differs from {parts[0]}'s; cannot merge")
         if not _close(r["experts"], first["experts"]):
             raise ConfigError(f"{p}: its experts differ from {parts[0]}'s; cannot merge")
-        for a in r["algos"]:
-            own[a] = diff
-    fields = sorted({k for d in own.values() for k in d})
-    flat0 = flat_fields(first["config"])
-    per_algo = {a: {k: own[a].get(k, flat0[k]) for k in fields} for a in own} if fields else {}
+    per_algo = algo_overrides(first["config"], {a: r["config"] for r in res for a in r["algos"]})
     algos = [a for r in res for a in r["algos"]]
     if len(set(algos)) != len(algos):
         raise ConfigError(f"the folders share algorithms ({', '.join(algos)}); cannot merge")
@@ -253,15 +272,16 @@ def merge_algos(out: Path, parts: list[Path], report: bool = True) -> dict:
         merged["algo_overrides"] = {a: per_algo[a] for a in algos}
     atomic_write_json(out / "results.json", merged)
     algos_t = {a: t["algos"][a] for t in timings for a in t["algos"]}
-    atomic_write_json(
-        out / "timing.json",
-        {
-            "machine": timings[0]["machine"],
-            "algos": {a: algos_t[a] for a in algos},
-            "parts": [str(p) for p in parts],
-            "data_s": max(t.get("data_s", 0.0) for t in timings),
-        },
-    )
+    machines = {a: t["machine"] for t in timings for a in t["algos"]}
+    timing = {
+        "machine": timings[0]["machine"],
+        "algos": {a: algos_t[a] for a in algos},
+        "parts": [str(p) for p in parts],
+        "data_s": max(t.get("data_s", 0.0) for t in timings),
+    }
+    if any(m != timing["machine"] for m in machines.values()):  # parts from several cards
+        timing["machines"] = {a: machines[a] for a in algos}
+    atomic_write_json(out / "timing.json", timing)
     _write_csv_and_report(out, merged, algos_t, report)
     return merged
 

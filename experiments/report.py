@@ -427,19 +427,31 @@ def _late_start_lines(res: dict) -> list[str]:
     return ["Test-task interaction beyond the above: " + "; ".join(each) + ".", ""]
 
 
+def _machine(mach: dict) -> str:
+    return (
+        f"{mach.get('platform', '?')}, {mach.get('cpu_count', '?')} CPUs, "
+        f"jax {mach.get('jax', '?')} on {mach.get('backend', '?')} "
+        f"({mach.get('device_kind', '?')})"
+    )
+
+
+def machine_lines(timing: dict) -> list[str]:
+    """The machine of the timings, and of each merged algorithm that ran on another one (the
+    times of a table are comparable only within one machine)."""
+    first = timing.get("machine", {})
+    lines = [f"Machine: {_machine(first)}."]
+    other = {a: m for a, m in timing.get("machines", {}).items() if m != first}
+    lines += [f"{algo_label(a)} ran on another machine: {_machine(m)}." for a, m in other.items()]
+    return [*lines, ""]
+
+
 def report_md(res: dict, timing: dict | None) -> str:
     env = env_label(res["env"])
     cfg = res["config"]
     epic = epic_table(res)
     parts = [f"# {env}: meta-IRL results ({res['preset']} preset)", ""]
     if timing:
-        mach = timing.get("machine", {})
-        parts += [
-            f"Machine: {mach.get('platform', '?')}, {mach.get('cpu_count', '?')} CPUs, "
-            f"jax {mach.get('jax', '?')} on {mach.get('backend', '?')} "
-            f"({mach.get('device_kind', '?')}).",
-            "",
-        ]
+        parts += machine_lines(timing)
         parts += [
             "| algorithm | meta-train s | adapt s | reopt s | env steps | env steps/s |",
             "|---|---|---|---|---|---|",

@@ -213,11 +213,12 @@ def test_experts_reused_give_identical_results(tmp_path, capsys, tiny_cli_args):
     code, err = _run_cli(["--algo", "airl", "--out", str(first), *tiny_cli_args], capsys)
     assert code == 0, err
     assert (first / "experts.json").is_file() and (first / "experts").is_dir()
+    assert "] experts: iteration" in (first / "run.log").read_text()  # what training logs
     args = ["--algo", "airl", "--experts", str(first), "--out", str(second), *tiny_cli_args]
     code, err = _run_cli(args, capsys)
     assert code == 0, err
     log = (second / "run.log").read_text()
-    assert "experts restored from" in log and "experts (" not in log
+    assert "experts restored from" in log and "] experts: iteration" not in log
     a, b = (json.loads((d / "results.json").read_text()) for d in (first, second))
     assert a["rows"] == b["rows"]
 
@@ -256,13 +257,16 @@ def test_experts_reused_give_identical_results(tmp_path, capsys, tiny_cli_args):
     m3 = json.loads((tmp_path / "m3" / "results.json").read_text())
     assert m3["config"]["meta"]["adapt_disc_anneal"] is False and m3["rows"] == merged["rows"]
     # an algorithm's own meta.* hyperparameter merges, recorded per algorithm (and reported)
+    # (and an option group named after an algorithm is that algorithm's setting alone)
     old_res["config"]["meta"]["adapt_disc_anneal"] = True
+    own_step = c["config"]["meta"]["meta_rnn"]["reward_step"]
+    old_res["config"]["meta"]["meta_rnn"]["reward_step"] = 0.3 if own_step != 0.3 else 0.4
     (old / "results.json").write_text(json.dumps(old_res))
     assert hosts.main([str(tmp_path / "m4"), "--algos", str(old), str(third)]) == 0
     m4 = json.loads((tmp_path / "m4" / "results.json").read_text())
     assert m4["algo_overrides"] == {
         "airl": {"meta.adapt_disc_anneal": True},
-        "meta_rnn": {"meta.adapt_disc_anneal": False},
+        "meta_rnn": {"meta.adapt_disc_anneal": False, "meta.meta_rnn.reward_step": own_step},
     }
     assert (
         "AIRL (single task) meta.adapt_disc_anneal=True"

@@ -13,6 +13,7 @@ import pytest
 
 from experiments.hosts import (
     _config_differences,
+    algo_overrides,
     from_args,
     mark_done,
     merge_timing,
@@ -71,6 +72,23 @@ def test_config_differences_are_dotted_fields_with_the_second_value():
     b = {"seeds": 5, "meta": {"reward_step": 0.5, "airl": {"optimizer": "trpo"}}, "extra": 1}
     assert _config_differences(a, b) == {"meta.reward_step": 0.5, "extra": 1}
     assert _config_differences(a, a) == {}
+
+
+def test_merged_settings_list_an_algorithm_s_own_option_group_for_it_alone():
+    """A merged report's per-algorithm settings: a shared meta.* field that differs is listed
+    for every algorithm; a group named after an algorithm (meta.meta_rnn.*) only for it."""
+    first = {"meta": {"reward_step": 0.1, "meta_rnn": {"reward_step": 0.5}}}
+    rnn_none = {"meta": {"reward_step": 0.1, "meta_rnn": {"reward_step": None}}}
+    configs = {"airl": first, "meta_attention": rnn_none, "meta_rnn": first}
+    assert algo_overrides(first, configs) == {}  # only Meta-RNN reads it, and it agrees
+    configs["meta_rnn"] = rnn_none
+    assert algo_overrides(first, configs) == {"meta_rnn": {"meta.meta_rnn.reward_step": None}}
+    shared = {"meta": {"reward_step": 0.5, "meta_rnn": {"reward_step": 0.5}}}
+    configs = {"airl": first, "meta_airl": shared}
+    assert algo_overrides(first, configs) == {
+        "airl": {"meta.reward_step": 0.1},
+        "meta_airl": {"meta.reward_step": 0.5},
+    }
 
 
 def test_host_timings_merge_with_a_resumed_host():

@@ -193,3 +193,21 @@ def test_an_algorithm_that_infers_the_task_gets_its_theta_fixed_row(tiny_pma_run
     assert "PEMIRL too: the task inferred from the k demos" in report
     plain = report_md(json.loads((tiny_pma_run / "results.json").read_text()), None)
     assert "θ fixed |" not in plain  # PolicyMetaAIRL fine-tunes only
+
+
+def test_a_merged_algorithm_from_another_machine_is_named_beside_the_timings():
+    from experiments.report import machine_lines
+
+    h200 = {"platform": "linux", "cpu_count": 16, "jax": "0.1", "backend": "gpu"}
+    h100 = {**h200, "device_kind": "NVIDIA H100"}
+    h200["device_kind"] = "NVIDIA H200"
+    assert machine_lines({"machine": h200}) == [
+        "Machine: linux, 16 CPUs, jax 0.1 on gpu (NVIDIA H200).",
+        "",
+    ]
+    lines = machine_lines({"machine": h200, "machines": {"airl": h200, "meta_attention": h100}})
+    assert (
+        lines[1]
+        == "Meta-Attention ran on another machine: linux, 16 CPUs, jax 0.1 on gpu (NVIDIA H100)."
+    )
+    assert len(lines) == 3
