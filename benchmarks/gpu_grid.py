@@ -27,7 +27,8 @@ only). On a CPU the same command runs the same programs, slower
 
 The device keeps nothing and a new checkout has no ``runs/``: copy a call's ``state_TAG*.tgz``
 into ``--state-dir`` (benchmarks/results/gpu/state/) and commit them; the next call, in any
-later session, unpacks from there the run folders its ``--runs`` lacks. Each run is asked to
+later session, unpacks from there the run folders its ``--runs`` lacks (``--state-from TAG``
+adds another grid's, e.g. its experts for a rerun under a new tag). Each run is asked to
 stop at a chunk boundary (``--stop-after``) ``STOP_BEFORE_S`` before the deadline, SIGINT
 ``GRACE_S`` before it.
 """
@@ -100,6 +101,13 @@ def build_parser() -> argparse.ArgumentParser:
         default=str(STATE_DIR),
         help="committed state_TAG*.tgz to start from (run folders not in --runs are unpacked)",
     )
+    p.add_argument(
+        "--state-from",
+        action="append",
+        default=[],
+        metavar="TAG",
+        help="also unpack the committed state of grid TAG (its experts, for a new tag's runs)",
+    )
     p.add_argument("--extra", action="append", default=[], metavar="ENV:ALGO=FLAGS")
     p.add_argument(
         "--expert-flags", default="", help="flags for the expert runs (default: the preset's)"
@@ -133,10 +141,11 @@ def _extract(f: Path, base: Path, members=None) -> None:
             t.extractall(base, members=chosen)
 
 
-def _unpack_state(runs: Path, tag: str, committed: Path | None = None) -> None:
+def _unpack_state(runs: Path, tag: str, committed: Path | None = None, also=()) -> None:
     """State carried into ``runs`` (renamed ``.done`` once unpacked), then the committed state
-    in ``committed`` (left as it is): from the latter only run folders that ``runs`` lacks, so
-    a warm machine's newer folders are never replaced by an older commit."""
+    in ``committed`` (left as it is) of ``tag`` and of the grids ``also``: from the latter only
+    run folders that ``runs`` lacks, so a warm machine's newer folders are never replaced by an
+    older commit."""
     base = runs.absolute().parent
     for f in _archives(runs, tag):
         _extract(f, base)
@@ -145,7 +154,7 @@ def _unpack_state(runs: Path, tag: str, committed: Path | None = None) -> None:
     if committed is None or not committed.is_dir():
         return
     present = {d.relative_to(base).as_posix() for d in _run_folders(runs)}
-    for f in _archives(committed, tag):
+    for f in [a for t in dict.fromkeys((tag, *also)) for a in _archives(committed, t)]:
         with tarfile.open(f) as t:
             names = t.getnames()
         folders = sorted((n[: -len("/config.json")] for n in names if n.endswith("/config.json")),
@@ -284,7 +293,7 @@ def run_grid(args) -> int:
     flags = [f for f in args.run_flags if f != "--"]
     env = run_env(runs, deterministic=args.deterministic)
     py = [sys.executable, "-m", "experiments.run"]
-    _unpack_state(runs, args.tag, Path(args.state_dir))
+    _unpack_state(runs, args.tag, Path(args.state_dir), args.state_from)
     t0 = time.monotonic()
     install_wheels(args.wheels, args.imports, env, out / "pip.log")
     (out / "card.txt").write_text(machine_card(env))

@@ -155,8 +155,8 @@ def test_fidelity_validation_table_is_the_stored_validation_runs():
 # the README's headline, per env: the 20-seed reports it reads, the newest first (a row comes
 # from the first that has it; docs/reports/fidelity.md, "20 seeds" and "run34")
 S20 = {
-    "point_mass": ("h200_s20b/point_mass_pemirl", "h200_s20/point_mass"),
-    "point_mass_friction": ("h200_s20b/point_mass_friction",),
+    "point_mass": ("h100_s20d/point_mass",),
+    "point_mass_friction": ("h100_s20d/point_mass_friction",),
 }
 
 
@@ -174,11 +174,14 @@ def _s20_rows(marker: str) -> list[dict]:
 
 # fidelity.md's 20-seed tables: (stored report, the section they follow, the env's name)
 RUN33 = "### The PointMass paper grids with 20 seeds"
+RUN35 = "### All seven at 20 seeds on one set of experts"
 S20_TABLES = (
     ("h200_s20/point_mass", RUN33, "PointMass"),
     ("h200_s20/point_mass_friction", RUN33, "PointMassFriction"),
     ("h200_s20b/point_mass_friction", "### PointMassFriction on new experts", "PointMassFriction"),
     ("h200_s20b/point_mass_pemirl", "PEMIRL on PointMass at a bonus of 0", "PointMass"),
+    ("h100_s20d/point_mass", RUN35, "PointMass"),
+    ("h100_s20d/point_mass_friction", RUN35, "PointMassFriction"),
 )
 
 

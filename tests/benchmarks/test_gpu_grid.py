@@ -284,6 +284,12 @@ def test_committed_state_fills_in_only_what_the_runs_folder_lacks(tmp_path):
     kept = fresh / "pm_t_point_mass" / "meta_rnn" / "checkpoints" / "state.bin"
     assert kept.read_bytes() == b"newer"
     assert sorted(os.listdir(committed)) == ["state_t.tgz"]
+    # a new grid (another tag) on those experts: only --state-from t brings t's folders
+    newer = tmp_path / "c" / "runs"
+    gpu_grid._unpack_state(newer, "u", committed)
+    assert not newer.exists() or not any(newer.iterdir())
+    gpu_grid._unpack_state(newer, "u", committed, also=["t"])
+    assert (newer / "pm_exp_point_mass" / "experts.json").is_file()
 
 
 @pytest.mark.slow  # ~5 min on a 2-core CPU: three tiny grids (docs/testing.md)
