@@ -3,6 +3,7 @@ deadline, child processes cut at it, the carried wheels, the machine record."""
 
 from __future__ import annotations
 
+import fcntl
 import os
 import signal
 import subprocess
@@ -10,6 +11,7 @@ import sys
 import time
 from pathlib import Path
 
+SITE = Path("/tmp/site")  # where the carried wheels install for the runs
 KILL_AFTER_S = (
     20  # SIGKILL this long after SIGINT, if a child is still compiling (it cannot stop mid-compile)
 )
@@ -45,22 +47,37 @@ def wait_all(procs: list[subprocess.Popen], stop_at: float) -> None:
             p.wait()
 
 
-def install_wheels(dirs: list[str], imports: str, env: dict, log: Path) -> None:
-    """Puts the wheels of ``dirs`` on the runs' PYTHONPATH unless ``imports`` already work."""
+def install_wheels(dirs: list[str], imports: str, env: dict, log: Path, site: Path = SITE) -> None:
+    """Puts the wheels of ``dirs`` on the runs' PYTHONPATH unless ``imports`` already work.
+    Under a lock, and first trying what ``site`` holds: two grids started side by side each
+    installed into it and broke the other's install."""
     if not dirs:
         return
     probe = [sys.executable, "-c", f"import {imports}"]
     if subprocess.run(probe, capture_output=True, env=env, check=False).returncode == 0:
         return
-    wheels = [str(w) for d in dirs for w in sorted(Path(d).glob("*.whl"))]
-    if not wheels:
-        raise SystemExit(f"error: no wheels in {' '.join(dirs)} and `import {imports}` fails")
-    cmd = [sys.executable, "-m", "pip", "install", "-q", "--no-index", "--no-deps"]
-    cmd += ["--no-compile", "--no-cache-dir", "--upgrade", "--target", "/tmp/site", *wheels]
-    with open(log, "w") as f:
-        if subprocess.run(cmd, stdout=f, stderr=subprocess.STDOUT, check=False).returncode:
-            raise SystemExit(f"error: installing the wheels failed: {log}")
-    env["PYTHONPATH"] = os.pathsep.join(["/tmp/site", env.get("PYTHONPATH", "")]).rstrip(":")
+    with_site = {**env, "PYTHONPATH": os.pathsep.join([str(site), env.get("PYTHONPATH", "")])}
+    with_site["PYTHONPATH"] = with_site["PYTHONPATH"].rstrip(os.pathsep)
+    site.parent.mkdir(parents=True, exist_ok=True)
+    with open(site.with_name(site.name + ".lock"), "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)  # released when the file closes
+        done = (
+            site.is_dir()
+            and subprocess.run(probe, capture_output=True, env=with_site, check=False).returncode
+            == 0
+        )
+        if not done:
+            wheels = [str(w) for d in dirs for w in sorted(Path(d).glob("*.whl"))]
+            if not wheels:
+                raise SystemExit(
+                    f"error: no wheels in {' '.join(dirs)} and `import {imports}` fails"
+                )
+            cmd = [sys.executable, "-m", "pip", "install", "-q", "--no-index", "--no-deps"]
+            cmd += ["--no-compile", "--no-cache-dir", "--upgrade", "--target", str(site), *wheels]
+            with open(log, "w") as f:
+                if subprocess.run(cmd, stdout=f, stderr=subprocess.STDOUT, check=False).returncode:
+                    raise SystemExit(f"error: installing the wheels failed: {log}")
+    env["PYTHONPATH"] = with_site["PYTHONPATH"]
 
 
 def machine_card(env: dict) -> str:

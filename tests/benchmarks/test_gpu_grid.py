@@ -3,6 +3,7 @@ algorithms on them, the merge, the archives; a second call keeps what finished, 
 state unpacks into a fresh machine's folder."""
 
 import json
+import os
 import subprocess
 import sys
 import tarfile
@@ -250,8 +251,6 @@ def test_committed_state_fills_in_only_what_the_runs_folder_lacks(tmp_path):
     """A fresh checkout's grid starts from the state committed under benchmarks/results/gpu/state:
     run folders missing from --runs are unpacked; one already there (a warm machine's, newer)
     is left as it is, and the committed archives stay in place."""
-    import os
-
     from benchmarks import gpu_grid
 
     runs = tmp_path / "a" / "runs"
@@ -335,3 +334,23 @@ def test_a_cut_grid_committed_continues_from_a_fresh_clone_to_the_uninterrupted_
     )  # each merged by experiments.hosts: from the one folder, and from one per algorithm
     assert a["algos"] == b["algos"] == ["airl", "policy_meta_airl"]
     assert a["rows"] == b["rows"] and a["curves"] == b["curves"]
+
+
+def test_wheels_a_grid_beside_installed_are_used_not_installed_again(tmp_path):
+    """Two grids side by side: the second finds the first's install in the site folder and
+    puts it on its path instead of installing over it (that broke both); with neither an
+    install nor wheels it says so."""
+    from benchmarks._gpu import install_wheels
+
+    site = tmp_path / "site"
+    (site / "carried_mod_xyz").mkdir(parents=True)
+    (site / "carried_mod_xyz" / "__init__.py").write_text("")
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+    empty = tmp_path / "no_wheels"
+    empty.mkdir()
+    install_wheels([str(empty)], "carried_mod_xyz", env, tmp_path / "pip.log", site=site)
+    assert env["PYTHONPATH"].split(os.pathsep)[0] == str(site)
+    assert not (tmp_path / "pip.log").exists()  # nothing installed
+    env.pop("PYTHONPATH")
+    with pytest.raises(SystemExit, match="no wheels in"):
+        install_wheels([str(empty)], "other_mod_xyz", env, tmp_path / "pip.log", site=site)
