@@ -297,6 +297,13 @@ def config_from_args(args):
         rep["n_test_tasks"] = args.test_tasks
     elif args.algo == "expert":
         rep["n_test_tasks"] = 0
+        if args.val_tasks:  # such experts serve neither split: both need every task's
+            print(
+                f"note: --algo expert trains no test tasks without --test-tasks; these experts "
+                f"(with --val-tasks {args.val_tasks}) cannot serve a test or validation run, "
+                f"which needs every task's expert: add --test-tasks N",
+                file=sys.stderr,
+            )
     if args.val_tasks is not None:
         rep["n_val_tasks"] = args.val_tasks
     if args.split is not None:

@@ -331,6 +331,20 @@ def test_help_of_the_other_entry_points_touches_no_disk(module, tmp_path, monkey
     assert list(tmp_path.iterdir()) == []
 
 
+def test_experts_with_validation_but_no_test_tasks_get_a_note_before_training(capsys):
+    """Such experts lack the test tasks' experts that a test or validation run needs; the note
+    comes before the (long) training, and a run with both splits gets none."""
+    from experiments.run import main
+
+    assert main(["--algo", "expert", "--val-tasks", "5", "--print-config"]) == 0
+    err = capsys.readouterr().err
+    assert err.startswith("note:") and "add --test-tasks N" in err
+    assert (
+        main(["--algo", "expert", "--val-tasks", "5", "--test-tasks", "5", "--print-config"]) == 0
+    )
+    assert "note:" not in capsys.readouterr().err
+
+
 def test_print_config_lists_every_set_field_and_touches_no_disk(tmp_path, capsys):
     from experiments.run import main
 
