@@ -27,6 +27,7 @@ import jax
 import numpy as np
 
 from metairl_jax import algorithms as registry
+from metairl_jax.algorithms.config import group_owner
 from metairl_jax.fileio import atomic_write_json
 from metairl_jax.protocol import ConfigError, flat_fields, from_dict, to_dict
 
@@ -201,12 +202,12 @@ def _config_differences(a: dict, b: dict) -> dict:
 
 
 def _reads(algo: str, field: str) -> bool:
-    """Whether ``algo`` reads the dotted config ``field``: an option group named after an
-    algorithm (``meta.meta_rnn.*``, a plug-in's ``meta.NAME.*``) is that algorithm's alone, so a
-    difference there is no setting of the others (a merged report would list it for each)."""
+    """Whether ``algo`` reads the dotted config ``field``: an option group that one algorithm
+    alone reads (``meta.meta_rnn.*``, a plug-in's ``meta.NAME.*``) is no setting of the others,
+    whom a merged report would otherwise list it for."""
     parts = field.split(".")
-    owner = parts[1] if len(parts) > 2 and parts[0] == "meta" else None
-    return owner is None or owner not in registry.names() or owner == algo
+    owner = group_owner(parts[1]) if len(parts) > 2 and parts[0] == "meta" else None
+    return owner is None or owner == algo
 
 
 def algo_overrides(first: dict, configs: dict[str, dict]) -> dict[str, dict]:

@@ -15,6 +15,18 @@ from metairl_jax.algorithms.meta_rnn import MetaRNNOptions, RecurrentOptions
 from metairl_jax.algorithms.pemirl import PEMIRLOptions
 from metairl_jax.checks import positive
 
+# The groups that one algorithm alone reads, named after it; ``airl`` (every IRL generator's
+# AIRL config), ``recurrent`` and ``context`` are shared despite the first's name.
+OWN_GROUPS = ("meta_airl", "meta_rnn", "meta_attention", "pemirl")
+
+
+def group_owner(group: str) -> str | None:
+    """The algorithm that alone reads option group ``group`` (``meta.GROUP.*``): a built-in's
+    own group, or a plug-in's (``extensions``, any name that is no field here); else None."""
+    if group in OWN_GROUPS:
+        return group
+    return None if group in {f.name for f in dataclasses.fields(MetaConfig)} else group
+
 
 @dataclasses.dataclass(frozen=True)
 class MetaConfig:

@@ -259,3 +259,19 @@ def test_transferred_normalisers_carry_a_capped_count(setup, algo):
     adapter = algorithms.make_adapter(spec, SMALL, env)
     st = adapter.init(ms, te_t, te_d, 2, jax.random.PRNGKey(5))
     assert float(st.reward.obs_stats.count) == pytest.approx(cap)
+
+
+def test_every_option_group_is_named_either_one_algorithm_s_own_or_shared():
+    """A merged report lists a group's differences only for its owner (experiments.hosts), so
+    each group of MetaConfig says which it is: an algorithm's own is named after it."""
+    import dataclasses
+
+    from metairl_jax import algorithms
+    from metairl_jax.algorithms.config import OWN_GROUPS, MetaConfig, group_owner
+
+    groups = [f.name for f in dataclasses.fields(MetaConfig) if dataclasses.is_dataclass(f.default)]
+    shared = {"airl", "recurrent", "context"}  # read by several algorithms
+    assert set(groups) == set(OWN_GROUPS) | shared
+    assert set(OWN_GROUPS) <= set(algorithms.names())
+    assert [group_owner(g) for g in sorted(shared)] == [None, None, None]
+    assert group_owner("a_plug_in") == "a_plug_in"

@@ -89,6 +89,15 @@ def test_merged_settings_list_an_algorithm_s_own_option_group_for_it_alone():
         "airl": {"meta.reward_step": 0.1},
         "meta_airl": {"meta.reward_step": 0.5},
     }
+    # meta.airl is every IRL generator's AIRL config, not AIRL's own; a plug-in's group is its own
+    sa = {"meta": {"airl": {"use_action": True}, "last_task": {"fresh": False}}}
+    s_only = {"meta": {"airl": {"use_action": False}, "last_task": {"fresh": True}}}
+    got = algo_overrides(sa, {"airl": sa, "policy_meta_airl": s_only, "last_task": s_only})
+    assert got == {
+        "airl": {"meta.airl.use_action": True},
+        "policy_meta_airl": {"meta.airl.use_action": False},
+        "last_task": {"meta.airl.use_action": False, "meta.last_task.fresh": True},
+    }
 
 
 def test_host_timings_merge_with_a_resumed_host():
