@@ -316,7 +316,7 @@ def test_help_explains_flags():
         assert flag in p.stdout
 
 
-@pytest.mark.parametrize("module", ["hosts", "report"])
+@pytest.mark.parametrize("module", ["hosts", "report", "paired"])
 def test_help_of_the_other_entry_points_touches_no_disk(module, tmp_path, monkeypatch, capsys):
     """``python -m experiments.hosts --help`` made a folder named ``--help``; ``report --help``
     read ``--help`` as a run folder."""
