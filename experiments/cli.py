@@ -6,6 +6,8 @@ metairl report RUN_DIR ...             # = python -m experiments.report
 metairl trace RUN_DIR --algo ALGO ...  # = python -m experiments.trace
 metairl merge OUT --algos RUN ...      # = python -m experiments.hosts
 metairl state RUN_DIR                  # = python -m experiments.rundir
+metairl claims RUN_DIR ...             # = python -m experiments.claims
+metairl paired RUN_A RUN_B             # = python -m experiments.paired
 """
 
 from __future__ import annotations
@@ -19,6 +21,8 @@ COMMANDS = {
     "trace": ("trace", "rerun one adaptation block by block"),
     "merge": ("hosts", "merge host folders or per-algorithm run folders"),
     "state": ("rundir", "print whether a run folder is new, cut or finished"),
+    "claims": ("claims", "decide the paper's claims on run folders"),
+    "paired": ("paired", "compare two runs one option apart, paired by seed and task"),
 }
 
 

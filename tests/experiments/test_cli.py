@@ -377,6 +377,8 @@ def test_the_metairl_console_script_dispatches(tiny_pma_run, capsys):
     assert capsys.readouterr().out.strip() == "finished"
     assert cli.main([]) == 2 and "usage: metairl COMMAND" in capsys.readouterr().out
     assert cli.main(["fly"]) == 2 and "unknown command 'fly'" in capsys.readouterr().err
+    assert cli.main(["paired", str(tiny_pma_run), str(tiny_pma_run)]) == 0  # a run with itself
+    assert "| PolicyMetaAIRL | 1 |" in capsys.readouterr().out
     p = subprocess.run(
         [sys.executable, "-m", "experiments.cli", "run", "--help"],
         capture_output=True,
