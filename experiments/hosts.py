@@ -181,7 +181,7 @@ def merge(out: Path, report: bool = True) -> dict:
     return merged
 
 
-def _close(a: dict, b: dict, rel: float = 1e-4) -> bool:
+def same_experts(a: dict, b: dict, rel: float = 1e-4) -> bool:
     """Equal expert blocks, losses to ``rel``: processes on one GPU that roll out the same
     demos from the same experts may sum a float32 loss in another order (seen on an H200:
     HalfCheetahVel zero-action losses 253.38192 vs 253.38184; AntVel's, summed over a longer
@@ -195,7 +195,7 @@ def _close(a: dict, b: dict, rel: float = 1e-4) -> bool:
     return a.keys() == b.keys() and all(same(a[k], b[k]) for k in a)
 
 
-def _config_differences(a: dict, b: dict) -> dict:
+def config_differences(a: dict, b: dict) -> dict:
     """Dotted fields whose values differ, with ``b``'s value."""
     fa, fb = flat_fields(a), flat_fields(b)
     return {k: fb.get(k) for k in fa.keys() | fb.keys() if fa.get(k) != fb.get(k)}
@@ -215,7 +215,7 @@ def algo_overrides(first: dict, configs: dict[str, dict]) -> dict[str, dict]:
     differ, with its own value; none where they agree (``first``: the config a merged report
     prints, whose values the others are "the rest as above" of)."""
     own = {
-        a: {k: v for k, v in _config_differences(first, c).items() if _reads(a, k)}
+        a: {k: v for k, v in config_differences(first, c).items() if _reads(a, k)}
         for a, c in configs.items()
     }
     fields = sorted({k for d in own.values() for k in d})
@@ -244,11 +244,9 @@ def merge_algos(out: Path, parts: list[Path], report: bool = True) -> dict:
         r["config"] = to_dict(from_dict(r["config"]))
     first = res[0]
     for p, r in zip(parts, res, strict=True):
-        if any(
-            not k.startswith("meta.") for k in _config_differences(first["config"], r["config"])
-        ):
+        if any(not k.startswith("meta.") for k in config_differences(first["config"], r["config"])):
             raise ConfigError(f"{p}: its config differs from {parts[0]}'s; cannot merge")
-        if not _close(r["experts"], first["experts"]):
+        if not same_experts(r["experts"], first["experts"]):
             raise ConfigError(f"{p}: its experts differ from {parts[0]}'s; cannot merge")
     per_algo = algo_overrides(first["config"], {a: r["config"] for r in res for a in r["algos"]})
     algos = [a for r in res for a in r["algos"]]

@@ -21,7 +21,7 @@ from metairl_jax.algorithms import label as algo_label
 from metairl_jax.protocol import ConfigError
 
 from .claims import reading_matrix
-from .hosts import _close, _config_differences
+from .hosts import config_differences, same_experts
 from .stats import paired_comparison, stratified_bootstrap_ci
 
 FIELDS = ("score", "reopt_score", "zero_shot_score")
@@ -39,11 +39,11 @@ def compare(a: dict, b: dict, field: str = "score") -> list[dict]:
     intervals and ``paired_comparison(A, B)``; refuses runs that are not paired."""
     if field not in FIELDS:
         raise ConfigError(f"--field {field!r}: choose one of {', '.join(FIELDS)}")
-    diff = _config_differences(a["config"], b["config"])
+    diff = config_differences(a["config"], b["config"])
     other = sorted(k for k in diff if not k.startswith("meta."))
     if other:
         raise ConfigError(f"the runs differ in {', '.join(other)}: not paired")
-    if not _close(a["experts"], b["experts"]):
+    if not same_experts(a["experts"], b["experts"]):
         raise ConfigError("the runs' experts (their demos' losses) differ: not paired")
     out = []
     for algo in (x for x in a["algos"] if x in b["algos"]):

@@ -12,8 +12,8 @@ import numpy as np
 import pytest
 
 from experiments.hosts import (
-    _config_differences,
     algo_overrides,
+    config_differences,
     from_args,
     mark_done,
     merge_timing,
@@ -70,8 +70,8 @@ def test_waiting_for_hosts_names_the_missing_ones_and_the_merge_command(tmp_path
 def test_config_differences_are_dotted_fields_with_the_second_value():
     a = {"seeds": 5, "meta": {"reward_step": 0.1, "airl": {"optimizer": "trpo"}}}
     b = {"seeds": 5, "meta": {"reward_step": 0.5, "airl": {"optimizer": "trpo"}}, "extra": 1}
-    assert _config_differences(a, b) == {"meta.reward_step": 0.5, "extra": 1}
-    assert _config_differences(a, a) == {}
+    assert config_differences(a, b) == {"meta.reward_step": 0.5, "extra": 1}
+    assert config_differences(a, a) == {}
 
 
 def test_merged_settings_list_an_algorithm_s_own_option_group_for_it_alone():
