@@ -56,8 +56,8 @@ def install_wheels(dirs: list[str], imports: str, env: dict, log: Path, site: Pa
     probe = [sys.executable, "-c", f"import {imports}"]
     if subprocess.run(probe, capture_output=True, env=env, check=False).returncode == 0:
         return
-    with_site = {**env, "PYTHONPATH": os.pathsep.join([str(site), env.get("PYTHONPATH", "")])}
-    with_site["PYTHONPATH"] = with_site["PYTHONPATH"].rstrip(os.pathsep)
+    path = os.pathsep.join(p for p in (str(site), env.get("PYTHONPATH")) if p)
+    with_site = {**env, "PYTHONPATH": path}
     site.parent.mkdir(parents=True, exist_ok=True)
     with open(site.with_name(site.name + ".lock"), "w") as lock:
         fcntl.flock(lock, fcntl.LOCK_EX)  # released when the file closes
@@ -77,7 +77,7 @@ def install_wheels(dirs: list[str], imports: str, env: dict, log: Path, site: Pa
             with open(log, "w") as f:
                 if subprocess.run(cmd, stdout=f, stderr=subprocess.STDOUT, check=False).returncode:
                     raise SystemExit(f"error: installing the wheels failed: {log}")
-    env["PYTHONPATH"] = with_site["PYTHONPATH"]
+    env["PYTHONPATH"] = path
 
 
 def machine_card(env: dict) -> str:
