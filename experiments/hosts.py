@@ -268,7 +268,7 @@ def merge_algos(out: Path, parts: list[Path], report: bool = True) -> dict:
         "summary": summarize(rows, cfg),
     }
     if per_algo:  # "config" is the first folder's; these algorithms ran with their own values
-        merged["algo_overrides"] = {a: per_algo[a] for a in algos}
+        merged["algo_overrides"] = {a: per_algo[a] for a in algos if a in per_algo}
     atomic_write_json(out / "results.json", merged)
     algos_t = {a: t["algos"][a] for t in timings for a in t["algos"]}
     machines = {a: t["machine"] for t in timings for a in t["algos"]}

@@ -272,6 +272,12 @@ def test_experts_reused_give_identical_results(tmp_path, capsys, tiny_cli_args):
         "AIRL (single task) meta.adapt_disc_anneal=True"
         in (tmp_path / "m4" / "report.md").read_text()
     )
+    # only the algorithm whose own group differs is listed: the others have no entry
+    old_res["config"]["meta"]["adapt_disc_anneal"] = c["config"]["meta"]["adapt_disc_anneal"]
+    (old / "results.json").write_text(json.dumps(old_res))
+    assert hosts.main([str(tmp_path / "m4b"), "--algos", str(old), str(third)]) == 0
+    m4b = json.loads((tmp_path / "m4b" / "results.json").read_text())
+    assert m4b["algo_overrides"] == {"meta_rnn": {"meta.meta_rnn.reward_step": own_step}}
     old_res["config"]["data_seed"] = 7  # a difference in the data still refuses
     (old / "results.json").write_text(json.dumps(old_res))
     assert hosts.main([str(tmp_path / "m5"), "--algos", str(old), str(third)]) == 2

@@ -16,11 +16,12 @@ from experiments.hosts import (
     config_differences,
     from_args,
     mark_done,
+    merge_algos,
     merge_timing,
     seed_block,
     wait_for,
 )
-from metairl_jax.protocol import ConfigError
+from metairl_jax.protocol import ConfigError, from_dict, to_dict
 
 ROOT = Path(__file__).resolve().parents[2]
 BASE_ENV = {**os.environ, "METAIRL_NO_BAR": "1"}
@@ -98,6 +99,30 @@ def test_merged_settings_list_an_algorithm_s_own_option_group_for_it_alone():
         "policy_meta_airl": {"meta.airl.use_action": False},
         "last_task": {"meta.airl.use_action": False, "meta.last_task.fresh": True},
     }
+
+
+def test_merge_lists_only_the_algorithms_with_their_own_settings(tmp_path):
+    """One folder per algorithm, the first with no setting of its own (AIRL beside a Meta-RNN
+    at another step): the merge records the Meta-RNN's alone and does not fail on AIRL's."""
+    src = ROOT / "docs/reports/data/validation/paper_point_mass_meta_rnn/meta_rnn_preset"
+    res = json.loads((src / "results.json").read_text())
+    res["config"] = to_dict(from_dict(res["config"]))  # the record predates meta.meta_rnn
+    timing = json.loads((src / "timing.json").read_text())
+    airl = {**res, "algos": ["airl"], "curves": {"airl": res["curves"]["meta_rnn"]}}
+    airl["rows"] = [{**row, "algo": "airl"} for row in res["rows"]]
+    rnn = json.loads(json.dumps(res))
+    step = rnn["config"]["meta"]["meta_rnn"]["reward_step"]
+    rnn["config"]["meta"]["meta_rnn"]["reward_step"] = 0.3 if step != 0.3 else 0.4
+    for name, r in (("airl", airl), ("meta_rnn", rnn)):
+        (tmp_path / name).mkdir()
+        (tmp_path / name / "results.json").write_text(json.dumps(r))
+        t = {**timing, "algos": {name: next(iter(timing["algos"].values()))}}
+        (tmp_path / name / "timing.json").write_text(json.dumps(t))
+    merged = merge_algos(tmp_path / "m", [tmp_path / "airl", tmp_path / "meta_rnn"], report=False)
+    assert merged["algos"] == ["airl", "meta_rnn"]
+    want = {"meta.meta_rnn.reward_step": rnn["config"]["meta"]["meta_rnn"]["reward_step"]}
+    assert merged["algo_overrides"] == {"meta_rnn": want}
+    assert len(merged["rows"]) == 2 * len(res["rows"])
 
 
 def test_host_timings_merge_with_a_resumed_host():
