@@ -222,9 +222,19 @@ OPTIONS = {
         ("meta.meta_rnn.reward_step=0.5", "meta.recurrent.pooled_stats=false"),
         False,
     ),
+    # the two other contextual policies at the preset (the shared step for φ; θ moves with
+    # β = 1), and at the step Meta-RNN's validation chose for itself on PointMass
+    "context_preset": ("", ("meta_rnn_reward", "meta_attention"), (), False),
+    "context_step_0.5": (
+        "Contextual policies' reward step (paper preset)",
+        ("meta_rnn_reward", "meta_attention"),
+        ("meta.reward_step=0.5",),
+        False,
+    ),
 }
 # options compared with another option rather than with base or previous
 REFERENCES = {
+    "context_step_0.5": "context_preset",
     "meta_rnn_pooled_off_step_0.5": "meta_rnn_step_0.5",
     "meta_rnn_step_0.5": "meta_rnn_preset",
     "meta_rnn_pooled_off": "meta_rnn_preset",

@@ -45,3 +45,24 @@ def test_a_finished_option_is_kept_and_test_time_options_adapt_from_base(tmp_pat
     assert set(ran) == {"base", "frozen_0.9", "replay"}  # base added, generator_g kept
     assert ran["frozen_0.9"][ran["frozen_0.9"].index("--meta-from") + 1].endswith("base")
     assert "meta.airl.disc_replay=10000" in ran["replay"]  # 100 PointMass episodes
+
+
+def test_an_option_with_its_own_reference_is_paired_with_it(tmp_path):
+    """The contextual policies' step is compared with their preset run, not with ``base``
+    (which holds neither): 0.4 higher on every seed is a decided +0.4."""
+    for name, scores in (
+        ("context_preset", [0.2, 0.3, 0.4]),
+        ("context_step_0.5", [0.6, 0.7, 0.8]),
+    ):
+        _result(tmp_path / name, "meta_attention", scores, zero_shot=0.1)
+        res = json.loads((tmp_path / name / "results.json").read_text())
+        for row in res["rows"]:
+            row["score"] = scores[row["seed"]]
+        (tmp_path / name / "results.json").write_text(json.dumps(res))
+    recs = validate.table(tmp_path, ["context_preset", "context_step_0.5"])
+    mine = [r for r in recs if r["option"] == "context_step_0.5"]
+    assert [r["k"] for r in mine] == [1, 4]
+    assert all(abs(r["vs_reference"]["iqm_diff"] - 0.4) < 1e-9 for r in mine), mine
+    assert all(r["vs_reference"]["sign"] == 1 for r in mine)
+    assert all(r["vs_reference"] is None for r in recs if r["option"] == "context_preset")
+    assert validate.OPTIONS["context_step_0.5"][2] == ("meta.reward_step=0.5",)
