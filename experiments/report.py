@@ -20,7 +20,12 @@ from metairl_jax.algorithms import label as algo_label
 from metairl_jax.envs import label as env_label
 from metairl_jax.fileio import atomic_write, atomic_write_text
 
-from .claims import NEAR_OPTIMAL_TOL, claims_table
+from .claims import NEAR_OPTIMAL_TOL, claims_table, zero_shot_score
+
+# A run below this normalised score ended worse than the zero action by more than the whole
+# zero-to-optimum gap: a failure a mean ± std hides in its spread (docs/reports/fidelity.md,
+# run35's Friction Meta-Attention).
+FAILED_SCORE = -1.0
 
 
 def _contextual(name: str) -> bool:
@@ -506,6 +511,7 @@ def report_md(res: dict, timing: dict | None) -> str:
             if iqm_table(res)
             else []
         ),
+        *_failed_lines(res),
         "## Table 1: reoptimisation",
         "",
         table1(res),
@@ -519,6 +525,54 @@ def report_md(res: dict, timing: dict | None) -> str:
     parts += _contextual_lines(res)
     parts += _claims_lines(res)
     return "\n".join(parts)
+
+
+def failed_runs(rows: list, threshold: float = FAILED_SCORE) -> dict:
+    """Per algorithm, its seed × task × k rows whose fine-tuned score is below ``threshold``:
+    ``{algo: {"n", "of", "seeds", "worst", "theta_fixed"}}`` (``theta_fixed``: the mean θ-fixed
+    score of those rows where the algorithm has that reading, else None); algorithms without
+    any are left out."""
+    out = {}
+    for algo in dict.fromkeys(r["algo"] for r in rows):
+        mine = [r for r in rows if r["algo"] == algo and r.get("score") is not None]
+        bad = [r for r in mine if r["score"] < threshold]
+        if not bad:
+            continue
+        fixed = [
+            r["zero_shot_score"] if "zero_shot_score" in r else zero_shot_score(r)
+            for r in bad
+            if _zero_shot_reading(algo) and r.get("zero_shot_loss") is not None
+        ]
+        out[algo] = {
+            "n": len(bad),
+            "of": len(mine),
+            "seeds": sorted({r["seed"] for r in bad}),
+            "worst": float(min(r["score"] for r in bad)),
+            "theta_fixed": float(np.mean(fixed)) if fixed else None,
+        }
+    return out
+
+
+def _failed_lines(res: dict) -> list[str]:
+    """The failed runs' table, where there are any."""
+    failed = failed_runs(res["rows"])
+    if not failed:
+        return []
+    lines = [
+        f"Failed runs: seed × task × k runs whose fine-tuned score is below {FAILED_SCORE:g} "
+        "(worse than the zero action by more than its gap to the reference), which the means "
+        "above carry and the IQM mostly leaves out:",
+        "",
+        "| algorithm | failed runs | seeds | worst score | θ fixed on those runs (mean score) |",
+        "|---|---|---|---|---|",
+    ]
+    for algo, f in failed.items():
+        theta = "—" if f["theta_fixed"] is None else f"{f['theta_fixed']:.3f}"
+        seeds = ", ".join(str(s) for s in f["seeds"])
+        lines.append(
+            f"| {algo_label(algo)} | {f['n']} of {f['of']} | {seeds} | {f['worst']:.2f} | {theta} |"
+        )
+    return [*lines, ""]
 
 
 def _inferring_note(res: dict) -> str:

@@ -211,3 +211,31 @@ def test_a_merged_algorithm_from_another_machine_is_named_beside_the_timings():
         == "Meta-Attention ran on another machine: linux, 16 CPUs, jax 0.1 on gpu (NVIDIA H100)."
     )
     assert len(lines) == 3
+
+
+def test_failed_runs_are_counted_per_algorithm_with_their_theta_fixed_reading():
+    """Runs below −1 (worse than the zero action by more than its gap to the reference) are
+    listed per algorithm, with the θ-fixed score of those runs for a contextual policy; an
+    algorithm with none gets no row, and a report without any gets no table."""
+    from experiments.report import _failed_lines, failed_runs
+
+    def row(algo, seed, task, score, zero_shot_loss=None):
+        return {
+            **{"algo": algo, "seed": seed, "test_task": task, "k": 1, "score": score},
+            **{"zero_action_loss": 10.0, "reference_loss": 0.0, "zero_shot_loss": zero_shot_loss},
+        }
+
+    rows = [
+        row("airl", 0, 0, 0.98), row("airl", 1, 0, 0.97),
+        row("meta_attention", 0, 0, 0.9, 2.0), row("meta_attention", 1, 0, -27.0, 2.0),
+        row("meta_attention", 1, 1, -1.5, 4.0), row("meta_attention", 2, 0, -1.0, 2.0),
+    ]  # fmt: skip
+    got = failed_runs(rows)
+    assert set(got) == {"meta_attention"}  # -1.0 itself is not below -1
+    f = got["meta_attention"]
+    assert (f["n"], f["of"], f["seeds"], f["worst"]) == (2, 4, [1], -27.0)
+    assert abs(f["theta_fixed"] - 0.7) < 1e-6  # θ fixed 0.8 and 0.6: fine-tuning broke them
+    lines = _failed_lines({"rows": rows})
+    assert "| Meta-Attention | 2 of 4 | 1 | -27.00 | 0.700 |" in lines
+    assert failed_runs(rows[:3]) == {} and _failed_lines({"rows": rows[:3]}) == []
+    assert failed_runs([row("meta_airl", 0, 0, -3.0)])["meta_airl"]["theta_fixed"] is None
