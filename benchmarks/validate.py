@@ -231,9 +231,19 @@ OPTIONS = {
         ("meta.reward_step=0.5",),
         False,
     ),
+    # the quick preset's PPO value clipping per algorithm (fidelity.md, "Value clipping of the
+    # quick preset's PPO generator", measured it on test tasks only), against the preset's run
+    "clip_preset": ("", ("airl", "meta_airl", "policy_meta_airl", "meta_rnn"), (), False),
+    "clip_value_off": (
+        "PPO generator's value clipping (quick preset)",
+        ("airl", "meta_airl", "policy_meta_airl", "meta_rnn"),
+        ("meta.airl.ppo.clip_value=false",),
+        False,
+    ),
 }
 # options compared with another option rather than with base or previous
 REFERENCES = {
+    "clip_value_off": "clip_preset",
     "context_step_0.5": "context_preset",
     "meta_rnn_pooled_off_step_0.5": "meta_rnn_step_0.5",
     "meta_rnn_step_0.5": "meta_rnn_preset",

@@ -66,3 +66,5 @@ def test_an_option_with_its_own_reference_is_paired_with_it(tmp_path):
     assert all(r["vs_reference"]["sign"] == 1 for r in mine)
     assert all(r["vs_reference"] is None for r in recs if r["option"] == "context_preset")
     assert validate.OPTIONS["context_step_0.5"][2] == ("meta.reward_step=0.5",)
+    for option, reference in validate.REFERENCES.items():  # a reference runs what it is for
+        assert set(validate.OPTIONS[option][1]) <= set(validate.OPTIONS[reference][1]), option
