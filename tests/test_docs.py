@@ -471,3 +471,19 @@ def test_the_options_table_in_fidelity_is_the_stored_sweep():
     section = doc[start:].split("\n\n## ")[0].split("\n\n### ")[0]  # up to the next heading
     copied = [r for r in section.splitlines() if r.startswith("| ")]
     assert copied[2:] == rows[1:], "rerun validate.py --table-only and copy its table here"
+
+
+def test_every_stored_validation_table_is_quoted_in_the_docs():
+    """Each validation sweep's table.md (what ``validate.py`` writes) is quoted row for row on
+    some docs page, so no choice rests on a number the docs do not show as stored."""
+    docs = "\n".join(
+        p.read_text() for p in (ROOT / "docs").rglob("*.md") if "reports/data" not in str(p)
+    )
+    folders = sorted((ROOT / "docs/reports/data/validation").iterdir())
+    assert len(folders) >= 5
+    for folder in folders:
+        table = (folder / "table.md").read_text().splitlines()
+        rows = [r for r in table if r.startswith("| ") and not r.startswith("| option")]
+        assert rows, folder.name
+        missing = [r for r in rows if r not in docs]
+        assert not missing, (folder.name, missing[:2])
