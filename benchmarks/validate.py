@@ -223,12 +223,19 @@ OPTIONS = {
         False,
     ),
     # the two other contextual policies at the preset (the shared step for φ; θ moves with
-    # β = 1), and at the step Meta-RNN's validation chose for itself on PointMass
+    # β = 1), and at the other of the two steps Meta-RNN's validation compared: the paper
+    # presets share 0.1, the quick preset 0.5, so each preset runs the step it lacks
     "context_preset": ("", ("meta_rnn_reward", "meta_attention"), (), False),
     "context_step_0.5": (
-        "Contextual policies' reward step (paper preset)",
+        "Contextual policies' reward step",
         ("meta_rnn_reward", "meta_attention"),
         ("meta.reward_step=0.5",),
+        False,
+    ),
+    "context_step_0.1": (
+        "Contextual policies' reward step",
+        ("meta_rnn_reward", "meta_attention"),
+        ("meta.reward_step=0.1",),
         False,
     ),
     # the quick preset's PPO value clipping per algorithm (fidelity.md, "Value clipping of the
@@ -244,6 +251,7 @@ OPTIONS = {
 # options compared with another option rather than with base or previous
 REFERENCES = {
     "clip_value_off": "clip_preset",
+    "context_step_0.1": "context_preset",
     "context_step_0.5": "context_preset",
     "meta_rnn_pooled_off_step_0.5": "meta_rnn_step_0.5",
     "meta_rnn_step_0.5": "meta_rnn_preset",
@@ -326,6 +334,8 @@ def _paired(rows: list, ref: dict | None, algo: str, k: int, field: str = "score
 def table(out: Path, names) -> list[dict]:
     """One record per option × algorithm × k (k = 1 and the largest) of the finished runs,
     with the paired difference to the reference run (``_reference``) for the other options."""
+    from experiments.hosts import config_differences
+
     recs = []
     for name in names:
         path = out / name / "results.json"
@@ -347,8 +357,13 @@ def table(out: Path, names) -> list[dict]:
                 ref = json.loads(path.read_text()) if path.exists() else None
             else:
                 ref = _reference(out, algo)
+            # an option that resolves to its reference's config measured nothing (e.g. a step
+            # that is already the preset's value on this preset)
+            same = ref is not None and not config_differences(ref["config"], res["config"])
             for k in sorted({shots[0], shots[-1]}):
                 rec = {"option": name, "group": OPTIONS[name][0], "algo": algo, "k": k}
+                if same:
+                    rec["same_config"] = True
                 rec.update(_cells(res["summary"][algo], k))
                 rec["vs_reference"] = _paired(res["rows"], ref, algo, k)
                 if has_theta_fixed(algo):
@@ -400,6 +415,8 @@ def _fmt(rec: dict) -> str:
     t = rec.get("theta_fixed_vs_reference")
     if t is not None:
         vs += f" (θ fixed {_diff(t)})"
+    if rec.get("same_config"):
+        vs = "— (the same config as its reference: nothing was varied)"
     return f"{score} | {iqm} | {vs} | {reopt}"
 
 

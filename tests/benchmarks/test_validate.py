@@ -68,3 +68,22 @@ def test_an_option_with_its_own_reference_is_paired_with_it(tmp_path):
     assert validate.OPTIONS["context_step_0.5"][2] == ("meta.reward_step=0.5",)
     for option, reference in validate.REFERENCES.items():  # a reference runs what it is for
         assert set(validate.OPTIONS[option][1]) <= set(validate.OPTIONS[reference][1]), option
+
+
+def test_an_option_that_changes_nothing_is_marked_not_compared(tmp_path):
+    """An option whose resolved config is its reference's (a step already at the preset's
+    value) measured nothing: the table says so instead of a zero difference."""
+    for name in ("context_preset", "context_step_0.5"):
+        _result(tmp_path / name, "meta_attention", [0.2, 0.3], zero_shot=0.1)
+        res = json.loads((tmp_path / name / "results.json").read_text())
+        for row in res["rows"]:
+            row["score"] = 0.1 * row["seed"]
+        res["config"]["meta"] = {"reward_step": 0.5}
+        (tmp_path / name / "results.json").write_text(json.dumps(res))
+    recs = validate.table(tmp_path, ["context_preset", "context_step_0.5"])
+    text = validate.write_table(tmp_path, recs, "header")
+    assert text.count("nothing was varied") == 2  # k = 1 and 4 of the option, not the preset
+    res["config"]["meta"]["reward_step"] = 0.1  # now the option differs: compared as usual
+    (tmp_path / "context_step_0.5" / "results.json").write_text(json.dumps(res))
+    text = validate.write_table(tmp_path, validate.table(tmp_path, ["context_step_0.5"]), "h")
+    assert "nothing was varied" not in text and "+0.000 [+0.000, +0.000]" in text
