@@ -7,7 +7,8 @@ EXPERT_DIR is a run folder of ``--algo expert`` (its config.json, experts/ and d
 demos are rolled out again in this process from the stored experts, with the run's data keys,
 exactly as ``--experts EXPERT_DIR`` does, and each array is compared with demos.npz: the max
 absolute difference, and how many entries differ. On the CPU the rollout is deterministic; on a
-card the first check (run30, docs/reports/data/gpu/README.md) found 97 % of the entries changed.
+card without XLA's deterministic kernels the first check found 97 % of the entries changed, and
+with them two processes repeat to the bit (docs/reports/data/gpu/README.md, demo_regen.jsonl).
 
     export XLA_FLAGS=--xla_gpu_deterministic_ops=true
     python benchmarks/demo_regen.py DIR --save runs/a

@@ -190,7 +190,11 @@ def _pack(path: Path, folders: list[Path], base: Path, results_only: bool = True
 
     def keep(info: tarfile.TarInfo):
         parts = Path(info.name).parts
-        if _big_demos(info.name, info.size):
+        # a hard link (a run's demos linked to the experts' common ones) is packed with size 0:
+        # judged by its file's size, it stays behind with the file it links to, else it would
+        # point at a member the archive lacks and stop the unpacking
+        size = (base / info.name).stat().st_size if info.islnk() else info.size
+        if _big_demos(info.name, size):
             left.append(info.size)
             return None
         if results_only and ("checkpoints" in parts or _demo_file(info.name)):

@@ -4,9 +4,9 @@ The demos each seed draws and Table 1's ground-truth PPO depend on the experts a
 config's data fields, not on the algorithm. Runs of several algorithms on one ``--experts``
 folder (``benchmarks/gpu_grid.py`` starts them together on one card) would otherwise each
 roll out and train the same things, and on a GPU the rollouts are not even bit-equal, so
-the algorithms would not see the same demos (docs/reports/data/gpu/README.md, run30). The
-first run makes them in ``EXPERTS/common/KEY/`` under a lock; the others wait for it and
-link them into their own folders. ``KEY`` hashes the config less the fields that act only
+the algorithms would not see the same demos (docs/reports/data/gpu/README.md, the first demo
+check). The first run makes them in ``EXPERTS/common/KEY/`` under a lock; the others wait for
+it and link them into their own folders. ``KEY`` hashes the config less the fields that act only
 on learning, so a run with other seeds, tasks or budgets for Table 1 gets its own.
 """
 

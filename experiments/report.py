@@ -23,8 +23,8 @@ from metairl_jax.fileio import atomic_write, atomic_write_text
 from .claims import NEAR_OPTIMAL_TOL, claims_table, zero_shot_score
 
 # A run below this normalised score ended worse than the zero action by more than the whole
-# zero-to-optimum gap: a failure a mean ± std hides in its spread (docs/reports/fidelity.md,
-# run35's Friction Meta-Attention).
+# zero-to-optimum gap: a failure a mean ± std hides in its spread (the counts on the headline
+# grids: docs/reports/fidelity.md, "Friction at its presets").
 FAILED_SCORE = -1.0
 
 

@@ -236,6 +236,30 @@ def test_demo_files_too_big_to_come_back_stay_behind_with_their_json(tmp_path, m
     )
 
 
+def test_big_demos_linked_into_a_run_stay_behind_and_the_state_unpacks(tmp_path, monkeypatch):
+    """A run's demos are hard links to the experts' common ones: a big one stays behind under
+    both names, so the archive has no link to a member it lacks and unpacks on a fresh machine."""
+    from benchmarks import gpu_grid
+
+    monkeypatch.setattr(gpu_grid, "BIG_DEMOS", 10_000)
+    common = tmp_path / "runs" / "mj_exp_x" / "common" / "k"
+    common.mkdir(parents=True)
+    (common / "demos.npz").write_bytes(os.urandom(20_000))
+    (common / "demos.json").write_text('{"sha256": "x"}')
+    run = tmp_path / "runs" / "mj_t_x" / "airl"
+    run.mkdir(parents=True)
+    for name in ("demos.npz", "demos.json"):
+        os.link(common / name, run / name)
+    gpu_grid._pack(tmp_path / "s.tgz", [tmp_path / "runs"], tmp_path, results_only=False)
+    names = tarfile.open(tmp_path / "s.tgz").getnames()
+    assert "runs/mj_t_x/airl/demos.json" in names
+    assert not [n for n in names if n.endswith("demos.npz")]
+    fresh = tmp_path / "fresh"
+    fresh.mkdir()
+    gpu_grid._extract(tmp_path / "s.tgz", fresh)  # raised KeyError on the dangling link
+    assert (fresh / "runs/mj_t_x/airl/demos.json").read_text() == '{"sha256": "x"}'
+
+
 def test_deterministic_asks_xla_for_deterministic_kernels():
     sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
     from benchmarks import gpu_grid
