@@ -195,7 +195,8 @@ def _pack(path: Path, folders: list[Path], base: Path, results_only: bool = True
         # point at a member the archive lacks and stop the unpacking
         size = (base / info.name).stat().st_size if info.islnk() else info.size
         if _big_demos(info.name, size):
-            left.append(info.size)
+            if not info.islnk():  # a link's data is the file's, counted once
+                left.append(size)
             return None
         if results_only and ("checkpoints" in parts or _demo_file(info.name)):
             return None

@@ -236,7 +236,9 @@ def test_demo_files_too_big_to_come_back_stay_behind_with_their_json(tmp_path, m
     )
 
 
-def test_big_demos_linked_into_a_run_stay_behind_and_the_state_unpacks(tmp_path, monkeypatch):
+def test_big_demos_linked_into_a_run_stay_behind_and_the_state_unpacks(
+    tmp_path, monkeypatch, capsys
+):
     """A run's demos are hard links to the experts' common ones: a big one stays behind under
     both names, so the archive has no link to a member it lacks and unpacks on a fresh machine."""
     from benchmarks import gpu_grid
@@ -251,6 +253,7 @@ def test_big_demos_linked_into_a_run_stay_behind_and_the_state_unpacks(tmp_path,
     for name in ("demos.npz", "demos.json"):
         os.link(common / name, run / name)
     gpu_grid._pack(tmp_path / "s.tgz", [tmp_path / "runs"], tmp_path, results_only=False)
+    assert "1 demo files (20,000 bytes) left out" in capsys.readouterr().out  # the link: none
     names = tarfile.open(tmp_path / "s.tgz").getnames()
     assert "runs/mj_t_x/airl/demos.json" in names
     assert not [n for n in names if n.endswith("demos.npz")]
