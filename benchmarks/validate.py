@@ -310,13 +310,24 @@ REFERENCES = {
 }
 
 
+def _finished_algos(folder: Path) -> set[str]:
+    """The algorithms whose results an option's run folder already holds (``experiments.run``
+    writes them one algorithm at a time, so a run that failed part way keeps the first ones)."""
+    path = folder / "results.json"
+    return set(json.loads(path.read_text())["algos"]) if path.exists() else set()
+
+
 def _command(args, name: str, out: Path) -> list[str] | None:
     """The option's ``experiments.run`` command; None where its folder is finished."""
     group, algos, sets, test_time = OPTIONS[name]
     folder = out / name
-    if (folder / "results.json").exists():
+    done = _finished_algos(folder)
+    if set(algos) <= done:
         print(f"{name}: done before, kept", flush=True)
         return None
+    if done or (folder / "checkpoints").is_dir():  # cut or failed part way: keep what it has
+        print(f"{name}: resumed ({', '.join(sorted(done)) or 'no algorithm'} done)", flush=True)
+        return [sys.executable, "-m", "experiments.run", "--resume", str(folder)]
     cmd = [
         sys.executable, "-m", "experiments.run", "--algo", ",".join(algos),
         "--env", args.env, "--preset", args.preset, "--split", "validation",
@@ -336,12 +347,17 @@ def _command(args, name: str, out: Path) -> list[str] | None:
 
 def _run_all(args, names: list[str], out: Path) -> list[str]:
     """Every option's run, ``args.jobs`` processes at a time; the names that failed. Side by
-    side on one card, each process allocates only what it uses: JAX otherwise takes 75 % of
-    the card's memory at start and the second process fails (docs/design.md, "Validation
-    sweeps on a card"). Test-time options adapt from ``base``'s meta-training, so it runs first."""
+    side on one card, each process allocates only what it uses, up to its share of the card:
+    JAX otherwise takes 75 % of the card's memory at start and the second process fails, and
+    without the share each sizes its adaptation for the whole card and runs out of memory
+    (docs/design.md, "Validation sweeps on a card"). Test-time options adapt from ``base``'s
+    meta-training, so it runs first."""
     env = dict(os.environ)
     if args.jobs > 1:
         env["XLA_PYTHON_CLIENT_PREALLOCATE"] = "false"
+        # each process's share is its allocator's limit, which also sizes its adaptation
+        # groups (metairl_jax/parallel.py: run_group); without it each counts the whole card
+        env.setdefault("XLA_PYTHON_CLIENT_MEM_FRACTION", f"{0.9 / args.jobs:.3f}")
     first = [n for n in names if n == "base" and any(OPTIONS[m][3] for m in names)]
     failed = []
     for batch in (first, [n for n in names if n not in first]):

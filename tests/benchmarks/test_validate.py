@@ -8,16 +8,18 @@ import json
 from benchmarks import validate
 
 
-def _result(path, algo, scores, zero_shot=None):
+def _result(path, algo, scores, zero_shot=None, others=()):
+    """A finished run of ``algo`` (and of ``others``, with the same scores)."""
     path.mkdir(parents=True)
+    algos = [algo, *others]
     rows = [
-        {"algo": algo, "k": k, "seed": s, "test_task": 0, "zero_action_loss": 10.0,
+        {"algo": a, "k": k, "seed": s, "test_task": 0, "zero_action_loss": 10.0,
          "reference_loss": 0.0, "zero_shot_loss": 10.0 * (1 - (zero_shot or 0.0))}
-        for s in range(len(scores)) for k in (1, 4)
+        for a in algos for s in range(len(scores)) for k in (1, 4)
     ]  # fmt: skip
     e = {"score": {"mean": sum(scores) / len(scores), "std": 0.1}}
-    res = {"algos": [algo], "config": {"shots": [1, 2, 4]}, "rows": rows,
-           "summary": {algo: {"1": e, "4": e}}}  # fmt: skip
+    res = {"algos": algos, "config": {"shots": [1, 2, 4]}, "rows": rows,
+           "summary": {a: {"1": e, "4": e} for a in algos}}  # fmt: skip
     (path / "results.json").write_text(json.dumps(res))
 
 
@@ -35,6 +37,11 @@ def test_table_rows_per_option_algorithm_and_k_with_meta_rnn_s_theta_fixed(tmp_p
     assert (tmp_path / "table.jsonl").read_text().count("\n") == 4
 
 
+def _folder(cmd):
+    flag = "--resume" if "--resume" in cmd else "--out"
+    return cmd[cmd.index(flag) + 1].rsplit("/", 1)[-1]
+
+
 class _Proc:
     """A stand-in for an option's process: records its command and environment, ends at
     its second poll with ``rc`` (so two can be running at once)."""
@@ -43,7 +50,7 @@ class _Proc:
 
     def __init__(self, cmd, env=None, **kw):
         self.cmd, self.env, self.polls = cmd, env, 0
-        name = cmd[cmd.index("--out") + 1].rsplit("/", 1)[-1]
+        name = _folder(cmd)
         self.rc = 1 if name == "replay" else 0
         _Proc.log.append(("start", name, self))
 
@@ -53,7 +60,7 @@ class _Proc:
             return None
         if not hasattr(self, "returncode"):
             self.returncode = self.rc
-            name = self.cmd[self.cmd.index("--out") + 1].rsplit("/", 1)[-1]
+            name = _folder(self.cmd)
             _Proc.log.append(("end", name, self))
         return self.rc
 
@@ -67,7 +74,8 @@ def _fake_runs(monkeypatch):
 
 def test_a_finished_option_is_kept_and_test_time_options_adapt_from_base(tmp_path, monkeypatch):
     log = _fake_runs(monkeypatch)
-    _result(tmp_path / "generator_g", "airl", [0.7])
+    _result(tmp_path / "generator_g", *validate.OPTIONS["generator_g"][1][:1], [0.7],
+            others=validate.OPTIONS["generator_g"][1][1:])  # fmt: skip
     rc = validate.main(["--experts", "runs/x", "--out", str(tmp_path),
                         "--options", "generator_g", "frozen_0.9", "replay"])  # fmt: skip
     assert rc == 1  # replay's process failed: the sweep says so
@@ -95,7 +103,26 @@ def test_jobs_run_options_side_by_side_after_base_without_preallocation(tmp_path
     ]  # fmt: skip
     assert sorted(events[4:]) == [("end", "frozen_0.9"), ("end", "replay")]
     assert all(p.env["XLA_PYTHON_CLIENT_PREALLOCATE"] == "false" for w, _, p in log)
+    # each process's allocator limit is its share of the card, which also sizes its groups
+    assert all(p.env["XLA_PYTHON_CLIENT_MEM_FRACTION"] == "0.450" for w, _, p in log)
     assert (tmp_path / "replay.log").exists()
+
+
+def test_an_option_cut_after_its_first_algorithm_resumes_rather_than_restarts(
+    tmp_path, monkeypatch
+):
+    """An option of two algorithms whose second failed keeps the first's results: the sweep
+    resumes that folder, and counts it done only once both algorithms are in."""
+    log = _fake_runs(monkeypatch)
+    _result(tmp_path / "context_preset", "meta_rnn_reward", [0.4])
+    (tmp_path / "context_preset" / "checkpoints").mkdir()
+    _result(tmp_path / "context_step_0.5", "meta_rnn_reward", [0.3], others=["meta_attention"])
+    validate.main(["--experts", "runs/x", "--out", str(tmp_path),
+                   "--options", "context_preset", "context_step_0.5"])  # fmt: skip
+    ran = {name: p.cmd for what, name, p in log if what == "start"}
+    assert list(ran) == ["context_preset"]  # context_step_0.5 has both algorithms: kept
+    cmd = ran["context_preset"]
+    assert cmd[cmd.index("--resume") + 1].endswith("context_preset") and "--overwrite" not in cmd
 
 
 def test_jobs_below_one_is_one_clear_line(tmp_path, capsys):
