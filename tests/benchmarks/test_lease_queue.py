@@ -1,0 +1,96 @@
+"""The lease queue (benchmarks/lease_queue.py): steps run in order by a process of its own
+session, which outlives the call that starts it, and packs bring back only result files."""
+
+from __future__ import annotations
+
+import json
+import os
+import tarfile
+import time
+
+import pytest
+
+from benchmarks import lease_queue as lq
+
+
+def _queue(tmp_path, *lines):
+    q = tmp_path / "queue.sh"
+    q.write_text("\n".join(lines) + "\n")
+    return q
+
+
+def test_steps_run_in_order_in_a_session_of_their_own_after_start_returns(tmp_path):
+    mark = tmp_path / "mark"
+    q = _queue(
+        tmp_path,
+        "# a comment is no step",
+        f"sleep 1; echo one >> {mark}",
+        "",
+        "exit 3",
+        f"echo two >> {mark}",
+    )
+    folder = tmp_path / "lease"
+    t0 = time.monotonic()
+    proc = lq.start(q, folder)
+    assert time.monotonic() - t0 < 0.9 and not (folder / "DONE").exists()  # it did not wait
+    assert os.getsid(proc.pid) != os.getsid(0)  # a call's end kills its session, not this one
+    assert [s["state"] for s in lq.status(folder)][1:] == ["queued", "queued"]
+    assert lq.wait(folder, 30)
+    proc.wait()
+    assert mark.read_text() == "one\ntwo\n"  # a failed step does not stop the ones after it
+    assert [s["state"] for s in lq.status(folder)] == ["exit 0", "exit 3", "exit 0"]
+
+
+def test_a_folder_that_holds_a_queue_is_not_reused_and_an_empty_queue_is_refused(tmp_path):
+    folder = tmp_path / "lease"
+    lq.start(_queue(tmp_path, "true"), folder).wait()
+    with pytest.raises(SystemExit, match="already holds a queue"):
+        lq.start(_queue(tmp_path, "true"), folder)
+    with pytest.raises(SystemExit, match="has no step"):
+        lq.start(_queue(tmp_path, "# only a comment", ""), tmp_path / "other")
+
+
+def test_pack_keeps_results_not_checkpoints_and_splits_into_parts(tmp_path, monkeypatch):
+    monkeypatch.setattr(lq, "ROOT", tmp_path)
+    run = tmp_path / "runs" / "val" / "opt"
+    (run / "checkpoints").mkdir(parents=True)
+    (run / "checkpoints" / "meta.json").write_text("{}")
+    (run / "demos.npz").write_bytes(b"x" * 10)
+    for name in ("results.json", "run.log", "table.md"):
+        (run / name).write_text("y" * 60)
+    (run / "curves.csv").write_text("z" * 500)  # over the part size: named, not packed
+    state = tmp_path / "state_paper_00.tgz"  # named itself: packed whatever its suffix
+    state.write_bytes(b"s" * 30)
+    parts, left_out = lq.pack([tmp_path / "runs" / "val", state], tmp_path / "out", part_bytes=100)
+    names = [sorted(tarfile.open(p).getnames()) for p in parts]
+    assert names == [["runs/val/opt/results.json"], ["runs/val/opt/run.log"],
+                     ["runs/val/opt/table.md", "state_paper_00.tgz"]]  # fmt: skip
+    assert len(left_out) == 1 and "curves.csv" in left_out[0]
+
+
+def test_pack_waits_at_most_its_wait_and_says_what_is_still_running(tmp_path, capsys):
+    folder = tmp_path / "lease"
+    proc = lq.start(_queue(tmp_path, "sleep 30"), folder)
+    try:
+        t0 = time.monotonic()
+        assert (
+            lq.main(["pack", "--dir", str(folder), "--wait", "0.5", "--out", str(tmp_path / "o")])
+            == 0
+        )
+        assert time.monotonic() - t0 < 10
+        text = capsys.readouterr().out
+        assert "queue still running" in text and "[00] running: sleep 30" in text
+        state = json.loads((tmp_path / "o" / "status.json").read_text())
+        assert state["done"] is False and state["steps"][0]["state"] == "running"
+    finally:
+        os.killpg(proc.pid, 9)
+        proc.wait()
+
+
+def test_bad_input_is_one_clear_line(tmp_path, capsys):
+    with pytest.raises(SystemExit) as e:
+        lq.main(["pack", "--dir", str(tmp_path / "none"), "--out", str(tmp_path / "o")])
+    assert e.value.code == 2 and "holds no queue" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as e:
+        lq.main(["start", str(tmp_path / "missing.sh"), "--dir", str(tmp_path / "l")])
+    assert e.value.code == 2 and "does not exist" in capsys.readouterr().err
