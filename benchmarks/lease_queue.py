@@ -34,11 +34,12 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-# what a pack keeps: the records a report is rebuilt from, not the state a run resumes from
-RESULT_SUFFIXES = (".json", ".jsonl", ".csv", ".md", ".log", ".txt", ".out", ".png")
+# what a pack keeps: the records a report is rebuilt from and the launchers' archives
+# (gpu_grid.py's state_*.tgz), not the checkpoints a run resumes from
+RESULT_SUFFIXES = (".json", ".jsonl", ".csv", ".md", ".log", ".txt", ".out", ".png", ".tgz")
 SKIP_DIRS = ("checkpoints", "jax_cache")
 PART_BYTES = 15_000_000  # a call brings back files under 16 MiB; raw bytes bound the packed
-MAX_PARTS = 7  # a call brings back at most 8 files; the status file is the eighth
+MAX_PARTS = 4  # a call brings back 8 files and 64 MiB in all: 4 parts and the status file
 POLL_S = 2.0
 
 

@@ -59,12 +59,14 @@ def test_pack_keeps_results_not_checkpoints_and_splits_into_parts(tmp_path, monk
     for name in ("results.json", "run.log", "table.md"):
         (run / name).write_text("y" * 60)
     (run / "curves.csv").write_text("z" * 500)  # over the part size: named, not packed
-    state = tmp_path / "state_paper_00.tgz"  # named itself: packed whatever its suffix
-    state.write_bytes(b"s" * 30)
-    parts, left_out = lq.pack([tmp_path / "runs" / "val", state], tmp_path / "out", part_bytes=100)
+    (run / "state_x.tgz").write_bytes(b"t" * 20)  # a launcher's archive: packed
+    named = tmp_path / "extra.bin"  # named itself: packed whatever its suffix
+    named.write_bytes(b"s" * 10)
+    parts, left_out = lq.pack([tmp_path / "runs" / "val", named], tmp_path / "out", part_bytes=100)
     names = [sorted(tarfile.open(p).getnames()) for p in parts]
-    assert names == [["runs/val/opt/results.json"], ["runs/val/opt/run.log"],
-                     ["runs/val/opt/table.md", "state_paper_00.tgz"]]  # fmt: skip
+    opt = "runs/val/opt/"
+    assert names == [[opt + "results.json"], [opt + "run.log", opt + "state_x.tgz"],
+                     ["extra.bin", opt + "table.md"]]  # fmt: skip
     assert len(left_out) == 1 and "curves.csv" in left_out[0]
 
 
@@ -94,3 +96,15 @@ def test_bad_input_is_one_clear_line(tmp_path, capsys):
     with pytest.raises(SystemExit) as e:
         lq.main(["start", str(tmp_path / "missing.sh"), "--dir", str(tmp_path / "l")])
     assert e.value.code == 2 and "does not exist" in capsys.readouterr().err
+
+
+def test_pack_stops_at_what_one_call_can_bring_back_and_names_the_rest(tmp_path, monkeypatch):
+    monkeypatch.setattr(lq, "ROOT", tmp_path)
+    monkeypatch.setattr(lq, "MAX_PARTS", 2)
+    for i in range(4):
+        (tmp_path / f"r{i}.json").write_text("x" * 80)
+    parts, left_out = lq.pack([tmp_path], tmp_path / "out", part_bytes=100)
+    assert len(parts) == 2 and [x.split(" ")[0] for x in left_out] == [
+        str(tmp_path / "r2.json"), str(tmp_path / "r3.json"),
+    ]  # fmt: skip
+    assert all("no part left" in x for x in left_out)
