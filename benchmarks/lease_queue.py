@@ -60,7 +60,8 @@ def start(queue: Path, folder: Path) -> subprocess.Popen:
     (folder / "steps.json").write_text(json.dumps(steps, indent=1))
     with open(folder / "queue.log", "w") as log:
         return subprocess.Popen(
-            [sys.executable, str(Path(__file__).resolve()), "_run", "--dir", str(folder)],
+            # the steps run in the repository root, so the folder is named from anywhere
+            [sys.executable, str(Path(__file__).resolve()), "_run", "--dir", str(folder.resolve())],
             cwd=ROOT, stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT,
             start_new_session=True,
         )  # fmt: skip

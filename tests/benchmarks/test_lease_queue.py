@@ -7,6 +7,7 @@ import json
 import os
 import tarfile
 import time
+from pathlib import Path
 
 import pytest
 
@@ -41,9 +42,13 @@ def test_steps_run_in_order_in_a_session_of_their_own_after_start_returns(tmp_pa
     assert [s["state"] for s in lq.status(folder)] == ["exit 0", "exit 3", "exit 0"]
 
 
-def test_a_folder_that_holds_a_queue_is_not_reused_and_an_empty_queue_is_refused(tmp_path):
+def test_a_folder_that_holds_a_queue_is_not_reused_and_an_empty_queue_is_refused(
+    tmp_path, monkeypatch
+):
+    monkeypatch.chdir(tmp_path)  # a folder named relative to another directory than the root's
     folder = tmp_path / "lease"
-    lq.start(_queue(tmp_path, "true"), folder).wait()
+    lq.start(_queue(tmp_path, "true"), Path("lease")).wait()
+    assert lq.status(folder) == [{"step": 0, "command": "true", "state": "exit 0"}]
     with pytest.raises(SystemExit, match="already holds a queue"):
         lq.start(_queue(tmp_path, "true"), folder)
     with pytest.raises(SystemExit, match="has no step"):
