@@ -1,0 +1,50 @@
+"""The committed card queues (benchmarks/queues/*.sh, for benchmarks/lease_queue.py) name files
+that exist, options that validate.py has and flags that gpu_grid.py takes: a stale queue
+would otherwise fail only on a card, where a failed step costs device time."""
+
+from __future__ import annotations
+
+import itertools
+import shlex
+from pathlib import Path
+
+import pytest
+
+from benchmarks import gpu_grid, validate
+from benchmarks import lease_queue as lq
+from metairl_jax.envs import make
+
+ROOT = Path(__file__).resolve().parents[2]
+QUEUES = sorted((ROOT / "benchmarks" / "queues").glob("*.sh"))
+
+
+def _commands(queue: Path) -> list[list[str]]:
+    return [shlex.split(part) for step in lq.steps_of(queue) for part in step.split("&&")]
+
+
+def test_there_are_queues():
+    assert len(QUEUES) >= 2
+
+
+@pytest.mark.parametrize("queue", QUEUES, ids=lambda q: q.name)
+def test_a_queue_names_what_exists(queue):
+    assert lq.steps_of(queue)
+    for cmd in _commands(queue):
+        if cmd[:2] == ["tar", "xzf"]:
+            assert (ROOT / cmd[2]).is_file(), cmd
+        elif cmd[:2] == ["cp", "-rn"]:
+            assert (ROOT / cmd[2]).is_dir(), cmd
+        elif cmd[:2] == ["python", "benchmarks/validate.py"]:
+            args = cmd[2:]
+            make(args[args.index("--env") + 1])  # a known env
+            rest = args[args.index("--options") + 1 :]
+            options = list(itertools.takewhile(lambda a: not a.startswith("--"), rest))
+            assert options and set(options) <= set(validate.OPTIONS), options
+        elif cmd[:2] == ["python", "benchmarks/gpu_grid.py"]:
+            args = gpu_grid.build_parser().parse_args(cmd[2:])
+            for env in args.envs:
+                make(env)
+            state = ROOT / "benchmarks" / "results" / "gpu" / "state"
+            assert list(state.glob(f"state_{args.tag}_*.tgz")), args.tag  # it resumes
+        else:
+            assert cmd[0] in ("mkdir",), cmd  # a step this test does not check
