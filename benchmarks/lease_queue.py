@@ -2,10 +2,10 @@
 which starts it: later calls only wait and pack what has finished.
 
 A device call runs at most 10 minutes, and whatever it leaves running is killed when it
-returns, except a process in a new session (``setsid``), which runs until the machine goes
-back. A run cut at each call's end pays its start again in the next call (the demos and the
-compile: about 150 s of each HalfCheetahVel call, docs/reports/data/gpu/README.md), so a
-lease spent as one queue wastes none of it::
+returns, except a process detached from the call's process group (``setsid``), which runs
+until the machine goes back. A run cut at each call's end pays its start again in the next
+call (the demos and the compile: about 150 s of each HalfCheetahVel call,
+docs/reports/data/gpu/README.md), so a lease spent as one queue wastes none of it::
 
     # first call: start the queue (one step per line of the file), then wait and pack
     python benchmarks/lease_queue.py start QUEUE.sh --dir runs/lease
@@ -34,6 +34,10 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from benchmarks._gpu import tail  # noqa: E402
+
 # what a pack keeps: the records a report is rebuilt from and the launchers' archives
 # (gpu_grid.py's state_*.tgz), not the checkpoints a run resumes from
 RESULT_SUFFIXES = (".json", ".jsonl", ".csv", ".md", ".log", ".txt", ".out", ".png", ".tgz")
@@ -49,8 +53,9 @@ def steps_of(queue: Path) -> list[str]:
 
 
 def start(queue: Path, folder: Path) -> subprocess.Popen:
-    """Starts the queue in a new process session and returns at once; ``folder`` must not
-    hold another queue's record."""
+    """Starts the queue detached from the caller (``setsid``), so that the end of the caller's
+    process group does not end it, and returns at once; ``folder`` must not hold another
+    queue's record."""
     steps = steps_of(queue)
     if not steps:
         raise SystemExit(f"error: {queue} has no step (every line is blank or a # comment)")
@@ -154,13 +159,6 @@ def _arcname(f: Path) -> str:
         return str(f.resolve()).lstrip("/")
 
 
-def _tail(log: Path, n: int = 2) -> str:
-    if not log.is_file():
-        return ""
-    lines = [x for x in log.read_text(errors="replace").splitlines() if x.strip()]
-    return "\n".join("    " + x[:200] for x in lines[-n:])
-
-
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     sub = p.add_subparsers(dest="verb", required=True)
@@ -195,9 +193,8 @@ def main(argv=None) -> int:
     print(f"queue {'done' if done else 'still running'}")
     for st in steps:
         print(f"[{st['step']:02d}] {st['state']}: {st['command'][:150]}")
-        last = _tail(args.dir / f"{st['step']:02d}.log") if st["state"] != "queued" else ""
-        if last:
-            print(last)
+        if st["state"] != "queued":
+            print(tail(args.dir / f"{st['step']:02d}.log", n=2))
     for part in parts:
         print(f"{part.name} {part.stat().st_size:,} bytes")
     for item in left_out:

@@ -34,6 +34,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from experiments.claims import has_theta_fixed, zero_shot_score  # noqa: E402
+from experiments.rundir import RunDir  # noqa: E402
 
 REWARD_ALGOS = ("airl", "policy_meta_airl")
 # the paper's four, which every option of the PPO generator concerns
@@ -310,18 +311,11 @@ REFERENCES = {
 }
 
 
-def _finished_algos(folder: Path) -> set[str]:
-    """The algorithms whose results an option's run folder already holds (``experiments.run``
-    writes them one algorithm at a time, so a run that failed part way keeps the first ones)."""
-    path = folder / "results.json"
-    return set(json.loads(path.read_text())["algos"]) if path.exists() else set()
-
-
 def _command(args, name: str, out: Path) -> list[str] | None:
     """The option's ``experiments.run`` command; None where its folder is finished."""
     group, algos, sets, test_time = OPTIONS[name]
     folder = out / name
-    done = _finished_algos(folder)
+    done = set(RunDir(folder).finished_algos())  # written one algorithm at a time
     if set(algos) <= done:
         print(f"{name}: done before, kept", flush=True)
         return None

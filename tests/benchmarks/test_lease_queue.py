@@ -1,5 +1,5 @@
-"""The lease queue (benchmarks/lease_queue.py): steps run in order by a process of its own
-session, which outlives the call that starts it, and packs bring back only result files."""
+"""The lease queue (benchmarks/lease_queue.py): steps run in order by a detached process,
+which outlives the call that starts it, and packs bring back only result files."""
 
 from __future__ import annotations
 
@@ -20,7 +20,7 @@ def _queue(tmp_path, *lines):
     return q
 
 
-def test_steps_run_in_order_in_a_session_of_their_own_after_start_returns(tmp_path):
+def test_steps_run_in_order_detached_from_the_caller_after_start_returns(tmp_path):
     mark = tmp_path / "mark"
     q = _queue(
         tmp_path,
@@ -34,7 +34,7 @@ def test_steps_run_in_order_in_a_session_of_their_own_after_start_returns(tmp_pa
     t0 = time.monotonic()
     proc = lq.start(q, folder)
     assert time.monotonic() - t0 < 0.9 and not (folder / "DONE").exists()  # it did not wait
-    assert os.getsid(proc.pid) != os.getsid(0)  # a call's end kills its session, not this one
+    assert os.getsid(proc.pid) != os.getsid(0)  # a call's end kills its own group, not this
     assert [s["state"] for s in lq.status(folder)][1:] == ["queued", "queued"]
     assert lq.wait(folder, 30)
     proc.wait()
