@@ -510,8 +510,16 @@ def _finished_so_far(out: Path, resume: bool) -> tuple[list, dict]:
     if not (resume and (out / "results.json").exists()):
         return [], {}
     prev = json.loads((out / "results.json").read_text())
-    prev_timing = json.loads((out / "timing.json").read_text())["algos"]
-    extras = {a: {"curves": prev["curves"][a], "timing": prev_timing[a]} for a in prev["algos"]}
+    timing = json.loads((out / "timing.json").read_text())
+    machines = timing.get("machines", {})  # a finished algorithm keeps the machine it ran on
+    extras = {
+        a: {
+            "curves": prev["curves"][a],
+            "timing": timing["algos"][a],
+            "machine": machines.get(a, timing.get("machine")),
+        }
+        for a in prev["algos"]
+    }
     return prev["rows"], extras
 
 

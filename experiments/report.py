@@ -445,7 +445,7 @@ def machine_lines(timing: dict) -> list[str]:
     times of a table are comparable only within one machine)."""
     first = timing.get("machine", {})
     lines = [f"Machine: {_machine(first)}."]
-    other = {a: m for a, m in timing.get("machines", {}).items() if m != first}
+    other = {a: m for a, m in timing.get("machines", {}).items() if _machine(m) != _machine(first)}
     lines += [f"{algo_label(a)} ran on another machine: {_machine(m)}." for a, m in other.items()]
     return [*lines, ""]
 

@@ -174,6 +174,16 @@ def summarize(rows: list, cfg) -> dict:
     return out
 
 
+def timing_record(extras: dict, here: dict, timing_extra: dict | None = None) -> dict:
+    """timing.json's content: each algorithm's times, this machine, and, where an algorithm kept
+    from a resumed folder ran on another one, every algorithm's machine (as hosts' merge does)."""
+    record = {"machine": here, "algos": {a: e["timing"] for a, e in extras.items()}}
+    machines = {a: e.get("machine") or here for a, e in extras.items()}
+    if any(m != here for m in machines.values()):
+        record["machines"] = machines
+    return {**record, **(timing_extra or {})}
+
+
 def write_results(out: Path, cfg, algos, data, rows, extras, *, timing_extra=None) -> None:
     zero, ref = data.test_reference()
     results = {
@@ -201,9 +211,7 @@ def write_results(out: Path, cfg, algos, data, rows, extras, *, timing_extra=Non
         results["reopt_ground_truth"] = json.loads(gt.read_text())
     atomic_write_json(out / "results.json", results)
     timing = {a: e["timing"] for a, e in extras.items()}
-    atomic_write_json(
-        out / "timing.json", {"machine": machine_info(), "algos": timing, **(timing_extra or {})}
-    )
+    atomic_write_json(out / "timing.json", timing_record(extras, machine_info(), timing_extra))
     if rows:
         write_results_csv(out, rows, timing)
         write_curves_csv(out, rows, results["curves"])

@@ -239,3 +239,42 @@ def test_failed_runs_are_counted_per_algorithm_with_their_theta_fixed_reading():
     assert "| Meta-Attention | 2 of 4 | 1 | -27.00 | 0.700 |" in lines
     assert failed_runs(rows[:3]) == {} and _failed_lines({"rows": rows[:3]}) == []
     assert failed_runs([row("meta_airl", 0, 0, -3.0)])["meta_airl"]["theta_fixed"] is None
+
+
+def test_a_resumed_folder_keeps_the_machine_its_finished_algorithm_ran_on(tmp_path):
+    """A run resumed on another card keeps each finished algorithm's machine in timing.json, and
+    the report names it; a machine that differs only in its git revision is not "another"."""
+    from experiments.experiment import _finished_so_far
+    from experiments.report import machine_lines
+    from experiments.results import timing_record
+
+    h100 = {"platform": "linux", "cpu_count": 16, "jax": "0.1", "backend": "gpu"}
+    h100 |= {"device_kind": "NVIDIA H100", "git": "a"}
+    h200 = {**h100, "device_kind": "NVIDIA H200", "git": "b"}
+    results = {"algos": ["meta_rnn_reward"], "rows": [{"algo": "meta_rnn_reward"}]}
+    (tmp_path / "results.json").write_text(
+        json.dumps({**results, "curves": {"meta_rnn_reward": [1]}})
+    )
+    (tmp_path / "timing.json").write_text(
+        json.dumps({"machine": h100, "algos": {"meta_rnn_reward": {"wall_s": 5.0}}})
+    )
+    rows, extras = _finished_so_far(tmp_path, resume=True)
+    assert rows == results["rows"] and extras["meta_rnn_reward"]["machine"] == h100
+    extras["meta_attention"] = {"curves": [2], "timing": {"wall_s": 3.0}}
+    rec = timing_record(extras, h200, {"data_s": 1.0})
+    assert rec["machine"] == h200 and rec["data_s"] == 1.0
+    assert rec["machines"] == {"meta_rnn_reward": h100, "meta_attention": h200}
+    assert rec["algos"] == {"meta_rnn_reward": {"wall_s": 5.0}, "meta_attention": {"wall_s": 3.0}}
+    assert machine_lines(rec)[1].startswith("Meta-RNN-reward ran on another machine:")
+    assert "machines" not in timing_record({"airl": {"timing": {}}}, h200)  # nothing resumed
+    same_card = {"meta_rnn_reward": {"timing": {}, "machine": {**h200, "git": "c"}}}
+    assert len(machine_lines(timing_record(same_card, h200))) == 2  # one machine line only
+    # a second resume keeps the per-algorithm machines, not the last run's
+    (tmp_path / "timing.json").write_text(json.dumps(rec))
+    (tmp_path / "results.json").write_text(
+        json.dumps({"algos": list(extras), "rows": [], "curves": {a: [] for a in extras}})
+    )
+    assert {a: e["machine"] for a, e in _finished_so_far(tmp_path, True)[1].items()} == {
+        "meta_rnn_reward": h100,
+        "meta_attention": h200,
+    }
