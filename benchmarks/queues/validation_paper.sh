@@ -2,7 +2,5 @@
 # step a line for benchmarks/lease_queue.py; docs/reports/data/gpu/README.md, "The next calls
 # (validation, issue 43)", says what to leave out of the working tree first.
 tar xzf docs/reports/data/cpu/state/experts_pmpaper.tgz && tar xzf docs/reports/data/cpu/state/experts_pmpaper_friction.tgz
-# Meta-RNN-reward's rows are in: both options resume and run Meta-Attention only
-mkdir -p runs/val/ctx_pm && cp -rn docs/reports/data/validation/h100_paper_point_mass_context/. runs/val/ctx_pm/ && python benchmarks/validate.py --preset paper --val-tasks 5 --seeds 20 --env point_mass --experts runs/cpu_exp_point_mass --out runs/val/ctx_pm --options context_preset context_step_0.5 --jobs 2
 python benchmarks/validate.py --preset paper --val-tasks 5 --seeds 20 --env point_mass_friction --experts runs/cpu_exp_point_mass_friction --out runs/val/ctx_pmf --options context_preset context_step_0.5 --jobs 2
 python benchmarks/validate.py --preset paper --val-tasks 5 --seeds 20 --env point_mass --experts runs/cpu_exp_point_mass --out runs/val/pemirl_pm --options pemirl_preset pemirl_reward_s_next pemirl_entropy_0 pemirl_reward_sa pemirl_generator_g --jobs 2
