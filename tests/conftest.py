@@ -10,7 +10,7 @@ import warnings
 # Before jax is imported (here and in the tests' subprocesses, which inherit the environment):
 # one persistent compilation cache for the session. The CLI tests run the same tiny pipelines
 # in several processes (resume, SIGKILL, reuse of experts, reproducibility); on the 2-core CPU
-# compiling dominates them, and this keeps CI well inside its 20 minutes.
+# compiling dominates them, and this compiles each program once (docs/testing.md).
 if "JAX_COMPILATION_CACHE_DIR" not in os.environ:
     _CACHE = tempfile.mkdtemp(prefix="metairl-jax-cache-")
     os.environ["JAX_COMPILATION_CACHE_DIR"] = _CACHE
