@@ -32,7 +32,7 @@ from metairl_jax.fileio import atomic_write_json
 from metairl_jax.protocol import ConfigError, flat_fields, from_dict, to_dict
 
 from . import report as rep
-from .results import summarize, write_curves_csv, write_results_csv
+from .results import summarize, timing_record, write_curves_csv, write_results_csv
 
 
 @dataclasses.dataclass(frozen=True)
@@ -270,18 +270,19 @@ def merge_algos(out: Path, parts: list[Path], report: bool = True) -> dict:
     if per_algo:  # "config" is the first folder's; these algorithms ran with their own values
         merged["algo_overrides"] = {a: per_algo[a] for a in algos if a in per_algo}
     atomic_write_json(out / "results.json", merged)
-    algos_t = {a: t["algos"][a] for t in timings for a in t["algos"]}
-    machines = {a: t["machine"] for t in timings for a in t["algos"]}
-    timing = {
-        "machine": timings[0]["machine"],
-        "algos": {a: algos_t[a] for a in algos},
-        "parts": [str(p) for p in parts],
-        "data_s": max(t.get("data_s", 0.0) for t in timings),
+    # each algorithm with its part's times and machine (a resumed part's own, where it names one)
+    extras = {
+        a: {"timing": t["algos"][a], "machine": t.get("machines", {}).get(a, t["machine"])}
+        for t in timings
+        for a in t["algos"]
     }
-    if any(m != timing["machine"] for m in machines.values()):  # parts from several cards
-        timing["machines"] = {a: machines[a] for a in algos}
+    timing = timing_record(
+        {a: extras[a] for a in algos},
+        timings[0]["machine"],
+        {"parts": [str(p) for p in parts], "data_s": max(t.get("data_s", 0.0) for t in timings)},
+    )
     atomic_write_json(out / "timing.json", timing)
-    _write_csv_and_report(out, merged, algos_t, report)
+    _write_csv_and_report(out, merged, timing["algos"], report)
     return merged
 
 

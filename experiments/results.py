@@ -175,8 +175,8 @@ def summarize(rows: list, cfg) -> dict:
 
 
 def timing_record(extras: dict, here: dict, timing_extra: dict | None = None) -> dict:
-    """timing.json's content: each algorithm's times, this machine, and, where an algorithm kept
-    from a resumed folder ran on another one, every algorithm's machine (as hosts' merge does)."""
+    """timing.json's content: each algorithm's times, this machine, and, where an algorithm ran
+    on another one (kept from a resumed folder, or a merged part's), every algorithm's machine."""
     record = {"machine": here, "algos": {a: e["timing"] for a, e in extras.items()}}
     machines = {a: e.get("machine") or here for a, e in extras.items()}
     if any(m != here for m in machines.values()):
@@ -210,10 +210,10 @@ def write_results(out: Path, cfg, algos, data, rows, extras, *, timing_extra=Non
     if gt.exists():
         results["reopt_ground_truth"] = json.loads(gt.read_text())
     atomic_write_json(out / "results.json", results)
-    timing = {a: e["timing"] for a, e in extras.items()}
-    atomic_write_json(out / "timing.json", timing_record(extras, machine_info(), timing_extra))
+    timing = timing_record(extras, machine_info(), timing_extra)
+    atomic_write_json(out / "timing.json", timing)
     if rows:
-        write_results_csv(out, rows, timing)
+        write_results_csv(out, rows, timing["algos"])
         write_curves_csv(out, rows, results["curves"])
 
 
