@@ -314,6 +314,7 @@ REFERENCES = {
 def _command(args, name: str, out: Path) -> list[str] | None:
     """The option's ``experiments.run`` command; None where its folder is finished."""
     group, algos, sets, test_time = OPTIONS[name]
+    algos = _algos(args, name)
     folder = out / name
     done = set(RunDir(folder).finished_algos())  # written one algorithm at a time
     if set(algos) <= done:
@@ -339,6 +340,13 @@ def _command(args, name: str, out: Path) -> list[str] | None:
     return cmd
 
 
+def _algos(args, name: str) -> tuple[str, ...]:
+    """The option's algorithms that this sweep runs: all of them, or those of ``--algos`` (a
+    second sweep into another folder can then run the rest side by side on the same card)."""
+    algos = OPTIONS[name][1]
+    return tuple(a for a in algos if a in args.algos) if args.algos else algos
+
+
 def _run_all(args, names: list[str], out: Path) -> list[str]:
     """Every option's run, ``args.jobs`` processes at a time; the names that failed. Side by
     side on one card, each process allocates only what it uses, up to its share of the card:
@@ -351,7 +359,7 @@ def _run_all(args, names: list[str], out: Path) -> list[str]:
         env["XLA_PYTHON_CLIENT_PREALLOCATE"] = "false"
         # each process's share is its allocator's limit, which also sizes its adaptation
         # groups (metairl_jax/parallel.py: run_group); without it each counts the whole card
-        env.setdefault("XLA_PYTHON_CLIENT_MEM_FRACTION", f"{0.9 / args.jobs:.3f}")
+        env.setdefault("XLA_PYTHON_CLIENT_MEM_FRACTION", f"{args.card_share:.3f}")
     first = [n for n in names if n == "base" and any(OPTIONS[m][3] for m in names)]
     failed = []
     for batch in (first, [n for n in names if n not in first]):
@@ -533,7 +541,7 @@ def write_table(out: Path, recs: list[dict], header: str) -> str:
     return text
 
 
-def main(argv=None) -> int:
+def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("--env", default="point_mass")
     p.add_argument("--preset", default="quick")
@@ -551,16 +559,40 @@ def main(argv=None) -> int:
         help="options run side by side as processes (on a card: each allocates what it uses)",
     )
     p.add_argument(
+        "--card-share",
+        type=float,
+        help="each process's share of the card's memory with --jobs above 1 (default 0.9 / "
+        "--jobs; lower it where another sweep shares the card)",
+    )
+    p.add_argument(
+        "--algos",
+        type=lambda s: tuple(s.split(",")),
+        default=(),
+        help="run only these of each option's algorithms (comma-separated)",
+    )
+    p.add_argument(
         "--keep-state",
         action="store_true",
         help="keep the checkpoints, experts and demos (removed after a finished sweep)",
     )
+    return p
+
+
+def main(argv=None) -> int:
+    p = build_parser()
     args = p.parse_args(argv)
     if args.jobs < 1:
         p.error(f"--jobs must be at least 1, not {args.jobs}")
+    if args.card_share is None:
+        args.card_share = 0.9 / args.jobs
+    elif not 0 < args.card_share <= 1:
+        p.error(f"--card-share must be in (0, 1], not {args.card_share}")
+    known = {a for n in args.options for a in OPTIONS[n][1]}
+    if set(args.algos) - known:
+        p.error(f"--algos {','.join(sorted(set(args.algos) - known))}: in none of the options")
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    names = list(args.options)
+    names = [n for n in args.options if _algos(args, n)]
     if any(OPTIONS[n][3] for n in names) and "base" not in names:
         names.insert(0, "base")  # test-time options adapt from its meta-training
     failed = []

@@ -4,7 +4,6 @@ would otherwise fail only on a card, where a failed step costs device time."""
 
 from __future__ import annotations
 
-import itertools
 import shlex
 from pathlib import Path
 
@@ -19,7 +18,10 @@ QUEUES = sorted((ROOT / "benchmarks" / "queues").glob("*.sh"))
 
 
 def _commands(queue: Path) -> list[list[str]]:
-    return [shlex.split(part) for step in lq.steps_of(queue) for part in step.split("&&")]
+    """Each command of each step: steps chain commands with ``&&`` and run them side by side
+    with ``&`` (then ``wait``)."""
+    parts = [p for step in lq.steps_of(queue) for part in step.split("&&") for p in part.split("&")]
+    return [cmd for cmd in map(shlex.split, parts) if cmd and cmd != ["wait"]]
 
 
 def test_there_are_queues():
@@ -35,11 +37,10 @@ def test_a_queue_names_what_exists(queue):
         elif cmd[:2] == ["cp", "-rn"]:
             assert (ROOT / cmd[2]).is_dir(), cmd
         elif cmd[:2] == ["python", "benchmarks/validate.py"]:
-            args = cmd[2:]
-            make(args[args.index("--env") + 1])  # a known env
-            rest = args[args.index("--options") + 1 :]
-            options = list(itertools.takewhile(lambda a: not a.startswith("--"), rest))
-            assert options and set(options) <= set(validate.OPTIONS), options
+            args = validate.build_parser().parse_args(cmd[2:])  # its flags and options exist
+            make(args.env)  # a known env
+            known = {a for n in args.options for a in validate.OPTIONS[n][1]}
+            assert set(args.algos) <= known, args.algos
         elif cmd[:2] == ["python", "benchmarks/gpu_grid.py"]:
             args = gpu_grid.build_parser().parse_args(cmd[2:])
             for env in args.envs:

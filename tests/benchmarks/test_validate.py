@@ -173,3 +173,31 @@ def test_an_option_that_changes_nothing_is_marked_not_compared(tmp_path):
     (tmp_path / "context_step_0.5" / "results.json").write_text(json.dumps(res))
     text = validate.write_table(tmp_path, validate.table(tmp_path, ["context_step_0.5"]), "h")
     assert "nothing was varied" not in text and "+0.000 [+0.000, +0.000]" in text
+
+
+def test_algos_run_a_part_of_each_option_at_a_given_share_of_the_card(tmp_path, monkeypatch):
+    """Two sweeps side by side on one card, each running one of the options' two algorithms
+    into its own folder: each command names only its algorithm, a finished part counts as the
+    option done, and every process gets the share it was given."""
+    log = _fake_runs(monkeypatch)
+    _result(tmp_path / "context_step_0.5", "meta_attention", [0.3])  # this part is finished
+    validate.main(["--experts", "runs/x", "--out", str(tmp_path), "--jobs", "2",
+                   "--card-share", "0.22", "--algos", "meta_attention",
+                   "--options", "context_preset", "context_step_0.5"])  # fmt: skip
+    ran = {name: p for what, name, p in log if what == "start"}
+    assert list(ran) == ["context_preset"]
+    cmd = ran["context_preset"].cmd
+    assert cmd[cmd.index("--algo") + 1] == "meta_attention"
+    assert ran["context_preset"].env["XLA_PYTHON_CLIENT_MEM_FRACTION"] == "0.220"
+
+
+def test_algos_in_no_option_and_a_share_out_of_range_are_one_clear_line(tmp_path, capsys):
+    import pytest
+
+    for bad, says in (
+        (["--algos", "airl", "--options", "context_preset"], "--algos airl: in none"),
+        (["--card-share", "1.5"], "--card-share must be in (0, 1], not 1.5"),
+    ):
+        with pytest.raises(SystemExit) as e:
+            validate.main(["--experts", "runs/x", "--out", str(tmp_path), *bad])
+        assert e.value.code == 2 and says in capsys.readouterr().err
