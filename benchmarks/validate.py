@@ -313,7 +313,7 @@ REFERENCES = {
 
 def _command(args, name: str, out: Path) -> list[str] | None:
     """The option's ``experiments.run`` command; None where its folder is finished."""
-    group, algos, sets, test_time = OPTIONS[name]
+    group, _, sets, test_time = OPTIONS[name]
     algos = _algos(args, name)
     folder = out / name
     done = set(RunDir(folder).finished_algos())  # written one algorithm at a time
@@ -578,7 +578,8 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
-def main(argv=None) -> int:
+def parse_args(argv=None) -> argparse.Namespace:
+    """The sweep's arguments, checked: a bad one is one line and exit status 2."""
     p = build_parser()
     args = p.parse_args(argv)
     if args.jobs < 1:
@@ -590,6 +591,11 @@ def main(argv=None) -> int:
     known = {a for n in args.options for a in OPTIONS[n][1]}
     if set(args.algos) - known:
         p.error(f"--algos {','.join(sorted(set(args.algos) - known))}: in none of the options")
+    return args
+
+
+def main(argv=None) -> int:
+    args = parse_args(argv)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     names = [n for n in args.options if _algos(args, n)]

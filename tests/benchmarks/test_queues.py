@@ -37,10 +37,8 @@ def test_a_queue_names_what_exists(queue):
         elif cmd[:2] == ["cp", "-rn"]:
             assert (ROOT / cmd[2]).is_dir(), cmd
         elif cmd[:2] == ["python", "benchmarks/validate.py"]:
-            args = validate.build_parser().parse_args(cmd[2:])  # its flags and options exist
+            args = validate.parse_args(cmd[2:])  # its flags, options and algorithms exist
             make(args.env)  # a known env
-            known = {a for n in args.options for a in validate.OPTIONS[n][1]}
-            assert set(args.algos) <= known, args.algos
         elif cmd[:2] == ["python", "benchmarks/gpu_grid.py"]:
             args = gpu_grid.build_parser().parse_args(cmd[2:])
             for env in args.envs:
