@@ -40,6 +40,12 @@ REWARD_ALGOS = ("airl", "policy_meta_airl")
 # the paper's four, which every option of the PPO generator concerns
 PAPER_ALGOS = ("airl", "meta_airl", "policy_meta_airl", "meta_rnn")
 POLL_S = 5.0  # seconds between looks at the running options
+# A process that could not create the device (the card still full for a moment after other
+# processes ended: docs/reports/data/gpu/README.md, run41) is started again this many times,
+# START_WAIT_S apart; its log says which lines of the log mean that.
+START_RETRIES = 2
+START_WAIT_S = 30.0
+DEVICE_START_FAILURES = ("Failed to create stream executor", "Unable to initialize backend")
 # What every option starts from: the generator the sweep's reference runs (base, previous)
 # had, f with PPO's entropy bonus, before the quick preset took f − log π from this sweep. An
 # option's own --set items come after, so the generator options still set theirs.
@@ -361,28 +367,49 @@ def _run_all(args, names: list[str], out: Path) -> list[str]:
         # groups (metairl_jax/parallel.py: run_group); without it each counts the whole card
         env.setdefault("XLA_PYTHON_CLIENT_MEM_FRACTION", f"{args.card_share:.3f}")
     first = [n for n in names if n == "base" and any(OPTIONS[m][3] for m in names)]
-    failed = []
+    failed, tries = [], dict.fromkeys(names, 0)
     for batch in (first, [n for n in names if n not in first]):
         running: dict[str, subprocess.Popen] = {}
         todo = list(batch)
+        not_before = dict.fromkeys(batch, 0.0)
         while todo or running:
-            while todo and len(running) < args.jobs:
-                name = todo.pop(0)
+            ready = [n for n in todo if not_before[n] <= time.monotonic()]
+            while ready and len(running) < args.jobs:
+                name = ready.pop(0)
+                todo.remove(name)
                 cmd = _command(args, name, out)
                 if cmd is not None:  # the child keeps its own copy of the log's descriptor
-                    with open(out / f"{name}.log", "w") as log:
+                    with open(out / f"{name}.log", "a" if tries[name] else "w") as log:
                         running[name] = subprocess.Popen(
                             cmd, cwd=ROOT, stdout=log, stderr=subprocess.STDOUT, env=env
                         )
             for name, proc in list(running.items()):
-                if proc.poll() is not None:
-                    del running[name]
-                    if proc.returncode != 0:
-                        failed.append(name)
-                        print(f"{name}: failed, see {out / (name + '.log')}", flush=True)
-            if running:
+                if proc.poll() is None:
+                    continue
+                del running[name]
+                if proc.returncode == 0:
+                    continue
+                if _no_device(out / f"{name}.log") and tries[name] < START_RETRIES:
+                    tries[name] += 1
+                    todo.append(name)
+                    not_before[name] = time.monotonic() + START_WAIT_S
+                    print(
+                        f"{name}: could not create the device; starting it again in "
+                        f"{START_WAIT_S:.0f} s ({tries[name]} of {START_RETRIES})",
+                        flush=True,
+                    )
+                else:
+                    failed.append(name)
+                    print(f"{name}: failed, see {out / (name + '.log')}", flush=True)
+            if running or todo:
                 time.sleep(POLL_S)
     return failed
+
+
+def _no_device(log: Path) -> bool:
+    """Whether the run's last start ended before it had a device (``DEVICE_START_FAILURES``)."""
+    text = log.read_text(errors="replace") if log.exists() else ""
+    return any(line in text.rsplit("\n[", 1)[-1] for line in DEVICE_START_FAILURES)
 
 
 def _cells(summary: dict, k: int) -> dict:
@@ -509,8 +536,8 @@ def _fmt(rec: dict) -> str:
     t = rec.get("theta_fixed_vs_reference")
     if t is not None:
         vs += f" (θ fixed {_diff(t)})"
-    if rec.get("same_config"):
-        vs = "— (the same config as its reference: nothing was varied)"
+    if rec.get("same_config"):  # a repeat: on a card without --deterministic, its Δ is noise
+        vs = f"{vs} (a repeat of its reference: nothing was varied)"
     return f"{score} | {iqm} | {vs} | {reopt}"
 
 

@@ -110,6 +110,36 @@ def map_runs(fn: Callable, n_batched: int, group: int | None = None) -> Callable
     return mapped
 
 
+def halving_on_oom(
+    build: Callable, group: int | None, per_device: int, log: Callable | None = None
+) -> Callable:
+    """``call(i, *args)``: the ``i``-th function of ``build(group)`` (a tuple of functions that
+    vmap their runs in groups of ``group``). When the device runs out of memory, the group is
+    halved, the functions rebuilt and the call repeated, ``log`` saying so: ``run_group`` fits
+    the group by XLA's estimate for this process alone, which other processes on the card
+    or fragmentation can undercut (docs/design.md, "Adaptation in groups"). A repeat is the
+    same call, since the arguments are not donated. A group of one that does not fit raises."""
+    state = {"group": group, "fns": build(group)}
+
+    def call(i: int, *args):
+        while True:
+            try:
+                return state["fns"][i](*args)
+            except jax.errors.JaxRuntimeError as e:
+                size = state["group"] or per_device
+                if "RESOURCE_EXHAUSTED" not in str(e) or size <= 1:
+                    raise
+                state["group"] = size // 2
+                state["fns"] = build(state["group"])
+                if log is not None:
+                    log(
+                        f"out of device memory with {size} runs at a time: "
+                        f"retrying with groups of {state['group']}"
+                    )
+
+    return call
+
+
 def device_memory(mesh: Mesh) -> int | None:
     """Bytes one device of ``mesh`` may use: the accelerator's limit, or on the CPU (whose
     devices share the host's memory) the host's memory over the device count."""

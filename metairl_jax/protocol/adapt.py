@@ -3,6 +3,7 @@ ground-truth row) and EPIC, each one vmapped program over the flattened runs."""
 
 from __future__ import annotations
 
+import functools
 import time
 
 import jax
@@ -12,7 +13,7 @@ import numpy as np
 from metairl_jax import algorithms, epic
 from metairl_jax.algorithms import AlgorithmSpec
 from metairl_jax.expert import make_expert
-from metairl_jax.parallel import make_mesh, map_runs, run_group, sharded
+from metairl_jax.parallel import halving_on_oom, make_mesh, map_runs, run_group, sharded
 
 from . import stage as stages
 from .config import ExperimentConfig
@@ -133,8 +134,16 @@ def adapt_all(
             f"{spec.name} adaptation: {-(-n_runs // mesh.size)} runs per device, "
             f"vmapped in groups of {group} to fit the device's memory"
         )
-    block = sharded(map_runs(adapter.block, 5, group), 5, mesh)
-    evaluate = sharded(map_runs(adapter.evaluate, 3, group), 3, mesh)
+    grouped = halving_on_oom(
+        lambda g: (
+            sharded(map_runs(adapter.block, 5, g), 5, mesh),
+            sharded(map_runs(adapter.evaluate, 3, g), 3, mesh),
+        ),
+        group,
+        -(-n_runs // mesh.size),
+        log,
+    )
+    block, evaluate = functools.partial(grouped, 0), functools.partial(grouped, 1)
     loss0 = evaluate(states, run_tasks, keys, jnp.asarray(0))
     tr = jax.eval_shape(map_runs(adapter.block, 5), *args)[1]
 

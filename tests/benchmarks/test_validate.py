@@ -48,10 +48,17 @@ class _Proc:
 
     log: list = []
 
-    def __init__(self, cmd, env=None, **kw):
+    no_device: dict = {}  # name: how many of its starts find no device
+
+    def __init__(self, cmd, env=None, stdout=None, **kw):
         self.cmd, self.env, self.polls = cmd, env, 0
         name = _folder(cmd)
         self.rc = 1 if name == "replay" else 0
+        if _Proc.no_device.get(name, 0) > 0:  # as JAX writes it when the card is full
+            _Proc.no_device[name] -= 1
+            self.rc = 1
+            stdout.write("E1224 platform_util.cc:279] Failed to create stream executor for "
+                         "device CUDA:0: : CUDA_ERROR_OUT_OF_MEMORY: out of memory\n")  # fmt: skip
         _Proc.log.append(("start", name, self))
 
     def poll(self):
@@ -66,7 +73,7 @@ class _Proc:
 
 
 def _fake_runs(monkeypatch):
-    _Proc.log = []
+    _Proc.log, _Proc.no_device = [], {}
     monkeypatch.setattr(validate.subprocess, "Popen", _Proc)
     monkeypatch.setattr(validate, "POLL_S", 0.0)
     return _Proc.log
@@ -156,9 +163,10 @@ def test_an_option_with_its_own_reference_is_paired_with_it(tmp_path):
         assert set(validate.OPTIONS[option][1]) <= set(validate.OPTIONS[reference][1]), option
 
 
-def test_an_option_that_changes_nothing_is_marked_not_compared(tmp_path):
+def test_an_option_that_changes_nothing_is_marked_a_repeat(tmp_path):
     """An option whose resolved config is its reference's (a step already at the preset's
-    value) measured nothing: the table says so instead of a zero difference."""
+    value) varied nothing: the table says so beside its paired difference, which is then the
+    run-to-run noise of a card (here the rows differ, as on a card without --deterministic)."""
     for name in ("context_preset", "context_step_0.5"):
         _result(tmp_path / name, "meta_attention", [0.2, 0.3], zero_shot=0.1)
         res = json.loads((tmp_path / name / "results.json").read_text())
@@ -169,6 +177,14 @@ def test_an_option_that_changes_nothing_is_marked_not_compared(tmp_path):
     recs = validate.table(tmp_path, ["context_preset", "context_step_0.5"])
     text = validate.write_table(tmp_path, recs, "header")
     assert text.count("nothing was varied") == 2  # k = 1 and 4 of the option, not the preset
+    repeat = [ln for ln in text.splitlines() if "nothing was varied" in ln]
+    assert all("| +0.000 [+0.000, +0.000] (θ fixed" in ln for ln in repeat), repeat
+    same_rows = res["rows"]
+    res["rows"] = [dict(r, score=r["score"] + 0.1 * (r["seed"] == 0)) for r in same_rows]
+    (tmp_path / "context_step_0.5" / "results.json").write_text(json.dumps(res))
+    text = validate.write_table(tmp_path, validate.table(tmp_path, ["context_step_0.5"]), "h")
+    assert text.count("nothing was varied") == 2 and "| +0.000 [+0.000" not in text, text
+    res["rows"] = same_rows
     res["config"]["meta"]["reward_step"] = 0.1  # now the option differs: compared as usual
     (tmp_path / "context_step_0.5" / "results.json").write_text(json.dumps(res))
     text = validate.write_table(tmp_path, validate.table(tmp_path, ["context_step_0.5"]), "h")
@@ -201,3 +217,22 @@ def test_algos_in_no_option_and_a_share_out_of_range_are_one_clear_line(tmp_path
         with pytest.raises(SystemExit) as e:
             validate.main(["--experts", "runs/x", "--out", str(tmp_path), *bad])
         assert e.value.code == 2 and says in capsys.readouterr().err
+
+
+def test_an_option_that_finds_no_device_is_started_again(tmp_path, monkeypatch, capsys):
+    """A process that could not create the device (the card full for a moment) is started
+    again after a wait, up to START_RETRIES times, its log kept; beyond that it has failed.
+    A run that fails otherwise (replay here) is not started again."""
+    log = _fake_runs(monkeypatch)
+    monkeypatch.setattr(validate, "START_WAIT_S", 0.0)
+    _Proc.no_device = {"generator_g": 1, "reward_s": validate.START_RETRIES + 1}
+    rc = validate.main(["--experts", "runs/x", "--out", str(tmp_path), "--jobs", "3",
+                        "--options", "generator_g", "reward_s", "replay"])  # fmt: skip
+    starts = [n for w, n, _ in log if w == "start"]
+    assert starts.count("generator_g") == 2 and starts.count("replay") == 1
+    assert starts.count("reward_s") == validate.START_RETRIES + 1
+    out = capsys.readouterr().out
+    assert "generator_g: failed" not in out and "reward_s: failed" in out
+    assert "replay: failed" in out and rc == 1
+    assert "could not create the device" in out
+    assert "CUDA_ERROR_OUT_OF_MEMORY" in (tmp_path / "generator_g.log").read_text()

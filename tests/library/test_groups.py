@@ -50,3 +50,42 @@ def test_run_group_fits_the_memory_it_is_given(monkeypatch):
 
 def test_device_memory_is_known_here():
     assert parallel.device_memory(make_mesh(1)) > 2**28
+
+
+def test_a_group_that_runs_out_of_memory_is_halved_and_repeated():
+    """An adaptation group that does not fit the device after all (other processes on the
+    card) is halved and the call repeated with the same arguments, giving one vmap's results;
+    other errors, and a group of one that does not fit, still raise."""
+    x = jax.random.normal(jax.random.PRNGKey(1), (10, 3, 4))
+    w = jax.random.normal(jax.random.PRNGKey(2), (10, 4, 2))
+    built, logged = [], []
+
+    def build(group, fits=3):
+        built.append(group)
+
+        def fn(x, w):
+            if group is None or group > fits:  # as XLA reports a device out of memory
+                raise jax.errors.JaxRuntimeError("RESOURCE_EXHAUSTED: Out of memory (fake)")
+            return jax.jit(map_runs(_f, 2, group))(x, w, 2.0)
+
+        return (fn,)
+
+    call = parallel.halving_on_oom(build, None, 10, logged.append)
+    out = call(0, x, w)
+    assert built == [None, 5, 2] and len(logged) == 2, (built, logged)
+    assert "10 runs at a time" in logged[0] and "groups of 2" in logged[1]
+    full = jax.jit(map_runs(_f, 2))(x, w, 2.0)
+    np.testing.assert_allclose(np.asarray(out["y"]), np.asarray(full["y"]), rtol=1e-6)
+    call(0, x, w)  # the halved group is kept: no more rebuilds
+    assert built == [None, 5, 2]
+    with pytest.raises(jax.errors.JaxRuntimeError, match="RESOURCE_EXHAUSTED"):
+        parallel.halving_on_oom(lambda g: build(g, fits=0), 4, 10)(0, x, w)
+
+    def broken(group):
+        def fn(*a):
+            raise jax.errors.JaxRuntimeError("INTERNAL: something else")
+
+        return (fn,)
+
+    with pytest.raises(jax.errors.JaxRuntimeError, match="INTERNAL"):
+        parallel.halving_on_oom(broken, None, 10)(0, x, w)
