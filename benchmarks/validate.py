@@ -45,6 +45,7 @@ POLL_S = 5.0  # seconds between looks at the running options
 # START_WAIT_S apart; its log says which lines of the log mean that.
 START_RETRIES = 2
 START_WAIT_S = 30.0
+MEM_FRACTION = "XLA_PYTHON_CLIENT_MEM_FRACTION"
 DEVICE_START_FAILURES = ("Failed to create stream executor", "Unable to initialize backend")
 # What every option starts from: the generator the sweep's reference runs (base, previous)
 # had, f with PPO's entropy bonus, before the quick preset took f − log π from this sweep. An
@@ -364,8 +365,15 @@ def _run_all(args, names: list[str], out: Path) -> list[str]:
     if args.jobs > 1:
         env["XLA_PYTHON_CLIENT_PREALLOCATE"] = "false"
         # each process's share is its allocator's limit, which also sizes its adaptation
-        # groups (metairl_jax/parallel.py: run_group); without it each counts the whole card
-        env.setdefault("XLA_PYTHON_CLIENT_MEM_FRACTION", f"{args.card_share:.3f}")
+        # groups (metairl_jax/parallel.py: run_group); without it each counts the whole card.
+        # --card-share wins; else the share of whoever started the sweeps, else 0.9 / --jobs.
+        share, before = args.card_share, env.get(MEM_FRACTION)
+        if share is None:
+            env.setdefault(MEM_FRACTION, f"{0.9 / args.jobs:.3f}")
+        else:
+            if before is not None and before != f"{share:.3f}":
+                print(f"--card-share {share} replaces {MEM_FRACTION}={before}", flush=True)
+            env[MEM_FRACTION] = f"{share:.3f}"
     first = [n for n in names if n == "base" and any(OPTIONS[m][3] for m in names)]
     failed, tries = [], dict.fromkeys(names, 0)
     for batch in (first, [n for n in names if n not in first]):
@@ -588,8 +596,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--card-share",
         type=float,
-        help="each process's share of the card's memory with --jobs above 1 (default 0.9 / "
-        "--jobs; lower it where another sweep shares the card)",
+        help="each process's share of the card's memory with --jobs above 1, over "
+        "XLA_PYTHON_CLIENT_MEM_FRACTION (default: that variable, else 0.9 / --jobs; lower it "
+        "where another sweep shares the card)",
     )
     p.add_argument(
         "--algos",
@@ -611,9 +620,7 @@ def parse_args(argv=None) -> argparse.Namespace:
     args = p.parse_args(argv)
     if args.jobs < 1:
         p.error(f"--jobs must be at least 1, not {args.jobs}")
-    if args.card_share is None:
-        args.card_share = 0.9 / args.jobs
-    elif not 0 < args.card_share <= 1:
+    if args.card_share is not None and not 0 < args.card_share <= 1:
         p.error(f"--card-share must be in (0, 1], not {args.card_share}")
     known = {a for n in args.options for a in OPTIONS[n][1]}
     if set(args.algos) - known:

@@ -207,6 +207,21 @@ def test_algos_run_a_part_of_each_option_at_a_given_share_of_the_card(tmp_path, 
     assert ran["context_preset"].env["XLA_PYTHON_CLIENT_MEM_FRACTION"] == "0.220"
 
 
+def test_the_given_share_wins_over_the_environment_s_and_that_over_the_default(
+    tmp_path, monkeypatch, capsys
+):
+    """--card-share replaces a leftover XLA_PYTHON_CLIENT_MEM_FRACTION, saying so; without
+    the flag the variable (whoever started the sweeps set it) is kept."""
+    monkeypatch.setenv("XLA_PYTHON_CLIENT_MEM_FRACTION", "0.5")
+    for flag, share in ((["--card-share", "0.22"], "0.220"), ([], "0.5")):
+        log = _fake_runs(monkeypatch)
+        validate.main(["--experts", "runs/x", "--out", str(tmp_path / share), "--jobs", "2",
+                       *flag, "--options", "generator_g"])  # fmt: skip
+        assert {p.env["XLA_PYTHON_CLIENT_MEM_FRACTION"] for _, _, p in log} == {share}
+        said = "--card-share 0.22 replaces XLA_PYTHON_CLIENT_MEM_FRACTION=0.5"
+        assert (said in capsys.readouterr().out) == bool(flag)
+
+
 def test_algos_in_no_option_and_a_share_out_of_range_are_one_clear_line(tmp_path, capsys):
     import pytest
 
