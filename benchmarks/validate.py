@@ -42,11 +42,11 @@ PAPER_ALGOS = ("airl", "meta_airl", "policy_meta_airl", "meta_rnn")
 POLL_S = 5.0  # seconds between looks at the running options
 # A process that could not create the device (the card still full for a moment after other
 # processes ended: docs/reports/data/gpu/README.md, run41) is started again this many times,
-# START_WAIT_S apart; its log says which lines of the log mean that.
+# START_WAIT_S apart; DEVICE_START_FAILURES are the lines of its log that say so.
 START_RETRIES = 2
 START_WAIT_S = 30.0
-MEM_FRACTION = "XLA_PYTHON_CLIENT_MEM_FRACTION"
 DEVICE_START_FAILURES = ("Failed to create stream executor", "Unable to initialize backend")
+MEM_FRACTION = "XLA_PYTHON_CLIENT_MEM_FRACTION"
 # What every option starts from: the generator the sweep's reference runs (base, previous)
 # had, f with PPO's entropy bonus, before the quick preset took f − log π from this sweep. An
 # option's own --set items come after, so the generator options still set theirs.
