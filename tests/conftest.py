@@ -18,6 +18,15 @@ if "JAX_COMPILATION_CACHE_DIR" not in os.environ:
 else:
     _CACHE = None
 os.environ.setdefault("METAIRL_NO_BAR", "1")
+# The tests compile at LLVM's lowest optimisation (their subprocesses too): on the 2-core CPU
+# compiling dominates the suite, and this takes a third off a test's time (docs/testing.md).
+# The numbers move by rounding, so the golden record of a machine names these flags.
+# METAIRL_TEST_FULL_OPT=1 tests the code as users compile it.
+TEST_XLA_FLAGS = "--xla_backend_optimization_level=0 --xla_llvm_disable_expensive_passes=true"
+if os.environ.get("METAIRL_TEST_FULL_OPT") != "1" and TEST_XLA_FLAGS not in os.environ.get(
+    "XLA_FLAGS", ""
+):
+    os.environ["XLA_FLAGS"] = f"{os.environ.get('XLA_FLAGS', '')} {TEST_XLA_FLAGS}".strip()
 
 import jax  # noqa: E402
 import jax.numpy as jnp  # noqa: E402

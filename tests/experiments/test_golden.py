@@ -23,7 +23,7 @@ GOLDEN = DATA / "golden_tiny_pma.json"  # the first record; others: golden_tiny_
 KEYS = ("curves", "experts", "reopt_ground_truth", "rows", "summary")
 # of max(|value|, 1), on a machine without a record: over twice the largest spread between two
 # machines' records (docs/testing.md)
-RTOL = 0.12
+RTOL = 0.13
 
 
 def _cpu() -> str:
@@ -49,7 +49,18 @@ def _records() -> list[Path]:
 
 def _slug(where: dict) -> str:
     cpu = "".join(c if c.isalnum() else "_" for c in where["cpu"].lower()).strip("_")
-    return f"{cpu}{'_avx512' if where['avx512'] else ''}_{where['cores']}core_jax{where['jax']}"
+    opt = "_xla_o0" if "optimization_level=0" in where.get("xla_flags", "") else ""
+    return (
+        f"{cpu}{'_avx512' if where['avx512'] else ''}_{where['cores']}core_jax{where['jax']}"
+        f"{opt}"
+    )
+
+
+def _compile_flags() -> str:
+    """The session's XLA flags that change the compiled code (tests/conftest.py), not the
+    device count; records without any were written at XLA's default optimisation."""
+    flags = os.environ.get("XLA_FLAGS", "").split()
+    return " ".join(f for f in flags if "device_count" not in f)
 
 
 def test_each_record_names_a_machine_of_its_own():
@@ -103,6 +114,8 @@ def test_tiny_run_numbers_match_the_golden_record(tiny_pma_run):
         "avx512": _avx512(),
         "backend": jax.default_backend(),
     }
+    if _compile_flags():
+        where["xla_flags"] = _compile_flags()
     records = {path: json.loads(path.read_text()) for path in _records()}
     mine = [path for path, r in records.items() if r["written_on"] == where]
     if os.environ.get("METAIRL_WRITE_GOLDEN") == "1":

@@ -150,7 +150,8 @@ def test_two_hosts_split_seeds_and_host_0_merges(tmp_path, tiny_cli_args):
         s.bind(("localhost", 0))
         port = s.getsockname()[1]
     args = ["--algo", "policy_meta_airl", *tiny_cli_args, "--seeds", "3"]
-    env1 = {**BASE_ENV, "XLA_FLAGS": "--xla_force_host_platform_device_count=1"}
+    flags = f"{os.environ.get('XLA_FLAGS', '')} --xla_force_host_platform_device_count=1"
+    env1 = {**BASE_ENV, "XLA_FLAGS": flags}
     multi = tmp_path / "multi"
     procs = [
         subprocess.Popen(
