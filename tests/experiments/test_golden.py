@@ -51,8 +51,7 @@ def _slug(where: dict) -> str:
     cpu = "".join(c if c.isalnum() else "_" for c in where["cpu"].lower()).strip("_")
     opt = "_xla_o0" if "optimization_level=0" in where.get("xla_flags", "") else ""
     return (
-        f"{cpu}{'_avx512' if where['avx512'] else ''}_{where['cores']}core_jax{where['jax']}"
-        f"{opt}"
+        f"{cpu}{'_avx512' if where['avx512'] else ''}_{where['cores']}core_jax{where['jax']}{opt}"
     )
 
 
