@@ -18,11 +18,12 @@ if "JAX_COMPILATION_CACHE_DIR" not in os.environ:
 else:
     _CACHE = None
 os.environ.setdefault("METAIRL_NO_BAR", "1")
-# The tests compile at LLVM's lowest optimisation (their subprocesses too): on the 2-core CPU
-# compiling dominates the suite, and this takes a third off a test's time (docs/testing.md).
+# The tests compile at LLVM's optimisation level 1, not 2 (their subprocesses too): on the
+# 2-core CPU compiling dominates many tests, and this takes a fifth off those while the
+# programs run as fast (level 0 ran a PPO-bound test 2.4 times as long; docs/testing.md).
 # The numbers move by rounding, so the golden record of a machine names these flags.
 # METAIRL_TEST_FULL_OPT=1 tests the code as users compile it.
-TEST_XLA_FLAGS = "--xla_backend_optimization_level=0 --xla_llvm_disable_expensive_passes=true"
+TEST_XLA_FLAGS = "--xla_backend_optimization_level=1"
 if os.environ.get("METAIRL_TEST_FULL_OPT") != "1" and TEST_XLA_FLAGS not in os.environ.get(
     "XLA_FLAGS", ""
 ):

@@ -14,6 +14,7 @@ rewrite the others on their machines, and say why in the commit.
 import json
 import os
 import platform
+import re
 from pathlib import Path
 
 import jax
@@ -23,7 +24,7 @@ GOLDEN = DATA / "golden_tiny_pma.json"  # the first record; others: golden_tiny_
 KEYS = ("curves", "experts", "reopt_ground_truth", "rows", "summary")
 # of max(|value|, 1), on a machine without a record: over twice the largest spread between two
 # machines' records (docs/testing.md)
-RTOL = 0.13
+RTOL = 0.12
 
 
 def _cpu() -> str:
@@ -49,7 +50,8 @@ def _records() -> list[Path]:
 
 def _slug(where: dict) -> str:
     cpu = "".join(c if c.isalnum() else "_" for c in where["cpu"].lower()).strip("_")
-    opt = "_xla_o0" if "optimization_level=0" in where.get("xla_flags", "") else ""
+    level = re.search(r"optimization_level=(\d)", where.get("xla_flags", ""))
+    opt = f"_xla_o{level.group(1)}" if level else ""
     return (
         f"{cpu}{'_avx512' if where['avx512'] else ''}_{where['cores']}core_jax{where['jax']}{opt}"
     )
