@@ -41,8 +41,8 @@ REWARD_ALGOS = ("airl", "policy_meta_airl")
 PAPER_ALGOS = ("airl", "meta_airl", "policy_meta_airl", "meta_rnn")
 POLL_S = 5.0  # seconds between looks at the running options
 # A process that could not create the device (the card still full for a moment after other
-# processes ended: docs/reports/data/gpu/README.md, run41) is started again this many times,
-# START_WAIT_S apart; DEVICE_START_FAILURES are the lines of its log that say so.
+# processes ended: docs/design.md, "Validation sweeps on a card") is started again this many
+# times, START_WAIT_S apart; DEVICE_START_FAILURES are the lines of its log that say so.
 START_RETRIES = 2
 START_WAIT_S = 30.0
 DEVICE_START_FAILURES = ("Failed to create stream executor", "Unable to initialize backend")

@@ -90,6 +90,29 @@ def _adapt_starts(spec, cfg, env, adapter, args, *, mesh, context):
     return sharded(jax.vmap(adapter.init), 6, mesh)(*args, context)
 
 
+def _grouped_fns(spec, cfg, adapter, args, mesh, log):
+    """The adaptation's ``(block, evaluate)``, sharded over ``mesh`` and vmapped in groups of
+    ``adapt_group(...)`` runs (``log`` says so), halved where a group runs out of device memory
+    (``parallel.halving_on_oom``)."""
+    per_device = -(-args[4].shape[0] // mesh.size)
+    group = adapt_group(cfg, adapter, args, mesh)
+    if group is not None and log is not None:
+        log(
+            f"{spec.name} adaptation: {per_device} runs per device, "
+            f"vmapped in groups of {group} to fit the device's memory"
+        )
+    grouped = halving_on_oom(
+        lambda g: (
+            sharded(map_runs(adapter.block, 5, g), 5, mesh),
+            sharded(map_runs(adapter.evaluate, 3, g), 3, mesh),
+        ),
+        group,
+        per_device,
+        log,
+    )
+    return functools.partial(grouped, 0), functools.partial(grouped, 1)
+
+
 def adapt_all(
     spec: AlgorithmSpec,
     cfg: ExperimentConfig,
@@ -128,22 +151,7 @@ def adapt_all(
     states = _adapt_starts(spec, cfg, env, adapter, args, mesh=mesh, context=context)
     n_runs = keys.shape[0]
     args = (states, run_tasks, run_demos, run_shots, keys, jnp.asarray(0))
-    group = adapt_group(cfg, adapter, args, mesh)
-    if group is not None and log is not None:
-        log(
-            f"{spec.name} adaptation: {-(-n_runs // mesh.size)} runs per device, "
-            f"vmapped in groups of {group} to fit the device's memory"
-        )
-    grouped = halving_on_oom(
-        lambda g: (
-            sharded(map_runs(adapter.block, 5, g), 5, mesh),
-            sharded(map_runs(adapter.evaluate, 3, g), 3, mesh),
-        ),
-        group,
-        -(-n_runs // mesh.size),
-        log,
-    )
-    block, evaluate = functools.partial(grouped, 0), functools.partial(grouped, 1)
+    block, evaluate = _grouped_fns(spec, cfg, adapter, args, mesh, log)
     loss0 = evaluate(states, run_tasks, keys, jnp.asarray(0))
     tr = jax.eval_shape(map_runs(adapter.block, 5), *args)[1]
 
