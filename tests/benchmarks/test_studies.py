@@ -53,3 +53,18 @@ def test_policy_spread_reads_the_last_checkpoint_s_log_std(tmp_path, capsys):
     assert step == 6 and np.allclose(per_seed, [0.8, 0.8])
     assert policy_spread.main([str(tmp_path)]) == 0
     assert "2.23" in capsys.readouterr().out  # e^0.8
+
+
+def test_oom_halving_runs_a_group_that_fits_whole_and_equals_each_run_alone(tmp_path, capsys):
+    """Where the group fits (the CPU, tiny runs), it is vmapped whole, once, and each run's
+    numbers are its own; the halving itself: tests/library/test_groups.py."""
+    import json
+
+    sys.path.insert(0, str(STUDIES))
+    import oom_halving
+
+    out = tmp_path / "oom.jsonl"
+    assert oom_halving.main(["--runs", "4", "--mib", "1", "--out", str(out)]) == 0
+    record = json.loads(out.read_text())
+    assert record["groups_tried"] == [4] and record["equal_to_runs_alone"] is True
+    assert record["runs"] == 4 and record["mib_per_run"] == 1
