@@ -49,7 +49,8 @@ DEVICE_START_FAILURES = ("Failed to create stream executor", "Unable to initiali
 MEM_FRACTION = "XLA_PYTHON_CLIENT_MEM_FRACTION"
 # What every option starts from: the generator the sweep's reference runs (base, previous)
 # had, f with PPO's entropy bonus, before the quick preset took f − log π from this sweep. An
-# option's own --set items come after, so the generator options still set theirs.
+# option's own --set items come after, so the generator options still set theirs. At the
+# paper and gpu presets it changes nothing (docs/protocol.md, "Chosen (quick preset, CPU)").
 SWEEP_BASE = ("meta.airl.generator_reward=f", "meta.airl.ppo.ent_coef=0.01")
 
 # PEMIRL's encoder as it was before its options below were run: no discriminator term

@@ -251,3 +251,17 @@ def test_an_option_that_finds_no_device_is_started_again(tmp_path, monkeypatch, 
     assert "replay: failed" in out and rc == 1
     assert "could not create the device" in out
     assert "CUDA_ERROR_OUT_OF_MEMORY" in (tmp_path / "generator_g.log").read_text()
+
+
+def test_the_sweep_base_leaves_the_card_presets_as_they_are():
+    """Every option starts from SWEEP_BASE; at the paper and gpu presets (the card's sweeps)
+    that must change no field, so an option is compared with the preset users run. Only the
+    quick preset differs (its generator, f − log π, came from a sweep on that base)."""
+    from metairl_jax.protocol.config import apply_sets, to_dict
+    from metairl_jax.protocol.presets import PRESETS
+
+    for name in ("paper", "gpu"):
+        for env, cfg in PRESETS[name].items():
+            assert to_dict(apply_sets(cfg, validate.SWEEP_BASE)) == to_dict(cfg), (name, env)
+    quick = PRESETS["quick"]["point_mass"]
+    assert to_dict(apply_sets(quick, validate.SWEEP_BASE)) != to_dict(quick)
