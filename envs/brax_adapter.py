@@ -36,6 +36,7 @@ import jax.numpy as jnp
 from flax import struct
 
 from .base import EnvState
+from .cpu_linalg import use_xla_cholesky_on_cpu
 
 
 def _with_system(env, sys):
@@ -68,6 +69,7 @@ class BraxTaskFamily:
     velocity: Callable[[Any, Any, Any], jax.Array] = root_velocity
 
     def __post_init__(self):
+        use_xla_cholesky_on_cpu()  # before any of its programs compiles (MJX's Cholesky)
         if getattr(self.env, "backend", None) != "mjx":
             raise ValueError(
                 f"{self.name}: the Brax env must run on the MJX backend (backend='mjx'), "

@@ -40,6 +40,7 @@ from flax import struct
 from mujoco import mjx
 
 from .base import EnvState
+from .cpu_linalg import use_xla_cholesky_on_cpu
 from .models import options as model_options
 
 ASSETS = os.path.join(os.path.dirname(__file__), "assets")
@@ -83,6 +84,7 @@ class MJXVelEnv:
     model: str = ""  # the MODELS entry these options came from ("" when set by hand)
 
     def __post_init__(self):
+        use_xla_cholesky_on_cpu()  # before any of its programs compiles
         # Build the device model now, outside any trace: built lazily inside jit, its arrays
         # would be tracers that leak into the cache.
         self.mjx_model  # noqa: B018

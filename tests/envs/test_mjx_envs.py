@@ -343,3 +343,41 @@ def test_control_cost_on_the_raw_action_in_inverse_rls_ant(env, jitted):
     ratio = 9.0 if env.raw_action_cost else 1.0
     assert cost(three) == pytest.approx(ratio * cost(one), rel=1e-4)
     assert cost(one) == pytest.approx(env.ctrl_cost * env.action_size, rel=1e-4)
+
+
+def test_an_mjx_env_lowers_cholesky_to_xla_s_op_on_the_cpu():
+    """After an MJX env is built, Cholesky compiles for the CPU to XLA's own op, not to
+    LAPACK's potrf kernel, which stopped a 1,000-episode rollout for good (envs/cpu_linalg.py)."""
+    make("half_cheetah_vel")
+    x = jnp.eye(3)[None].repeat(4, 0)
+    text = jax.jit(jnp.linalg.cholesky).lower(x).as_text()
+    assert "stablehlo.cholesky" in text and "potrf" not in text
+    np.testing.assert_allclose(jax.jit(jnp.linalg.cholesky)(4.0 * x), 2.0 * x)
+
+
+_BIG_ROLLOUT = """
+import jax
+jax.config.update("jax_num_cpu_devices", 1)
+from metairl_jax.envs import make
+from metairl_jax.expert import expert_policy
+from metairl_jax.protocol.experts import expert_demos
+from metairl_jax.protocol.presets import preset
+cfg, env = preset("paper", "half_cheetah_vel"), make("half_cheetah_vel")
+tasks = env.sample_tasks(jax.random.PRNGKey(0), 10)
+pv = jax.vmap(expert_policy(cfg.expert, env).init)(jax.random.split(jax.random.PRNGKey(1), 10))
+print(expert_demos(cfg, env, pv, tasks, 100, jax.random.PRNGKey(2)).obs.shape)
+"""
+
+
+@pytest.mark.slow  # an MJX compile and 150,000 CPU env steps, ~1.5 min
+def test_a_thousand_episode_rollout_on_one_cpu_device_finishes():
+    """10 tasks × 100 demos of HalfCheetahVel in one vmapped program: with LAPACK's Cholesky
+    it stopped, idle, on every try on a 2-core machine; it must finish."""
+    import subprocess
+    import sys
+
+    r = subprocess.run(
+        [sys.executable, "-c", _BIG_ROLLOUT], capture_output=True, text=True, timeout=600
+    )
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert "(10, 100, 150, 17)" in r.stdout
