@@ -190,6 +190,11 @@ def reference_losses(env, tasks, expert_loss: np.ndarray) -> tuple[np.ndarray, n
     return zero, ref
 
 
+# An expert whose loss is above this fraction of the zero action's leaves the normalised
+# score (zero − L) / (zero − expert) a division by almost nothing: the log warns.
+NEAR_ZERO_ACTION = 0.95
+
+
 def expert_quality(env, expert_loss, zero, ref) -> str:
     """One log phrase on how good the experts are. With an analytic optimum (PointMass) that
     is the normalised score; without one the experts are the reference (score 1 by
@@ -197,7 +202,15 @@ def expert_quality(env, expert_loss, zero, ref) -> str:
     if hasattr(env, "optimal_loss"):
         return f"normalised score min {normalized_score(expert_loss, zero, ref).min():.3f}"
     frac = np.asarray(expert_loss) / np.asarray(zero)
-    return f"loss / zero-action loss median {np.median(frac):.3f}, max {frac.max():.3f}"
+    phrase = f"loss / zero-action loss median {np.median(frac):.3f}, max {frac.max():.3f}"
+    near = int((frac > NEAR_ZERO_ACTION).sum())
+    if near:  # the score's denominator, zero − expert loss, is then almost nothing
+        phrase += (
+            f"; on {near} of {frac.size} tasks the experts are within "
+            f"{1 - NEAR_ZERO_ACTION:.0%} of the zero action, so normalised scores there are "
+            "not meaningful (train the experts longer)"
+        )
+    return phrase
 
 
 @dataclasses.dataclass

@@ -207,7 +207,13 @@ def test_expert_quality_without_an_optimum_is_the_zero_action_fraction():
 
     loss, zero = np.array([[3.0, 20.0, 9.6]]), np.array([30.0, 200.0, 9.6])
     phrase = expert_quality(make("half_cheetah_vel"), loss, zero, loss[0])
-    assert phrase == "loss / zero-action loss median 0.100, max 1.000"
+    assert phrase == (
+        "loss / zero-action loss median 0.100, max 1.000; on 1 of 3 tasks the experts are "
+        "within 5% of the zero action, so normalised scores there are not meaningful "
+        "(train the experts longer)"
+    )
+    good = expert_quality(make("half_cheetah_vel"), loss[:, :2], zero[:2], loss[0, :2])
+    assert good == "loss / zero-action loss median 0.100, max 0.100"
     pm = make("point_mass")
     assert expert_quality(pm, np.array([2.0]), np.array([10.0]), np.array([0.0])).startswith(
         "normalised score min 0.800"
