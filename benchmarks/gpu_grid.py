@@ -132,9 +132,27 @@ def _archives(folder: Path, tag: str) -> list[Path]:
     return sorted(f for f in found if f.is_file())
 
 
-def _extract(f: Path, base: Path, members=None) -> None:
+def _under(name: str, top: str) -> str:
+    """An archived path with its first part (the packing machine's runs folder) now ``top``."""
+    rest = name.split("/", 1)[1:]
+    return "/".join([top, *rest])
+
+
+def _members(t: tarfile.TarFile, runs: Path) -> list[tarfile.TarInfo]:
+    """The archive's members renamed into ``runs``: an archive packed from ``runs/`` unpacks
+    into a ``--runs`` of any name (hard links, a run's demos, follow their files)."""
+    members = t.getmembers()
+    for m in members:
+        m.name = _under(m.name, runs.name)
+        if m.islnk():
+            m.linkname = _under(m.linkname, runs.name)
+    return members
+
+
+def _extract(f: Path, runs: Path, members=None) -> None:
     with tarfile.open(f) as t:
-        chosen = t.getmembers() if members is None else [m for m in t.getmembers() if members(m)]
+        chosen = [m for m in _members(t, runs) if members is None or members(m)]
+        base = runs.absolute().parent
         try:
             t.extractall(base, members=chosen, filter="tar")
         except TypeError:  # a Python without extraction filters
@@ -148,7 +166,7 @@ def _unpack_state(runs: Path, tag: str, committed: Path | None = None, also=()) 
     older commit."""
     base = runs.absolute().parent
     for f in _archives(runs, tag):
-        _extract(f, base)
+        _extract(f, runs)
         f.rename(f.with_name(f.name + ".done"))
         print(f"unpacked {f}", flush=True)
     if committed is None or not committed.is_dir():
@@ -156,7 +174,7 @@ def _unpack_state(runs: Path, tag: str, committed: Path | None = None, also=()) 
     present = {d.relative_to(base).as_posix() for d in _run_folders(runs)}
     for f in [a for t in dict.fromkeys((tag, *also)) for a in _archives(committed, t)]:
         with tarfile.open(f) as t:
-            names = t.getnames()
+            names = [m.name for m in _members(t, runs)]
         folders = sorted((n[: -len("/config.json")] for n in names if n.endswith("/config.json")),
                          key=len, reverse=True)  # fmt: skip
 
@@ -164,7 +182,7 @@ def _unpack_state(runs: Path, tag: str, committed: Path | None = None, also=()) 
             own = next((d for d in folders if m.name == d or m.name.startswith(d + "/")), None)
             return own not in present if own else not (base / m.name).exists()
 
-        _extract(f, base, missing)
+        _extract(f, runs, missing)
         print(f"unpacked the committed {f.name} (what {runs} lacks)", flush=True)
 
 

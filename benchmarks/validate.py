@@ -55,6 +55,9 @@ SWEEP_BASE = ("meta.airl.generator_reward=f", "meta.airl.ppo.ent_coef=0.01")
 
 # PEMIRL's encoder as it was before its options below were run: no discriminator term
 PEMIRL_BEFORE = ("meta.pemirl.disc_weight=0.0",)
+# The contextual options' φ step as they ran: the shared meta.reward_step, Meta-RNN-reward's
+# own step unset (Meta-Attention reads no such field)
+_SHARED_CONTEXT_STEP = "meta.meta_rnn_reward.reward_step=None"
 
 # name: (group, algorithms, --set items, test-time only). Lineage values cited in
 # docs/protocol.md's table; "base" is the preset as it stands.
@@ -238,20 +241,21 @@ OPTIONS = {
         ("meta.meta_rnn.reward_step=0.5", "meta.recurrent.pooled_stats=false"),
         False,
     ),
-    # the two other contextual policies at the preset (the shared step for φ; θ moves with
-    # β = 1), and at the other of the two steps Meta-RNN's validation compared: the paper
-    # presets share 0.1, the quick preset 0.5, so each preset runs the step it lacks
-    "context_preset": ("", ("meta_rnn_reward", "meta_attention"), (), False),
+    # the two other contextual policies at the shared step for φ (θ moves with β = 1), as the
+    # presets stood before Meta-RNN-reward took its own 0.5 on Friction from these options, and
+    # at the other of the two steps Meta-RNN's validation compared: the paper presets share
+    # 0.1, the quick preset 0.5, so each preset runs the step it lacks
+    "context_preset": ("", ("meta_rnn_reward", "meta_attention"), (_SHARED_CONTEXT_STEP,), False),
     "context_step_0.5": (
         "Contextual policies' reward step",
         ("meta_rnn_reward", "meta_attention"),
-        ("meta.reward_step=0.5",),
+        ("meta.reward_step=0.5", _SHARED_CONTEXT_STEP),
         False,
     ),
     "context_step_0.1": (
         "Contextual policies' reward step",
         ("meta_rnn_reward", "meta_attention"),
-        ("meta.reward_step=0.1",),
+        ("meta.reward_step=0.1", _SHARED_CONTEXT_STEP),
         False,
     ),
     # the quick preset's PPO value clipping per algorithm (fidelity.md, "Value clipping of the

@@ -17,6 +17,12 @@ def choice(name: str, v, options: tuple[str, ...]) -> None:
         raise ValueError(f"{name}={v!r}: choose {' or '.join(options)}")
 
 
+def own_step(name: str, v) -> None:
+    """An algorithm's own Reptile step: None (the shared ``meta.reward_step``) or in (0, 1]."""
+    if v is not None and (isinstance(v, bool) or not 0 < v <= 1):
+        raise ValueError(f"{name}={v!r} must be None or in (0, 1]")
+
+
 class ConfigError(ValueError):
     """A config value that cannot be used; the message names it and the fix. The CLI prints
     it as one line and exits 2; from Python it is raised before anything compiles."""

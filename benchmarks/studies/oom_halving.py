@@ -1,7 +1,9 @@
 """Does ``parallel.halving_on_oom`` recover from a real accelerator's out-of-memory error? A
 group of ``--runs`` runs, each holding ``--mib`` MiB of temporaries (a random vector and its
-cumulative sum, which XLA cannot fuse away), is first vmapped all at once, where the card
-cannot hold it; the wrapper halves the group until it fits. The record gives the groups
+sorted copy: a sort needs its whole operand in memory), is first vmapped all at once, where the
+card cannot hold it; the wrapper halves the group until it fits. A cumulative sum in its place
+never ran out of memory (2,048 runs of 1 GiB in 14.9 s on an H200): XLA fused the random
+numbers into the scan and kept only the strided slice. The record gives the groups
 tried, the seconds taken and whether the runs equal a run of each alone.
 
     python benchmarks/studies/oom_halving.py [--runs 256] [--mib 1024] [--out FILE.jsonl]
@@ -35,7 +37,7 @@ def run(runs: int, mib: int) -> dict:
 
     def one(key):
         x = jax.random.normal(key, (n,))
-        return jnp.cumsum(x)[::stride]  # the cumsum is materialised beside x
+        return jnp.sort(x)[::stride]  # the sort holds x and its sorted copy whole
 
     tried = []
 

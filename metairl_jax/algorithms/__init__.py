@@ -35,6 +35,7 @@ from metairl_jax.algorithms.context import (
 from metairl_jax.algorithms.meta_airl import MetaAIRLOptions, TaskSpecificPolicy
 from metairl_jax.algorithms.meta_attention import MetaAttentionOptions
 from metairl_jax.algorithms.meta_rnn import ContinuousPolicy, MetaRNNOptions, RecurrentOptions
+from metairl_jax.algorithms.meta_rnn_reward import MetaRNNRewardOptions
 from metairl_jax.algorithms.policy_meta_airl import GlobalPolicy
 from metairl_jax.algorithms.spec import (
     AlgorithmSpec,
@@ -118,6 +119,7 @@ __all__ = [
     "GlobalPolicy",
     "MetaAIRLOptions",
     "MetaRNNOptions",
+    "MetaRNNRewardOptions",
     "MetaAttentionOptions",
     "MetaConfig",
     "PolicyTransfer",

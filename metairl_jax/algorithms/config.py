@@ -12,12 +12,13 @@ from metairl_jax.algorithms.context import ContextOptions
 from metairl_jax.algorithms.meta_airl import MetaAIRLOptions
 from metairl_jax.algorithms.meta_attention import MetaAttentionOptions
 from metairl_jax.algorithms.meta_rnn import MetaRNNOptions, RecurrentOptions
+from metairl_jax.algorithms.meta_rnn_reward import MetaRNNRewardOptions
 from metairl_jax.algorithms.pemirl import PEMIRLOptions
 from metairl_jax.checks import positive
 
 # The groups that one algorithm alone reads, named after it; ``airl`` (every IRL generator's
 # AIRL config), ``recurrent`` and ``context`` are shared despite the first's name.
-OWN_GROUPS = ("meta_airl", "meta_rnn", "meta_attention", "pemirl")
+OWN_GROUPS = ("meta_airl", "meta_rnn", "meta_rnn_reward", "meta_attention", "pemirl")
 
 
 def group_owner(group: str) -> str | None:
@@ -51,10 +52,12 @@ class MetaConfig:
     transfer_stats_batches: float = 1.0
     # The algorithms' own options, each group beside its algorithm: Meta-AIRL's policy and
     # frozen phase (meta_airl.py); Meta-RNN's own step and the contextual policies' trials and
-    # normaliser (meta_rnn.py); what r̂ is for the reward-conditioned ones (context.py); whether
-    # Meta-Attention reads r̂ (meta_attention.py); PEMIRL's encoder and weights (pemirl.py).
+    # normaliser (meta_rnn.py); Meta-RNN-reward's own step (meta_rnn_reward.py); what r̂ is for
+    # the reward-conditioned ones (context.py); whether Meta-Attention reads r̂
+    # (meta_attention.py); PEMIRL's encoder and weights (pemirl.py).
     meta_airl: MetaAIRLOptions = MetaAIRLOptions()
     meta_rnn: MetaRNNOptions = MetaRNNOptions()
+    meta_rnn_reward: MetaRNNRewardOptions = MetaRNNRewardOptions()
     recurrent: RecurrentOptions = RecurrentOptions()
     context: ContextOptions = ContextOptions()
     meta_attention: MetaAttentionOptions = MetaAttentionOptions()
@@ -113,6 +116,7 @@ class MetaConfig:
                 raise ValueError(f"{label}.{name}={v} must be in (0, 1]")
         self.meta_airl.check(f"{label}.meta_airl")
         self.meta_rnn.check(f"{label}.meta_rnn")
+        self.meta_rnn_reward.check(f"{label}.meta_rnn_reward")
         self.recurrent.check(f"{label}.recurrent", minibatched=recurrent)
         self.context.check(f"{label}.context")
         self.meta_attention.check(f"{label}.meta_attention")

@@ -20,7 +20,7 @@ import jax
 
 from metairl_jax.algorithms.base import make_adapt, meta_train
 from metairl_jax.algorithms.spec import AlgorithmSpec, FreshPolicy, PolicyTransfer, tree_take
-from metairl_jax.checks import choice
+from metairl_jax.checks import choice, own_step
 
 if TYPE_CHECKING:  # annotations only: MetaConfig holds this module's MetaAIRLOptions
     from metairl_jax.algorithms.config import MetaConfig
@@ -49,9 +49,7 @@ class MetaAIRLOptions:
         choice(f"{label}.policy", self.policy, tuple(META_AIRL_POLICIES))
         if not 0.0 <= self.frozen_fraction < 1.0:
             raise ValueError(f"{label}.frozen_fraction={self.frozen_fraction} must be in [0, 1)")
-        step = self.reward_step
-        if step is not None and (isinstance(step, bool) or not 0 < step <= 1):
-            raise ValueError(f"{label}.reward_step={step!r} must be None or in (0, 1]")
+        own_step(f"{label}.reward_step", self.reward_step)
 
 
 @dataclasses.dataclass(frozen=True)

@@ -26,7 +26,7 @@ from typing import TYPE_CHECKING
 from metairl_jax.algorithms.base import make_adapt, meta_train
 from metairl_jax.algorithms.policy_meta_airl import GlobalPolicy
 from metairl_jax.algorithms.spec import AlgorithmSpec
-from metairl_jax.checks import positive
+from metairl_jax.checks import own_step, positive
 from metairl_jax.policy import PolicyVars
 from metairl_jax.reptile import meta_batch_mean, pool_stats, transfer_stats
 
@@ -69,9 +69,7 @@ class MetaRNNOptions:
     reward_step: float | None = None
 
     def check(self, label: str = "meta.meta_rnn") -> None:
-        step = self.reward_step
-        if step is not None and (isinstance(step, bool) or not 0 < step <= 1):
-            raise ValueError(f"{label}.reward_step={step!r} must be None or in (0, 1]")
+        own_step(f"{label}.reward_step", self.reward_step)
 
 
 @dataclasses.dataclass(frozen=True)

@@ -59,8 +59,8 @@ _PAPER_META = MetaConfig(
     inner_iterations=10,
     meta_batch=1,
     # Reptile step 0.1 for φ and θ (the paper gives none), chosen on validation tasks against
-    # 0.5 (docs/protocol.md); Meta-AIRL on PointMassFriction chose 0.5 (_PAPER_FRICTION_META),
-    # and Meta-RNN 0.5 for its φ on both PointMass envs (meta_rnn below).
+    # 0.5 (docs/protocol.md); Meta-AIRL and Meta-RNN-reward on PointMassFriction chose 0.5
+    # (_PAPER_FRICTION_META), and Meta-RNN 0.5 for its φ on both PointMass envs (meta_rnn below).
     reward_step=0.1,
     policy_step=0.1,
     adapt_timesteps=1_000_000,
@@ -69,11 +69,12 @@ _PAPER_META = MetaConfig(
     meta_rnn=MetaRNNOptions(reward_step=0.5),
     pemirl=_TRPO_PEMIRL,
 )
-# Meta-AIRL's own reward step on PointMassFriction, its validation choice; every other
-# algorithm there keeps 0.1
+# Meta-AIRL's and Meta-RNN-reward's own reward step on PointMassFriction, their validation
+# choices (Meta-RNN's is 0.5 on both envs, above); every other algorithm there keeps 0.1
 _PAPER_FRICTION_META = dataclasses.replace(
     _PAPER_META,
     meta_airl=dataclasses.replace(_PAPER_META.meta_airl, reward_step=0.5),
+    meta_rnn_reward=dataclasses.replace(_PAPER_META.meta_rnn_reward, reward_step=0.5),
 )
 
 # MuJoCo (MJX) tasks. PPO there scales rewards by 0.1 and does not clip the value (see

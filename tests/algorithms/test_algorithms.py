@@ -90,14 +90,15 @@ def test_task_specific_policies_indexed_by_task(setup):
     [
         ("meta_airl", "meta_airl", algorithms.MetaAIRLOptions(reward_step=0.5)),
         ("meta_rnn", "meta_rnn", algorithms.MetaRNNOptions(reward_step=0.5)),
+        ("meta_rnn_reward", "meta_rnn_reward", algorithms.MetaRNNRewardOptions(reward_step=0.5)),
     ],
 )
 def test_an_algorithm_s_own_reward_step_replaces_the_shared_one_for_it_alone(
     setup, algo, group, options
 ):
-    """``meta_airl.reward_step`` (``meta_rnn.reward_step``) moves that algorithm's φ as
-    ``reward_step`` would, and no other algorithm's (the paper presets: Meta-AIRL's 0.5 on
-    PointMassFriction, Meta-RNN's 0.5)."""
+    """``meta_airl.reward_step`` (``meta_rnn.reward_step``, ``meta_rnn_reward.reward_step``)
+    moves that algorithm's φ as ``reward_step`` would, and no other algorithm's (the paper
+    presets: Meta-AIRL's and Meta-RNN-reward's 0.5 on PointMassFriction, Meta-RNN's 0.5)."""
     env, tr_t, tr_d, *_ = setup
     base = dataclasses.replace(SMALL, meta_iterations=1, inner_iterations=1)
     spec = algorithms.get(algo)

@@ -98,6 +98,10 @@ def test_paper_presets_follow_the_paper():
         assert cfg.meta.pemirl.entropy_bonus == 0.0, env
         own = cfg.meta.meta_airl.reward_step
         assert own == (0.5 if env == "point_mass_friction" else None), env
+        # Meta-RNN-reward's own 0.5 on Friction (decidedly above 0.1 under both readings at
+        # 20 seeds); Meta-Attention keeps the shared step (0.5 decidedly below at k = 16)
+        own = cfg.meta.meta_rnn_reward.reward_step
+        assert own == (0.5 if env == "point_mass_friction" else None), env
         # Meta-RNN's own step for φ: 0.5 on both envs' validation tasks (Friction's at 20 seeds:
         # decidedly better θ fixed, level fine-tuned)
         assert cfg.meta.meta_rnn.reward_step == 0.5, env

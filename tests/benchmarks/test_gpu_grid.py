@@ -259,8 +259,11 @@ def test_big_demos_linked_into_a_run_stay_behind_and_the_state_unpacks(
     assert not [n for n in names if n.endswith("demos.npz")]
     fresh = tmp_path / "fresh"
     fresh.mkdir()
-    gpu_grid._extract(tmp_path / "s.tgz", fresh)  # raised KeyError on the dangling link
+    gpu_grid._extract(tmp_path / "s.tgz", fresh / "runs")  # raised KeyError on the dangling link
     assert (fresh / "runs/mj_t_x/airl/demos.json").read_text() == '{"sha256": "x"}'
+    gpu_grid._extract(tmp_path / "s.tgz", fresh / "elsewhere")  # the links follow the rename
+    for folder in ("mj_t_x/airl", "mj_exp_x/common/k"):
+        assert (fresh / "elsewhere" / folder / "demos.json").read_text() == '{"sha256": "x"}'
 
 
 def test_deterministic_asks_xla_for_deterministic_kernels():
@@ -316,6 +319,12 @@ def test_committed_state_fills_in_only_what_the_runs_folder_lacks(tmp_path):
     assert not newer.exists() or not any(newer.iterdir())
     gpu_grid._unpack_state(newer, "u", committed, also=["t"])
     assert (newer / "pm_exp_point_mass" / "experts.json").is_file()
+    # a --runs of another name gets the folders packed from runs/, and nothing beside it
+    other = tmp_path / "d" / "my_runs"
+    gpu_grid._unpack_state(other, "t", committed)
+    assert (other / "pm_t_point_mass" / "airl" / "results.json").is_file()
+    assert (other / "pm_exp_point_mass.log").read_text() == "log"
+    assert sorted(os.listdir(tmp_path / "d")) == ["my_runs"]
 
 
 @pytest.mark.slow  # ~5 min on a 2-core CPU: three tiny grids (docs/testing.md)

@@ -44,6 +44,7 @@ def test_a_queue_names_what_exists(queue):
             for env in args.envs:
                 make(env)
             state = ROOT / "benchmarks" / "results" / "gpu" / "state"
-            assert list(state.glob(f"state_{args.tag}_*.tgz")), args.tag  # it resumes
+            for tag in args.state_from or [args.tag]:  # it resumes, or starts from experts
+                assert list(state.glob(f"state_{tag}_*.tgz")), tag
         else:
             assert cmd[0] in ("mkdir",), cmd  # a step this test does not check

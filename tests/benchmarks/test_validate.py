@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import json
 
+import pytest
+
 from benchmarks import validate
 
 
@@ -158,9 +160,25 @@ def test_an_option_with_its_own_reference_is_paired_with_it(tmp_path):
     assert all(abs(r["vs_reference"]["iqm_diff"] - 0.4) < 1e-9 for r in mine), mine
     assert all(r["vs_reference"]["sign"] == 1 for r in mine)
     assert all(r["vs_reference"] is None for r in recs if r["option"] == "context_preset")
-    assert validate.OPTIONS["context_step_0.5"][2] == ("meta.reward_step=0.5",)
     for option, reference in validate.REFERENCES.items():  # a reference runs what it is for
         assert set(validate.OPTIONS[option][1]) <= set(validate.OPTIONS[reference][1]), option
+
+
+@pytest.mark.parametrize(("option", "step"), [("context_preset", 0.1), ("context_step_0.5", 0.5)])
+def test_the_contextual_options_move_both_policies_by_the_shared_step(option, step):
+    """The contextual options compare the shared φ step (0.1 against 0.5): Meta-RNN-reward's
+    own 0.5 on Friction, which the paper preset took from them, does not override it, so the
+    options rerun what their records ran."""
+    from metairl_jax import algorithms
+    from metairl_jax.algorithms.spec import resolve_spec
+    from metairl_jax.protocol import apply_sets, preset
+
+    items = [*validate.SWEEP_BASE, *validate.OPTIONS[option][2]]
+    cfg = apply_sets(preset("paper", "point_mass_friction"), items).meta
+    for algo in validate.OPTIONS[option][1]:
+        spec = resolve_spec(algorithms.get(algo), cfg)
+        assert (cfg.reward_step if spec.reward_step is None else spec.reward_step) == step, algo
+    assert preset("paper", "point_mass_friction").meta.meta_rnn_reward.reward_step == 0.5
 
 
 def test_an_option_that_changes_nothing_is_marked_a_repeat(tmp_path):

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 import metairl_jax as mj
-from metairl_jax.algorithms import MetaAIRLOptions, MetaRNNOptions
+from metairl_jax.algorithms import MetaAIRLOptions, MetaRNNOptions, MetaRNNRewardOptions
 from metairl_jax.checks import ConfigError, MissingDependency
 from metairl_jax.inputs import InputTypeError
 
@@ -116,6 +116,14 @@ CASES = {
         ),
         ConfigError,
         "meta.meta_rnn.reward_step=0.0 must be None or in (0, 1]",
+    ),
+    "meta_train: Meta-RNN-reward's own reward step out of range": (
+        lambda pm: _meta_train(
+            pm,
+            cfg=dataclasses.replace(pm[3], meta_rnn_reward=MetaRNNRewardOptions(reward_step=2.0)),
+        ),
+        ConfigError,
+        "meta.meta_rnn_reward.reward_step=2.0 must be None or in (0, 1]",
     ),
     "meta_train: not a MetaConfig": (
         lambda pm: _meta_train(pm, cfg=mj.preset("quick", "point_mass")),
