@@ -346,7 +346,7 @@ def _command(args, name: str, out: Path) -> list[str] | None:
     from metairl_jax.envs import make
 
     episodes100 = str(100 * make(args.env).episode_length)
-    for item in (*SWEEP_BASE, *args.set, *sets):
+    for item in (*(() if args.from_preset else SWEEP_BASE), *args.set, *sets):
         cmd += ["--set", item.replace("EPISODES100", episodes100)]
     print(f"{name}: {' '.join(cmd[1:])}", flush=True)
     return cmd
@@ -592,6 +592,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--val-tasks", type=int, default=3)
     p.add_argument("--set", action="append", default=[], help="applied to every option")
     p.add_argument("--table-only", action="store_true", help="rebuild the table from OUT")
+    p.add_argument(
+        "--from-preset",
+        action="store_true",
+        help="every option starts from the preset itself, not from SWEEP_BASE (the quick "
+        "preset's own generator f − log π)",
+    )
     p.add_argument(
         "--jobs",
         type=int,

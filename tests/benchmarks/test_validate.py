@@ -134,6 +134,19 @@ def test_an_option_cut_after_its_first_algorithm_resumes_rather_than_restarts(
     assert cmd[cmd.index("--resume") + 1].endswith("context_preset") and "--overwrite" not in cmd
 
 
+def test_from_preset_leaves_the_sweep_base_out_of_every_command(tmp_path, monkeypatch):
+    """``--from-preset``: the options run on the preset's own generator (the quick preset's
+    f − log π), so none of SWEEP_BASE's items is in a command; without it each one is."""
+    for flags, base_in in (([], True), (["--from-preset"], False)):
+        log = _fake_runs(monkeypatch)
+        out = tmp_path / str(base_in)
+        validate.main(["--experts", "runs/x", "--out", str(out), "--options", "reward_s", *flags])
+        cmd = next(p.cmd for what, _, p in log if what == "start")
+        sets = [cmd[i + 1] for i, a in enumerate(cmd) if a == "--set"]
+        assert all((item in sets) is base_in for item in validate.SWEEP_BASE), sets
+        assert "meta.airl.use_action=false" in sets
+
+
 def test_jobs_below_one_is_one_clear_line(tmp_path, capsys):
     import pytest
 
