@@ -299,10 +299,23 @@ OPTIONS = {
         ("meta.recurrent.minibatches=4",),
         False,
     ),
+    # the three quick-preset options that passed the rule one at a time on the preset's own
+    # generator (validate.py --from-preset), together, against the preset's run
+    "quick_joint": (
+        "Quick preset's generator PPO, three choices together",
+        PAPER_ALGOS,
+        (
+            "meta.airl.ppo.update_epochs=10",
+            "meta.recurrent.minibatches=4",
+            "meta.airl.ppo.clip_value=false",
+        ),
+        False,
+    ),
 }
 # options compared with another option rather than with base or previous
 REFERENCES = {
     "rnn_trial_4": "ppo_preset",
+    "quick_joint": "ppo_preset",
     "rnn_minibatches_4": "ppo_preset",
     "ppo_epochs_10": "ppo_preset",
     "ppo_minibatches_4": "ppo_preset",
