@@ -450,10 +450,10 @@ def test_beyond_the_paper_h200_grid_tables_are_the_stored_reports():
 @pytest.mark.parametrize("env", ["point_mass", "point_mass_friction"])
 def test_the_quick_preset_tables_are_the_stored_reports(env):
     """docs/reports/results-point-mass.md's quick-preset score table of ENV is the score table of
-    docs/reports/data/cpu/quick_extended_pemirl_ENV/report.md, row for row."""
+    docs/reports/data/cpu/quick_seven_ENV/report.md, row for row."""
     doc = (ROOT / "docs" / "reports" / "results-point-mass.md").read_text()
     section = doc[doc.index("## Results (quick preset") : doc.index("## Results (paper preset")]
-    folder = f"docs/reports/data/cpu/quick_extended_pemirl_{env}/"
+    folder = f"docs/reports/data/cpu/quick_seven_{env}/"
     part = section[section.index(folder) :]
     report = (ROOT / folder / "report.md").read_text()
     scores = report[report.index("## Normalised score") :]
