@@ -15,9 +15,11 @@ The table (``OUT/table.md``, and one JSON line per option × algorithm × k in
 ``OUT/table.jsonl``) gives each option's normalised score at k = 1 and the largest k: mean ±
 std over seeds, IQM [95 % stratified-bootstrap interval], the paired IQM difference to the
 preset's run on the same seeds, tasks and demos (bold: its interval excludes 0), and the
-reoptimised loss at k = 1 where the run has it. The rule the docs apply (docs/protocol.md):
-the preset keeps its value unless an option's paired interval at k = 1 is decidedly above
-for one of the algorithms it concerns and decidedly below for none.
+reoptimised loss at k = 1 where the run has it. The rule the docs apply (docs/protocol.md),
+printed after the table for each option (``benchmarks/validation_rule.py``): the preset keeps
+its value unless an option's paired interval at k = 1 is decidedly above for one of the
+algorithms it concerns and decidedly below for none, and it fails no more runs than its
+reference at any k.
 """
 
 from __future__ import annotations
@@ -311,11 +313,29 @@ OPTIONS = {
         ),
         False,
     ),
+    # the two of them that pass the whole rule (benchmarks/validation_rule.py), together:
+    # the unclipped value fails more validation runs than the preset
+    "quick_two": (
+        "Quick preset's generator PPO, the two choices that pass the rule, together",
+        PAPER_ALGOS,
+        ("meta.airl.ppo.update_epochs=10", "meta.recurrent.minibatches=4"),
+        False,
+    ),
+    # the rule's next step for options that pass alone: the smaller gain (4 recurrent
+    # minibatches) retested on top of the larger one taken (10 epochs)
+    "rnn_minibatches_4_on_epochs_10": (
+        "recurrent PPO minibatches, on the generator's 10 epochs",
+        ("meta_rnn",),
+        ("meta.airl.ppo.update_epochs=10", "meta.recurrent.minibatches=4"),
+        False,
+    ),
 }
 # options compared with another option rather than with base or previous
 REFERENCES = {
     "rnn_trial_4": "ppo_preset",
     "quick_joint": "ppo_preset",
+    "quick_two": "ppo_preset",
+    "rnn_minibatches_4_on_epochs_10": "ppo_epochs_10",
     "rnn_minibatches_4": "ppo_preset",
     "ppo_epochs_10": "ppo_preset",
     "ppo_minibatches_4": "ppo_preset",
@@ -478,6 +498,20 @@ def _paired(rows: list, ref: dict | None, algo: str, k: int, field: str = "score
     return paired_comparison(mine, theirs)
 
 
+def reference_run(out: Path, name: str, algo: str) -> dict | None:
+    """The finished run (results.json) option ``name``'s ``algo`` is compared with; None for
+    ``previous`` and where the reference has not run."""
+    if name == "previous":
+        return None
+    if name == "base":  # the moved defaults against the ones before
+        path = out / "previous" / "results.json"
+    elif name in REFERENCES:
+        path = out / REFERENCES[name] / "results.json"
+    else:
+        return _reference(out, algo)
+    return json.loads(path.read_text()) if path.exists() else None
+
+
 def table(out: Path, names) -> list[dict]:
     """One record per option × algorithm × k (k = 1 and the largest) of the finished runs,
     with the paired difference to the reference run (``_reference``) for the other options."""
@@ -491,19 +525,7 @@ def table(out: Path, names) -> list[dict]:
         res = json.loads(path.read_text())
         shots = res["config"]["shots"]
         for algo in res["algos"]:
-            if name == "previous":
-                ref = None
-            elif name == "base":  # the moved defaults against the ones before
-                ref = (
-                    json.loads((out / "previous" / "results.json").read_text())
-                    if (out / "previous" / "results.json").exists()
-                    else None
-                )
-            elif name in REFERENCES:
-                path = out / REFERENCES[name] / "results.json"
-                ref = json.loads(path.read_text()) if path.exists() else None
-            else:
-                ref = _reference(out, algo)
+            ref = reference_run(out, name, algo)
             # an option that resolves to its reference's config measured nothing (e.g. a step
             # that is already the preset's value on this preset)
             same = ref is not None and not config_differences(ref["config"], res["config"])
@@ -668,6 +690,9 @@ def main(argv=None) -> int:
         "docstring)."
     )
     print(write_table(out, table(out, names), header))
+    from benchmarks.validation_rule import markdown
+
+    print(markdown([out]))
     if not args.keep_state and not failed:
         _slim(out, names)
     return 1 if failed else 0

@@ -140,14 +140,10 @@ TINY_CLI_ARGS = (
     "reopt.ppo.n_envs=4",
     "--set",
     "meta.recurrent.trials=2",
-    "--set",
-    "meta.recurrent.minibatches=1",
-    # the generator's PPO the golden records were written with (tests/experiments/
+    # the generator's PPO epochs the golden records were written with (tests/experiments/
     # test_golden.py): a preset's tuning is not a structural change, so they stay valid
     "--set",
     "meta.airl.ppo.update_epochs=4",
-    "--set",
-    "meta.airl.ppo.clip_value=true",
     "--set",
     "meta.eval_episodes=2",
     "--no-report",

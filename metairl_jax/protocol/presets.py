@@ -20,14 +20,13 @@ from .config import ExperimentConfig
 # The quick preset's PPO generator optimises f − log π (the AIRL paper's; its entropy is the
 # −log π term, so PPO's bonus is off): on validation tasks it scored decidedly higher for
 # Meta-AIRL and PolicyMetaAIRL and level for AIRL and Meta-RNN (docs/protocol.md). On that
-# generator, 10 epochs, the value unclipped and 4 recurrent minibatches passed the rule one at
-# a time and together (validate.py's quick_joint; docs/protocol.md).
+# generator 10 epochs pass the rule; 4 recurrent minibatches pass alone but not on top of
+# them, and the unclipped value fails more validation runs (docs/protocol.md, "The rule").
 _QUICK_META = MetaConfig(
     airl=AIRLConfig(
         generator_reward="f_log_pi",
-        ppo=dataclasses.replace(AIRLConfig().ppo, ent_coef=0.0, update_epochs=10, clip_value=False),
+        ppo=dataclasses.replace(AIRLConfig().ppo, ent_coef=0.0, update_epochs=10),
     ),
-    recurrent=RecurrentOptions(minibatches=4),
     meta_iterations=30,
     inner_iterations=10,
     meta_batch=1,

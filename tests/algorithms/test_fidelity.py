@@ -112,8 +112,8 @@ def test_paper_presets_follow_the_paper():
 @pytest.mark.parametrize(
     ("name", "env", "clipped"),
     [
-        ("quick", "point_mass", False),
-        ("quick", "point_mass_friction", False),
+        ("quick", "point_mass", True),
+        ("quick", "point_mass_friction", True),
         ("paper", "point_mass", False),
         ("paper", "point_mass_friction", False),
         ("paper", "half_cheetah_vel", False),
@@ -124,7 +124,7 @@ def test_generator_value_clipping_per_preset(name, env, clipped):
     """Item 3: PPO2's value clipping is in raw reward units. The paper presets' generator
     fits its value unclipped (TRPO; also its PPO, so that a PPO-vs-TRPO comparison differs in
     the policy step alone), the MJX presets scale rewards and do not clip; the quick preset's
-    PPO generator does not clip either, measured better on its own generator (docs/protocol.md)."""
+    PPO generator clips: unclipped failed more validation runs (docs/protocol.md, "The rule")."""
     cfg = preset(name, env)
     assert cfg.meta.airl.ppo.clip_value is clipped
     assert cfg.expert.ppo.clip_value is (env.startswith("point_mass"))
