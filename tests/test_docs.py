@@ -156,7 +156,7 @@ def test_fidelity_validation_table_is_the_stored_validation_runs():
 # from the first that has it; docs/reports/fidelity.md, "20 seeds" and "run34")
 S20 = {
     "point_mass": ("h100_s20d/point_mass",),
-    "point_mass_friction": ("h100_run37/point_mass_friction",),
+    "point_mass_friction": ("h100_run45/point_mass_friction",),
 }
 
 
@@ -177,6 +177,7 @@ RUN33 = "### The PointMass paper grids with 20 seeds"
 RUN35 = "### All seven at 20 seeds on one set of experts"
 RUN36 = "### Friction at its presets: Meta-RNN at 0.1 and Meta-RNN-reward"
 RUN37 = "### Meta-RNN's reward step on the card's validation tasks"
+RUN45 = "### Meta-RNN-reward on Friction at its own step, 20 seeds"
 S20_TABLES = (
     ("h200_s20/point_mass", RUN33, "PointMass"),
     ("h200_s20/point_mass_friction", RUN33, "PointMassFriction"),
@@ -186,6 +187,7 @@ S20_TABLES = (
     ("h100_s20d/point_mass_friction", RUN35, "PointMassFriction"),
     ("h100_run36/point_mass_friction", RUN36, "PointMassFriction"),
     ("h100_run37/point_mass_friction", RUN37, "PointMassFriction"),
+    ("h100_run45/point_mass_friction", RUN45, "PointMassFriction"),
 )
 
 
