@@ -45,6 +45,6 @@ def test_a_queue_names_what_exists(queue):
                 make(env)
             state = ROOT / "benchmarks" / "results" / "gpu" / "state"
             for tag in args.state_from or [args.tag]:  # it resumes, or starts from experts
-                assert list(state.glob(f"state_{tag}_*.tgz")), tag
+                assert gpu_grid._archives(state, tag), tag  # the names gpu_grid unpacks
         else:
             assert cmd[0] in ("mkdir",), cmd  # a step this test does not check
