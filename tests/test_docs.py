@@ -32,6 +32,11 @@ RUNS = [
         "h200_run13_ant_vel_policy_meta_airl_512k",
         ("policy_meta_airl",),
     ),
+    (
+        "## Results (HalfCheetahVel, paper preset, one H100)",
+        "h100_run46/half_cheetah_vel_airl",
+        ("airl",),
+    ),
 ]
 NUM = re.compile(r"[−-]?\d+\.\d+")
 
@@ -68,12 +73,13 @@ def test_mujoco_gpu_tables_are_the_stored_results(heading, run, algos):
             assert ours[name] == loss[name] == [], name
             continue
         assert len(ours[name]) == 2 and len(ours[name][0]) == 9, (run, name, ours[name])
-        assert ours[name] == loss[name] + score[name], (run, name)
+        # newer reports follow the score table with its IQM table in the same section
+        assert ours[name] == loss[name] + score[name][:1], (run, name)
     # the report's loss means are those of results.json's rows
     for algo in algos:
         for j, k in enumerate((1, 10, 100)):
             losses = [r["loss"] for r in res["rows"] if r["algo"] == algo and r["k"] == k]
-            assert len(losses) == 15  # 5 seeds × 3 test tasks
+            assert len(losses) == res["config"]["seeds"] * res["config"]["n_test_tasks"]
             assert abs(np.mean(losses) - ours[NAMES[algo]][0][3 * j]) < 0.006, (run, algo, k)
 
 
