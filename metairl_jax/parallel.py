@@ -124,7 +124,9 @@ def halving_on_oom(
     def call(i: int, *args):
         while True:
             try:
-                return state["fns"][i](*args)
+                # async dispatch raises a real out-of-memory error only when the result is
+                # waited for (an H100 did: docs/design.md, "Adaptation in groups")
+                return jax.block_until_ready(state["fns"][i](*args))
             except jax.errors.JaxRuntimeError as e:
                 size = state["group"] or per_device
                 if "RESOURCE_EXHAUSTED" not in str(e) or size <= 1:

@@ -81,6 +81,21 @@ def test_a_group_that_runs_out_of_memory_is_halved_and_repeated():
     with pytest.raises(jax.errors.JaxRuntimeError, match="RESOURCE_EXHAUSTED"):
         parallel.halving_on_oom(lambda g: build(g, fits=0), 4, 10)(0, x, w)
 
+    class Pending:  # a result whose error surfaces only when it is waited for
+        def block_until_ready(self):
+            raise jax.errors.JaxRuntimeError("RESOURCE_EXHAUSTED: Out of memory (async)")
+
+    def late(group):
+        if group is not None and group <= 3:
+            return build(group)
+        built.append(group)
+        return (lambda *a: Pending(),)
+
+    built.clear()
+    out = parallel.halving_on_oom(late, None, 10)(0, x, w)
+    assert built == [None, 5, 2], built
+    np.testing.assert_allclose(np.asarray(out["y"]), np.asarray(full["y"]), rtol=1e-6)
+
     def broken(group):
         def fn(*a):
             raise jax.errors.JaxRuntimeError("INTERNAL: something else")
