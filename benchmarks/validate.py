@@ -41,6 +41,8 @@ from experiments.rundir import RunDir  # noqa: E402
 REWARD_ALGOS = ("airl", "policy_meta_airl")
 # the paper's four, which every option of the PPO generator concerns
 PAPER_ALGOS = ("airl", "meta_airl", "policy_meta_airl", "meta_rnn")
+# the three beyond the paper, which took the quick preset's PPO choices from the four
+EXT_ALGOS = ("meta_rnn_reward", "meta_attention", "pemirl")
 POLL_S = 5.0  # seconds between looks at the running options
 # A process that could not create the device (the card still full for a moment after other
 # processes ended: docs/design.md, "Validation sweeps on a card") is started again this many
@@ -329,9 +331,33 @@ OPTIONS = {
         ("meta.airl.ppo.update_epochs=10", "meta.recurrent.minibatches=4"),
         False,
     ),
+    # the quick preset's PPO choices above, made on the paper's four, checked on the three
+    # algorithms beyond them: each choice undone alone, against the preset's run
+    "ext_preset": ("", EXT_ALGOS, (), False),
+    "ext_epochs_4": (
+        "PPO generator's epochs (quick preset, beyond the paper)",
+        EXT_ALGOS,
+        ("meta.airl.ppo.update_epochs=4",),
+        False,
+    ),
+    "ext_clip_value_off": (
+        "PPO generator's value clipping (quick preset, beyond the paper)",
+        EXT_ALGOS,
+        ("meta.airl.ppo.clip_value=false",),
+        False,
+    ),
+    "ext_rnn_minibatches_4": (
+        "recurrent PPO minibatches (quick preset, beyond the paper)",
+        ("meta_rnn_reward", "meta_attention"),
+        ("meta.recurrent.minibatches=4",),
+        False,
+    ),
 }
 # options compared with another option rather than with base or previous
 REFERENCES = {
+    "ext_epochs_4": "ext_preset",
+    "ext_clip_value_off": "ext_preset",
+    "ext_rnn_minibatches_4": "ext_preset",
     "rnn_trial_4": "ppo_preset",
     "quick_joint": "ppo_preset",
     "quick_two": "ppo_preset",
@@ -689,10 +715,11 @@ def main(argv=None) -> int:
         f"seeds; experts of {args.experts}. `python benchmarks/validate.py` (this file's "
         "docstring)."
     )
-    print(write_table(out, table(out, names), header))
+    recs = table(out, names)
+    print(write_table(out, recs, header))
     from benchmarks.validation_rule import markdown
 
-    print(markdown([out]))
+    print(markdown([out], {out: recs}))
     if not args.keep_state and not failed:
         _slim(out, names)
     return 1 if failed else 0

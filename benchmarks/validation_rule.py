@@ -73,13 +73,16 @@ def failure_part(out: Path, name: str, res: dict) -> list[str]:
     return worse
 
 
-def verdicts(out: Path) -> list[dict]:
+def verdicts(out: Path, recs: list[dict] | None = None) -> list[dict]:
     """One verdict per option of the sweep folder ``out`` that is compared with a reference:
-    ``{"option", "iqm_passes", "decided", "worse_failures", "passes"}``."""
-    names = [p.parent.name for p in sorted(out.glob("*/results.json"))]
+    ``{"option", "iqm_passes", "decided", "worse_failures", "passes"}``. ``recs``: the sweep's
+    table (``validate.table``) where the caller has it, else built from every finished option
+    in ``out``."""
+    if recs is None:
+        recs = validate.table(out, [p.parent.name for p in sorted(out.glob("*/results.json"))])
+    names = list(dict.fromkeys(r["option"] for r in recs))
     # the preset's own runs, there only to be compared with
     only_references = {"previous", *validate.REFERENCES.values()} - set(validate.REFERENCES)
-    recs = validate.table(out, names)
     found = []
     for name in names:
         mine = [r for r in recs if r["option"] == name]
@@ -97,7 +100,9 @@ def verdicts(out: Path) -> list[dict]:
     return found
 
 
-def markdown(folders: list[Path]) -> str:
+def markdown(folders: list[Path], tables: dict | None = None) -> str:
+    """The verdicts of every sweep folder as one table; ``tables``: a folder's table
+    records where the caller has them (``validate.main``), so they are not built again."""
     lines = [
         f"Failed run: fine-tuned score below {FAILED_SCORE:g}. "
         "`python benchmarks/validation_rule.py` (this file's docstring).",
@@ -107,7 +112,7 @@ def markdown(folders: list[Path]) -> str:
         "|---|---|---|---|---|---|",
     ]
     for folder in folders:
-        for v in verdicts(folder):
+        for v in verdicts(folder, (tables or {}).get(folder)):
             lines.append(
                 f"| {folder.name} | {v['option']} | {', '.join(v['decided']) or '—'} | "
                 f"{'passes' if v['iqm_passes'] else 'kept'} | "
