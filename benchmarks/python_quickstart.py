@@ -3,7 +3,7 @@ persistent compilation cache off (what a first run pays), and the median::
 
     python benchmarks/python_quickstart.py [--runs 3]
 
-The block is read from the README itself (``tests/conftest.py``'s ``readme_python_block``),
+The block is read from the README itself (``readme_python_block``, which the tests also run),
 so the number is the one for the code a user copies.
 """
 
@@ -18,9 +18,13 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
 
-from tests.conftest import readme_python_block  # noqa: E402
+
+def readme_python_block() -> str:
+    """The README's Python quickstart block (``## Python quickstart``), as written there."""
+    readme = (ROOT / "README.md").read_text()
+    body = readme[readme.index("## Python quickstart") :]
+    return body[body.index("```python\n") + 10 : body.index("\n```", body.index("```python"))]
 
 
 def one_run(code: str) -> float:

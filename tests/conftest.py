@@ -182,12 +182,3 @@ def tiny_pma_run(tmp_path_factory):
 
 def jnp_close(a, b, tol=1e-5):
     return bool(jnp.allclose(a, b, atol=tol, rtol=tol))
-
-
-def readme_python_block() -> str:
-    """The README's Python quickstart block (``## Python quickstart``), as written there."""
-    from pathlib import Path
-
-    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
-    body = readme[readme.index("## Python quickstart") :]
-    return body[body.index("```python\n") + 10 : body.index("\n```", body.index("```python"))]

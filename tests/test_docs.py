@@ -286,7 +286,7 @@ def test_each_algorithm_page_holds_its_files_pseudo_code(name):
 
 def test_readme_python_quickstart_is_the_example():
     """The README's Python block is examples/quickstart.py's first part, verbatim."""
-    from tests.conftest import readme_python_block
+    from benchmarks.python_quickstart import readme_python_block
 
     code = readme_python_block()
     example = ROOT / "examples" / "quickstart.py"

@@ -86,7 +86,8 @@ def test_the_wheel_runs_in_a_fresh_virtualenv_away_from_the_checkout(tmp_path):
     """The wheel alone, in a new virtualenv (no system packages, no checkout on the path, run
     from an empty folder): every public name resolves, ``metairl run`` finishes a tiny run,
     and the README's Python quickstart prints its 1-shot score."""
-    from tests.conftest import TINY_CLI_ARGS, readme_python_block
+    from benchmarks.python_quickstart import readme_python_block
+    from tests.conftest import TINY_CLI_ARGS
 
     wheel = _wheel(tmp_path / "dist")
     venv = tmp_path / "venv"

@@ -6,7 +6,7 @@ import subprocess
 import pytest
 
 from benchmarks import python_quickstart as pq
-from tests.conftest import readme_python_block
+from benchmarks.python_quickstart import readme_python_block
 
 
 def test_it_runs_the_readme_block_uncached_and_prints_the_median(monkeypatch, capsys):
