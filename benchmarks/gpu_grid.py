@@ -201,10 +201,30 @@ def _big_demos(name: str, size: int) -> bool:
     return _demo_file(name) and size > BIG_DEMOS
 
 
+def _spent_checkpoints(run: Path) -> list[Path]:
+    """The resume points of the algorithms a cut run has finished (its results keep them):
+    their adaptation and context checkpoints. Their meta-training checkpoints stay, being the
+    meta-learned parameters that ``--meta-from`` and ``experiments.trace`` read."""
+    ckpts = run / "checkpoints"
+    return [
+        d
+        for a in RunDir(run).finished_algos()
+        for d in sorted(ckpts.glob(f"{a}_adapt")) + sorted(ckpts.glob(f"{a}_context_*"))
+    ]
+
+
 def _pack(path: Path, folders: list[Path], base: Path, results_only: bool = True):
     """``results_only``: checkpoints and demo files left out wherever they are; ``.lock``
-    files (a live process's) and demo files too big to come back (``BIG_DEMOS``) always."""
+    files (a live process's), demo files too big to come back (``BIG_DEMOS``) and the spent
+    checkpoints of finished algorithms (``_spent_checkpoints``) always."""
     left: list[int] = []
+    spent = {
+        str(c.absolute().relative_to(base))
+        for d in folders
+        if d.is_dir()
+        for run in (d, *[s for s in d.iterdir() if s.is_dir()])
+        for c in _spent_checkpoints(run)
+    }
 
     def keep(info: tarfile.TarInfo):
         parts = Path(info.name).parts
@@ -217,6 +237,8 @@ def _pack(path: Path, folders: list[Path], base: Path, results_only: bool = True
                 left.append(size)
             return None
         if results_only and ("checkpoints" in parts or _demo_file(info.name)):
+            return None
+        if any(info.name == s or info.name.startswith(s + "/") for s in spent):
             return None
         return None if parts[-1] == ".lock" else info
 

@@ -102,6 +102,30 @@ def test_a_state_too_big_for_one_archive_comes_back_in_parts_that_unpack(tmp_pat
         assert got.read_bytes() == (top / algo / "checkpoints" / "state.bin").read_bytes()
 
 
+def test_a_cut_run_leaves_out_the_resume_points_of_the_algorithms_it_finished(tmp_path):
+    """One process running several algorithms is cut in the second: the first one's results
+    are kept, so its adaptation and context checkpoints are dead weight and stay behind; its
+    meta-training checkpoint (the meta-learned parameters) and the cut one's all come back."""
+    import tarfile
+
+    from benchmarks import gpu_grid
+
+    run = tmp_path / "runs" / "mj_t_half_cheetah_vel" / "all"
+    ckpts = run / "checkpoints"
+    for d in ("meta_airl", "meta_airl_adapt", "meta_airl_context_0", "meta_rnn", "meta_rnn_adapt"):
+        (ckpts / d).mkdir(parents=True)
+        (ckpts / d / "state.bin").write_bytes(b"x" * 100)
+    (run / "config.json").write_text('{"algos": ["meta_airl", "meta_rnn"]}')
+    (run / "results.json").write_text('{"algos": ["meta_airl"]}')
+    out = tmp_path / "out"
+    out.mkdir()
+    gpu_grid._pack_state(out, "t", [run.parent], tmp_path, slots=3)
+    names = {n for p in out.iterdir() for n in tarfile.open(p).getnames()}
+    got = {n.split("/")[4] for n in names if n.endswith("/state.bin")}
+    assert got == {"meta_airl", "meta_rnn", "meta_rnn_adapt"}, names
+    assert "runs/mj_t_half_cheetah_vel/all/results.json" in names
+
+
 def test_the_state_leaves_out_finished_checkpoints_and_what_cannot_come_back(
     tmp_path, monkeypatch, capsys
 ):
