@@ -1,0 +1,112 @@
+"""A device call's grid state made ready to commit: the archives ``gpu_grid.py --keep-state``
+packed (``state_TAG.tgz`` or its parts) are repacked one archive per top-level run folder,
+each under ``--max-bytes``, and **replace** the committed ``state_TAG*.tgz`` in ``--state-dir``::
+
+    python benchmarks/commit_state.py --tag paper PACKED.tgz [PACKED_01.tgz ...]
+
+Why replace and not add: ``gpu_grid._unpack_state`` decides once, before the first archive,
+which run folders ``runs/`` lacks, so an older state beside a newer one would mix their files.
+Why one folder an archive: the two then hold disjoint folders, and a finished experts' folder
+stays byte-for-byte what was committed before (``git`` stores it once). The compile cache
+(``state_TAG_cache.tgz``) is not state and is refused. Before anything is replaced, the new
+archives are unpacked as a fresh checkout would (``_unpack_state``) and checked to give back
+every file; a folder too big for one archive is one line and exit status 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import gzip
+import sys
+import tarfile
+import tempfile
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from benchmarks import gpu_grid  # noqa: E402
+
+MAX_BYTES = 5_000_000  # a committed file stays under this
+
+
+def _files(top: Path) -> dict[str, bytes]:
+    return {
+        p.relative_to(top).as_posix(): p.read_bytes() for p in sorted(top.rglob("*")) if p.is_file()
+    }
+
+
+def _groups(runs: Path) -> list[list[Path]]:
+    """The top-level entries of ``runs``, one group per run folder with its ``NAME.log``."""
+    folders = sorted(p for p in runs.iterdir() if p.is_dir())
+    loose = [p for p in runs.iterdir() if p.is_file()]
+    groups = []
+    for d in folders:
+        logs = [f for f in loose if f.name == f"{d.name}.log"]
+        groups.append([d, *logs])
+    placed = {f for g in groups for f in g}
+    groups += [[f] for f in sorted(loose) if f not in placed]
+    return groups
+
+
+def repack(packed: list[Path], tag: str, state_dir: Path, max_bytes: int = MAX_BYTES) -> list[Path]:
+    """The new committed archives (the old ones of ``tag`` removed); ValueError, with nothing
+    replaced, where an archive would be ``max_bytes`` or more or would not unpack whole."""
+    cache = [p for p in packed if p.name == f"state_{tag}_cache.tgz"]
+    if cache:
+        raise ValueError(f"{cache[0].name} is the compile cache, not grid state")
+    with tempfile.TemporaryDirectory() as tmp:
+        work = Path(tmp)
+        src = work / "src" / "runs"
+        src.mkdir(parents=True)
+        for p in packed:
+            gpu_grid._extract(p, src)
+        new = work / "new"
+        new.mkdir()
+        made = []
+        for i, group in enumerate(_groups(src)):
+            part = new / f"state_{tag}_{i:02d}.tgz"
+            # no time in the gzip header: the same folder packs to the same bytes
+            with gzip.GzipFile(part, "wb", mtime=0) as z, tarfile.open(fileobj=z, mode="w") as t:
+                for entry in group:
+                    t.add(entry, arcname=f"runs/{entry.name}")
+            if part.stat().st_size >= max_bytes:
+                raise ValueError(
+                    f"{group[0].name}: {part.stat().st_size:,} bytes packed, not under "
+                    f"{max_bytes:,}; leave out what it need not keep and pack it again"
+                )
+            made.append(part)
+        check = work / "check" / "runs"
+        check.mkdir(parents=True)
+        gpu_grid._unpack_state(check, tag, new)
+        if _files(check) != _files(src):
+            raise ValueError("the repacked archives do not unpack to the packed state")
+        for old in gpu_grid._archives(state_dir, tag):
+            old.unlink()
+        state_dir.mkdir(parents=True, exist_ok=True)
+        return [Path(p.replace(state_dir / p.name)) for p in made]
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("packed", nargs="+", type=Path, help="the state archives a call returned")
+    p.add_argument("--tag", required=True, help="the grid's --tag")
+    p.add_argument("--state-dir", type=Path, default=ROOT / "benchmarks/results/gpu/state")
+    p.add_argument("--max-bytes", type=int, default=MAX_BYTES)
+    args = p.parse_args(argv)
+    missing = [str(f) for f in args.packed if not f.is_file()]
+    if missing:
+        print(f"error: packed: no such file {', '.join(missing)}", file=sys.stderr)
+        return 2
+    try:
+        made = repack(args.packed, args.tag, args.state_dir, args.max_bytes)
+    except (ValueError, tarfile.TarError) as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    for f in made:
+        print(f"{f} {f.stat().st_size:,} bytes")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

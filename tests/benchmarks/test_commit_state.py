@@ -1,0 +1,62 @@
+"""benchmarks/commit_state.py turns a call's packed grid state into archives to commit: one
+per top-level run folder, under the size limit, replacing every older archive of the tag, and
+only after the new ones were seen to unpack to the packed state."""
+
+import os
+import tarfile
+
+from benchmarks import commit_state, gpu_grid
+
+
+def _packed(tmp_path, sizes):
+    """A call's ``state_t.tgz``: an experts' folder with its log and a cut run folder."""
+    runs = tmp_path / "dev" / "runs"
+    for name, n in sizes.items():
+        (runs / name / "ckpt").mkdir(parents=True)
+        (runs / name / "config.json").write_text("{}")
+        (runs / name / "ckpt" / "state.bin").write_bytes(os.urandom(n))
+    (runs / "mj_exp_x.log").write_text("experts log\n")
+    packed = tmp_path / "state_t.tgz"
+    with tarfile.open(packed, "w:gz") as t:
+        t.add(runs, arcname="runs")
+    return runs, packed
+
+
+def test_the_state_is_repacked_a_folder_an_archive_replacing_the_old(tmp_path, capsys):
+    runs, packed = _packed(tmp_path, {"mj_exp_x": 1000, "mj_t_x": 2000})
+    state = tmp_path / "state"
+    state.mkdir()
+    for old in ("state_t.tgz", "state_t_00.tgz", "state_t_02.tgz"):  # an older state, all of it
+        (state / old).write_bytes(b"old")
+    (state / "state_u_00.tgz").write_bytes(b"another tag")
+    assert commit_state.main([str(packed), "--tag", "t", "--state-dir", str(state)]) == 0
+    got = sorted(p.name for p in state.iterdir())
+    assert got == ["state_t_00.tgz", "state_t_01.tgz", "state_u_00.tgz"], got
+    names = [set(tarfile.open(state / n).getnames()) for n in got[:2]]
+    assert "runs/mj_exp_x.log" in names[0] and not names[0] & names[1]
+    fresh = tmp_path / "fresh" / "runs"
+    fresh.mkdir(parents=True)
+    gpu_grid._unpack_state(fresh, "t", state)
+    assert commit_state._files(fresh) == commit_state._files(runs)
+    # the same folder packs to the same bytes: an unchanged experts' archive is no new blob
+    again = tmp_path / "again"
+    commit_state.repack([state / "state_t_00.tgz", state / "state_t_01.tgz"], "t", again)
+    assert (again / "state_t_00.tgz").read_bytes() == (state / "state_t_00.tgz").read_bytes()
+
+
+def test_a_folder_too_big_or_the_compile_cache_replaces_nothing(tmp_path, capsys):
+    _, packed = _packed(tmp_path, {"mj_exp_x": 1000, "mj_t_x": 50_000})
+    state = tmp_path / "state"
+    state.mkdir()
+    (state / "state_t_00.tgz").write_bytes(b"old")
+    args = ["--tag", "t", "--state-dir", str(state), "--max-bytes", "20000"]
+    assert commit_state.main([str(packed), *args]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("error: mj_t_x:") and "\n" not in err, err
+    assert [p.name for p in state.iterdir()] == ["state_t_00.tgz"]
+    cache = tmp_path / "state_t_cache.tgz"
+    packed.rename(cache)
+    assert commit_state.main([str(cache), *args]) == 2
+    assert "compile cache" in capsys.readouterr().err
+    assert commit_state.main([str(tmp_path / "nothing.tgz"), *args]) == 2
+    assert (state / "state_t_00.tgz").read_bytes() == b"old"
