@@ -36,6 +36,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from experiments.claims import has_theta_fixed, zero_shot_score  # noqa: E402
+from experiments.report import FAILED_SCORE  # noqa: E402
 from experiments.rundir import RunDir  # noqa: E402
 
 REWARD_ALGOS = ("airl", "policy_meta_airl")
@@ -642,6 +643,101 @@ def write_table(out: Path, recs: list[dict], header: str) -> str:
     return text
 
 
+# The rule of docs/protocol.md on a sweep's finished runs (benchmarks/validation_rule.py's
+# docstring says its two parts); main prints its verdicts after the table.
+
+
+def failed_by_k(rows: list, algo: str, threshold: float = FAILED_SCORE) -> dict[int, int]:
+    """``{k: number of algo's rows at k whose fine-tuned score is below threshold}``, every k
+    of the rows present (0 where none failed)."""
+    out: dict[int, int] = {}
+    for r in rows:
+        if r["algo"] == algo and r.get("score") is not None:
+            out[r["k"]] = out.get(r["k"], 0) + (r["score"] < threshold)
+    return out
+
+
+def iqm_part(recs: list[dict]) -> tuple[bool, list[str]]:
+    """Part 1 on one option's table records: (passes, the decided readings at k = 1)."""
+    k1 = min(r["k"] for r in recs)
+    above, below, decided = False, False, []
+    for r in recs:
+        if r["k"] != k1:
+            continue
+        readings = (("", r.get("vs_reference")), (" θ fixed", r.get("theta_fixed_vs_reference")))
+        for reading, c in readings:
+            if c is None or not c["decided"]:
+                continue
+            above |= c["iqm_diff"] > 0
+            below |= c["iqm_diff"] < 0
+            decided.append(f"{r['algo']}{reading} {c['iqm_diff']:+.3f}")
+    return above and not below, decided
+
+
+def failure_part(out: Path, name: str, res: dict) -> list[str]:
+    """Part 2: each algorithm × k where the option fails more runs than its reference, as
+    ``"algo k=K: n vs m"`` (empty: the part holds)."""
+    worse = []
+    for algo in res["algos"]:
+        ref = reference_run(out, name, algo)
+        if ref is None:
+            continue
+        mine, theirs = failed_by_k(res["rows"], algo), failed_by_k(ref["rows"], algo)
+        for k in sorted(mine):
+            if mine[k] > theirs.get(k, 0):
+                worse.append(f"{algo} k={k}: {mine[k]} vs {theirs.get(k, 0)}")
+    return worse
+
+
+def verdicts(out: Path, recs: list[dict] | None = None) -> list[dict]:
+    """One verdict per option of the sweep folder ``out`` that is compared with a reference:
+    ``{"option", "iqm_passes", "decided", "worse_failures", "passes"}``. ``recs``: the sweep's
+    table (``table``) where the caller has it, else built from every finished option
+    in ``out``."""
+    if recs is None:
+        recs = table(out, [p.parent.name for p in sorted(out.glob("*/results.json"))])
+    names = list(dict.fromkeys(r["option"] for r in recs))
+    # the preset's own runs, there only to be compared with
+    only_references = {"previous", *REFERENCES.values()} - set(REFERENCES)
+    found = []
+    for name in names:
+        mine = [r for r in recs if r["option"] == name]
+        if name in only_references or not mine or all(r["vs_reference"] is None for r in mine):
+            continue
+        if any(r.get("same_config") for r in mine):  # a repeat varied nothing
+            continue
+        res = json.loads((out / name / "results.json").read_text())
+        iqm, decided = iqm_part(mine)
+        worse = failure_part(out, name, res)
+        found.append({
+            "option": name, "iqm_passes": iqm, "decided": decided,
+            "worse_failures": worse, "passes": iqm and not worse,
+        })  # fmt: skip
+    return found
+
+
+def markdown(folders: list[Path], tables: dict | None = None) -> str:
+    """The verdicts of every sweep folder as one table; ``tables``: a folder's table
+    records where the caller has them (``main``), so they are not built again."""
+    lines = [
+        f"Failed run: fine-tuned score below {FAILED_SCORE:g}. "
+        "`python benchmarks/validation_rule.py` (this file's docstring).",
+        "",
+        "| sweep | option | decided at k = 1 (IQM Δ) | part 1 (IQM) | more failed runs than "
+        "the reference (algorithm, k: option vs reference) | the rule |",
+        "|---|---|---|---|---|---|",
+    ]
+    for folder in folders:
+        for v in verdicts(folder, (tables or {}).get(folder)):
+            lines.append(
+                f"| {folder.name} | {v['option']} | {', '.join(v['decided']) or '—'} | "
+                f"{'passes' if v['iqm_passes'] else 'kept'} | "
+                f"{'; '.join(v['worse_failures']) or '—'} | "
+                f"{'**passes**' if v['passes'] else 'kept'} |"
+            )
+    return "\n".join(lines) + "\n"
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("--env", default="point_mass")
@@ -717,7 +813,6 @@ def main(argv=None) -> int:
     )
     recs = table(out, names)
     print(write_table(out, recs, header))
-    from benchmarks.validation_rule import markdown
 
     print(markdown([out], {out: recs}))
     if not args.keep_state and not failed:

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import json
 
-from benchmarks import validation_rule
+from benchmarks import validate, validation_rule
 
 
 def _run(path, scores_by_k, algo="policy_meta_airl"):
@@ -30,7 +30,7 @@ REF = [0.80, 0.82, 0.84, 0.86, 0.88, 0.90]
 def _sweep(tmp_path, option_k4):
     _run(tmp_path / "clip_preset", {1: REF, 4: REF})
     _run(tmp_path / "clip_value_off", {1: [v + 0.05 for v in REF], 4: option_k4})
-    return {v["option"]: v for v in validation_rule.verdicts(tmp_path)}
+    return {v["option"]: v for v in validate.verdicts(tmp_path)}
 
 
 def test_an_option_decidedly_above_without_more_failures_passes(tmp_path):
@@ -50,13 +50,13 @@ def test_one_more_failed_run_at_any_k_keeps_the_preset(tmp_path):
 def test_a_failure_the_reference_shares_does_not_count(tmp_path):
     _run(tmp_path / "clip_preset", {1: REF, 4: [*REF[:-1], -2.0]})
     _run(tmp_path / "clip_value_off", {1: [v + 0.05 for v in REF], 4: [*REF[:-1], -3.0]})
-    assert validation_rule.verdicts(tmp_path)[0]["passes"]
+    assert validate.verdicts(tmp_path)[0]["passes"]
 
 
 def test_an_option_below_for_one_algorithm_is_kept(tmp_path):
     _run(tmp_path / "clip_preset", {1: REF})
     _run(tmp_path / "clip_value_off", {1: [v - 0.05 for v in REF]})
-    v = validation_rule.verdicts(tmp_path)[0]
+    v = validate.verdicts(tmp_path)[0]
     assert not v["iqm_passes"] and not v["passes"] and v["worse_failures"] == []
 
 
@@ -73,4 +73,4 @@ def test_the_stored_rule_table_is_what_the_script_writes():
     root = Path(__file__).resolve().parents[2]
     folders = sorted(p for p in (root / "docs/reports/data/validation").iterdir() if p.is_dir())
     stored = (root / "docs/reports/data/validation_rule.md").read_text()
-    assert validation_rule.markdown(folders) == stored
+    assert validate.markdown(folders) == stored
