@@ -119,6 +119,43 @@ def _eval_slice(res: dict, per_task: list) -> list:
     return per_task[start : start + n]
 
 
+# The paper's Table 1 (AntVel, 100-shot: reoptimised ground-truth loss; shared/PAPER.md,
+# "Experiment protocol"), read as ratios to its ground-truth row beside ours.
+PAPER_TABLE1 = {
+    "ant_vel": {
+        "shots": 100,
+        "ground_truth": 326.87,
+        "airl": 952.40,
+        "meta_airl": 615.07,
+        "policy_meta_airl": 614.07,
+    }
+}
+
+
+def table1_ratios(res: dict) -> str:
+    """Markdown: each algorithm's mean reoptimised loss over the ground truth's, at each
+    reoptimised k, with the paper's ratio where its Table 1 has the env and algorithm (empty
+    without a ground-truth row)."""
+    gt = res.get("reopt_ground_truth")
+    if not res["config"]["reoptimize"] or gt is None or gt["mean"] <= 0:
+        return ""
+    shots = list(res["config"]["reoptimize_shots"])
+    paper = PAPER_TABLE1.get(res["env"])
+    head = "| algorithm | " + " | ".join(f"k={k}" for k in shots)
+    head += f" | the paper ({paper['shots']}-shot) |" if paper else " |"
+    lines = [head, "|---|" + "---|" * (len(shots) + bool(paper))]
+    for algo in res["algos"]:
+        cells = []
+        for k in shots:
+            e = res["summary"][algo].get(str(k), {}).get("reopt_loss")
+            cells.append("—" if e is None else f"{e['mean'] / gt['mean']:.2f}×")
+        if paper:
+            theirs = paper.get(algo)
+            cells.append("—" if theirs is None else f"{theirs / paper['ground_truth']:.2f}×")
+        lines.append(f"| {algo_label(algo)} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
 def table1(res: dict) -> str:
     """The paper's Table 1: ground-truth loss of a fresh PPO trained on each learned reward."""
     if not res["config"]["reoptimize"]:
@@ -515,6 +552,16 @@ def report_md(res: dict, timing: dict | None) -> str:
         "## Table 1: reoptimisation",
         "",
         table1(res),
+        *(
+            [
+                "Each reoptimised loss over the ground truth's (1× = as good as PPO on the true "
+                "reward; lower is better):",
+                "",
+                table1_ratios(res),
+            ]
+            if table1_ratios(res)
+            else []
+        ),
         *(["## EPIC: learned vs true reward", "", epic] if epic else []),
         "![Adaptation curves](curves.png)",
         "",

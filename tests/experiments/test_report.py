@@ -278,3 +278,30 @@ def test_a_resumed_folder_keeps_the_machine_its_finished_algorithm_ran_on(tmp_pa
         "meta_rnn_reward": h100,
         "meta_attention": h200,
     }
+
+
+def test_table1_ratios_are_over_the_ground_truth_beside_the_papers_on_ant():
+    """Table 1 as ratios: each mean reoptimised loss over the ground-truth row's, and on AntVel
+    the paper's 100-shot ratios beside them (AIRL 952.40 / 326.87 = 2.91×, the others 1.88×);
+    none without a ground-truth row."""
+    from experiments.report import table1_ratios
+
+    def res(env, gt):
+        summary = {
+            a: {"1": {"reopt_loss": {"mean": m}}, "100": {"reopt_loss": {"mean": 2 * m}}}
+            for a, m in (("airl", 60.0), ("meta_rnn", 30.0))
+        }
+        return {
+            "env": env,
+            "algos": ["airl", "meta_rnn"],
+            "config": {"reoptimize": True, "reoptimize_shots": [1, 100]},
+            "summary": summary,
+            "reopt_ground_truth": gt,
+        }
+
+    text = table1_ratios(res("ant_vel", {"mean": 20.0}))
+    assert "| AIRL (single task) | 3.00× | 6.00× | 2.91× |" in text, text
+    assert "| Meta-RNN | 1.50× | 3.00× | — |" in text and "the paper (100-shot)" in text
+    other = table1_ratios(res("half_cheetah_vel", {"mean": 20.0}))
+    assert "| AIRL (single task) | 3.00× | 6.00× |" in other and "paper" not in other
+    assert table1_ratios(res("ant_vel", None)) == ""
