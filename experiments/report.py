@@ -487,29 +487,31 @@ def machine_lines(timing: dict) -> list[str]:
     return [*lines, ""]
 
 
-def report_md(res: dict, timing: dict | None) -> str:
-    env = env_label(res["env"])
-    cfg = res["config"]
-    epic = epic_table(res)
-    parts = [f"# {env}: meta-IRL results ({res['preset']} preset)", ""]
-    if timing:
-        parts += machine_lines(timing)
-        parts += [
-            "| algorithm | meta-train s | adapt s | reopt s | env steps | env steps/s |",
-            "|---|---|---|---|---|---|",
-        ]
-        algos_t = timing.get("algos", {})
-        for algo, t in algos_t.items():
-            mark = " *" if t.get("resumed_after") else ""
-            parts.append(
-                f"| {algo_label(algo)}{mark} | {t['meta_train_s']:.1f} | "
-                f"{t['adapt_s']:.1f} | {t['reopt_s']:.1f} | {t['env_steps']:,} | "
-                f"{t['env_steps'] / max(t['wall_s'], 1e-9):,.0f} |"
-            )
-        if any(t.get("resumed_after") for t in algos_t.values()):
-            parts.append("")
-            parts.append("\\* resumed: the times and env steps are those of the last process only.")
+def _timing_lines(timing: dict) -> list[str]:
+    """The machine and each algorithm's seconds and env steps (a resumed one marked)."""
+    parts = machine_lines(timing)
+    parts += [
+        "| algorithm | meta-train s | adapt s | reopt s | env steps | env steps/s |",
+        "|---|---|---|---|---|---|",
+    ]
+    algos_t = timing.get("algos", {})
+    for algo, t in algos_t.items():
+        mark = " *" if t.get("resumed_after") else ""
+        parts.append(
+            f"| {algo_label(algo)}{mark} | {t['meta_train_s']:.1f} | "
+            f"{t['adapt_s']:.1f} | {t['reopt_s']:.1f} | {t['env_steps']:,} | "
+            f"{t['env_steps'] / max(t['wall_s'], 1e-9):,.0f} |"
+        )
+    if any(t.get("resumed_after") for t in algos_t.values()):
         parts.append("")
+        parts.append("\\* resumed: the times and env steps are those of the last process only.")
+    parts.append("")
+    return parts
+
+
+def _setup_lines(res: dict) -> list[str]:
+    """What the numbers are over: tasks, split, seeds, budget, generator, demos, readings."""
+    cfg = res["config"]
     split = cfg.get("eval_split", "test")
     n_eval = cfg.get("n_val_tasks", 0) if split == "validation" else cfg["n_test_tasks"]
     where = (
@@ -517,7 +519,7 @@ def report_md(res: dict, timing: dict | None) -> str:
         if split == "validation"
         else "held-out test tasks (no hyperparameter was chosen on them: docs/protocol.md)"
     )
-    parts += [
+    return [
         f"{cfg['n_train_tasks']} training tasks, results on {n_eval} {where}, "
         f"{cfg['seeds']} seeds, test-task interaction {cfg['meta']['adapt_timesteps']:,} "
         f"steps; IRL generator {cfg['meta']['airl'].get('optimizer', 'ppo').upper()}; demos "
@@ -528,6 +530,44 @@ def report_md(res: dict, timing: dict | None) -> str:
         "policies also under the θ-fixed reading (RL²-style: before any gradient step on "
         "the test task)." + _inferring_note(res),
         "",
+    ]
+
+
+def _score_lines(res: dict) -> list[str]:
+    """The normalised score's table, then its IQM table where the results have one."""
+    iqm = iqm_table(res)
+    lines = ["## Normalised score (1 = reference, 0 = zero action)", "", score_table(res)]
+    if iqm:
+        lines += [
+            "Interquartile mean over all seed × task runs, [95 % stratified-bootstrap "
+            "interval] (rliable's estimate; experiments/stats.py):",
+            "",
+            iqm,
+        ]
+    return lines
+
+
+def _table1_lines(res: dict) -> list[str]:
+    """Table 1, then its ratios to the ground truth where there is a ground-truth row."""
+    ratios = table1_ratios(res)
+    lines = ["## Table 1: reoptimisation", "", table1(res)]
+    if ratios:
+        lines += [
+            "Each reoptimised loss over the ground truth's (1× = as good as PPO on the true "
+            "reward; lower is better):",
+            "",
+            ratios,
+        ]
+    return lines
+
+
+def report_md(res: dict, timing: dict | None) -> str:
+    epic = epic_table(res)
+    parts = [f"# {env_label(res['env'])}: meta-IRL results ({res['preset']} preset)", ""]
+    if timing:
+        parts += _timing_lines(timing)
+    parts += [
+        *_setup_lines(res),
         *_overrides_lines(res),
         *_late_start_lines(res),
         "![Figure 3](figure3.png)",
@@ -535,33 +575,9 @@ def report_md(res: dict, timing: dict | None) -> str:
         "## Loss (lower is better)",
         "",
         loss_table(res),
-        "## Normalised score (1 = reference, 0 = zero action)",
-        "",
-        score_table(res),
-        *(
-            [
-                "Interquartile mean over all seed × task runs, [95 % stratified-bootstrap "
-                "interval] (rliable's estimate; experiments/stats.py):",
-                "",
-                iqm_table(res),
-            ]
-            if iqm_table(res)
-            else []
-        ),
+        *_score_lines(res),
         *_failed_lines(res),
-        "## Table 1: reoptimisation",
-        "",
-        table1(res),
-        *(
-            [
-                "Each reoptimised loss over the ground truth's (1× = as good as PPO on the true "
-                "reward; lower is better):",
-                "",
-                table1_ratios(res),
-            ]
-            if table1_ratios(res)
-            else []
-        ),
+        *_table1_lines(res),
         *(["## EPIC: learned vs true reward", "", epic] if epic else []),
         "![Adaptation curves](curves.png)",
         "",

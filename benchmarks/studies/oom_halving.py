@@ -71,13 +71,11 @@ def main(argv=None) -> int:
     p.add_argument("--mib", type=int, default=1024, help="MiB of one run's vector")
     p.add_argument("--out", help="append the record to this JSONL file")
     args = p.parse_args(argv)
+    import jax
+
     try:
         record = run(args.runs, args.mib)
-    except Exception as e:  # the error the wrapper let through is the finding: record it
-        import jax
-
-        if not isinstance(e, jax.errors.JaxRuntimeError):
-            raise
+    except jax.errors.JaxRuntimeError as e:  # what the wrapper let through is the finding
         record = {"runs": args.runs, "mib_per_run": args.mib, "escaped": str(e).splitlines()[0]}
     print(json.dumps(record))
     if args.out:
