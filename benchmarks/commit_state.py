@@ -30,6 +30,12 @@ from benchmarks import gpu_grid  # noqa: E402
 MAX_BYTES = 5_000_000  # a committed file stays under this
 
 
+def _same_bytes(info: tarfile.TarInfo) -> tarfile.TarInfo:
+    """Times and owners dropped: a card rewrites unchanged files on every resume."""
+    info.mtime, info.uid, info.gid, info.uname, info.gname = 0, 0, 0, "", ""
+    return info
+
+
 def _files(top: Path) -> dict[str, bytes]:
     return {
         p.relative_to(top).as_posix(): p.read_bytes() for p in sorted(top.rglob("*")) if p.is_file()
@@ -66,10 +72,10 @@ def repack(packed: list[Path], tag: str, state_dir: Path, max_bytes: int = MAX_B
         made = []
         for i, group in enumerate(_groups(src)):
             part = new / f"state_{tag}_{i:02d}.tgz"
-            # no time in the gzip header: the same folder packs to the same bytes
+            # no time in the gzip header nor the members: the same folder, the same bytes
             with gzip.GzipFile(part, "wb", mtime=0) as z, tarfile.open(fileobj=z, mode="w") as t:
                 for entry in group:
-                    t.add(entry, arcname=f"runs/{entry.name}")
+                    t.add(entry, arcname=f"runs/{entry.name}", filter=_same_bytes)
             if part.stat().st_size >= max_bytes:
                 raise ValueError(
                     f"{group[0].name}: {part.stat().st_size:,} bytes packed, not under "

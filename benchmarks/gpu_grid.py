@@ -203,14 +203,17 @@ def _big_demos(name: str, size: int) -> bool:
 
 def _spent_checkpoints(run: Path) -> list[Path]:
     """The resume points of the algorithms a cut run has finished (its results keep them):
-    their adaptation and context checkpoints. Their meta-training checkpoints stay, being the
-    meta-learned parameters that ``--meta-from`` and ``experiments.trace`` read."""
+    their adaptation and context checkpoints, and every meta-training step but the last, which
+    holds the meta-learned parameters that ``--meta-from`` and ``experiments.trace`` read."""
     ckpts = run / "checkpoints"
-    return [
-        d
-        for a in RunDir(run).finished_algos()
-        for d in sorted(ckpts.glob(f"{a}_adapt")) + sorted(ckpts.glob(f"{a}_context_*"))
-    ]
+    spent = []
+    for a in RunDir(run).finished_algos():
+        spent += sorted(ckpts.glob(f"{a}_adapt")) + sorted(ckpts.glob(f"{a}_context_*"))
+        steps = sorted(
+            (d for d in ckpts.glob(f"{a}/*") if d.name.isdigit()), key=lambda d: int(d.name)
+        )
+        spent += steps[:-1]
+    return spent
 
 
 def _pack(path: Path, folders: list[Path], base: Path, results_only: bool = True):

@@ -33,9 +33,9 @@ RUNS = [
         ("policy_meta_airl",),
     ),
     (
-        "## Results (HalfCheetahVel, paper preset, one H100)",
-        "h100_run46/half_cheetah_vel_airl",
-        ("airl",),
+        "## Results (HalfCheetahVel, paper preset, one card)",
+        "h200_run47/half_cheetah_vel_airl_meta_airl",
+        ("airl", "meta_airl"),
     ),
 ]
 NUM = re.compile(r"[−-]?\d+\.\d+")

@@ -44,6 +44,21 @@ def test_the_state_is_repacked_a_folder_an_archive_replacing_the_old(tmp_path, c
     assert (again / "state_t_00.tgz").read_bytes() == (state / "state_t_00.tgz").read_bytes()
 
 
+def test_the_same_content_written_again_later_packs_to_the_same_bytes(tmp_path):
+    """A card rewrites unchanged files (the demos' records) on every resume: their new times
+    must not make the experts' archive a new blob."""
+    runs, packed = _packed(tmp_path, {"mj_exp_x": 1000})
+    first = tmp_path / "first"
+    commit_state.repack([packed], "t", first)
+    for f in runs.rglob("*"):
+        os.utime(f, (1_000_000_000, 1_000_000_000))
+    with tarfile.open(packed, "w:gz") as t:
+        t.add(runs, arcname="runs")
+    second = tmp_path / "second"
+    commit_state.repack([packed], "t", second)
+    assert (second / "state_t_00.tgz").read_bytes() == (first / "state_t_00.tgz").read_bytes()
+
+
 def test_a_folder_too_big_or_the_compile_cache_replaces_nothing(tmp_path, capsys):
     _, packed = _packed(tmp_path, {"mj_exp_x": 1000, "mj_t_x": 50_000})
     state = tmp_path / "state"

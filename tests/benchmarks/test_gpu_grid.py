@@ -104,8 +104,9 @@ def test_a_state_too_big_for_one_archive_comes_back_in_parts_that_unpack(tmp_pat
 
 def test_a_cut_run_leaves_out_the_resume_points_of_the_algorithms_it_finished(tmp_path):
     """One process running several algorithms is cut in the second: the first one's results
-    are kept, so its adaptation and context checkpoints are dead weight and stay behind; its
-    meta-training checkpoint (the meta-learned parameters) and the cut one's all come back."""
+    are kept, so its adaptation and context checkpoints and its older meta-training step are
+    dead weight and stay behind; its last meta-training step (the meta-learned parameters) and
+    the cut one's checkpoints all come back."""
     import tarfile
 
     from benchmarks import gpu_grid
@@ -113,16 +114,19 @@ def test_a_cut_run_leaves_out_the_resume_points_of_the_algorithms_it_finished(tm
     run = tmp_path / "runs" / "mj_t_half_cheetah_vel" / "all"
     ckpts = run / "checkpoints"
     for d in ("meta_airl", "meta_airl_adapt", "meta_airl_context_0", "meta_rnn", "meta_rnn_adapt"):
-        (ckpts / d).mkdir(parents=True)
-        (ckpts / d / "state.bin").write_bytes(b"x" * 100)
+        for step in ("9", "10"):  # orbax keeps the last two steps of each
+            (ckpts / d / step).mkdir(parents=True)
+            (ckpts / d / step / "state.bin").write_bytes(b"x" * 100)
     (run / "config.json").write_text('{"algos": ["meta_airl", "meta_rnn"]}')
     (run / "results.json").write_text('{"algos": ["meta_airl"]}')
     out = tmp_path / "out"
     out.mkdir()
     gpu_grid._pack_state(out, "t", [run.parent], tmp_path, slots=3)
     names = {n for p in out.iterdir() for n in tarfile.open(p).getnames()}
-    got = {n.split("/")[4] for n in names if n.endswith("/state.bin")}
-    assert got == {"meta_airl", "meta_rnn", "meta_rnn_adapt"}, names
+    got = {"/".join(n.split("/")[4:6]) for n in names if n.endswith("/state.bin")}
+    # the finished one's meta-learned parameters are its last step; the cut one keeps both
+    want = {"meta_airl/10", "meta_rnn/9", "meta_rnn/10", "meta_rnn_adapt/9", "meta_rnn_adapt/10"}
+    assert got == want, names
     assert "runs/mj_t_half_cheetah_vel/all/results.json" in names
 
 
