@@ -63,6 +63,8 @@ PEMIRL_BEFORE = ("meta.pemirl.disc_weight=0.0",)
 # The contextual options' φ step as they ran: the shared meta.reward_step, Meta-RNN-reward's
 # own step unset (Meta-Attention reads no such field)
 _SHARED_CONTEXT_STEP = "meta.meta_rnn_reward.reward_step=None"
+# The ext_* options' PEMIRL as it ran: the shared PPO epochs, before its own 4 (pemirl_epochs_4)
+_EXT_SHARED = "meta.pemirl.ppo_epochs=None"
 
 # name: (group, algorithms, --set items, test-time only). Lineage values cited in
 # docs/protocol.md's table; "base" is the preset as it stands.
@@ -333,24 +335,32 @@ OPTIONS = {
         False,
     ),
     # the quick preset's PPO choices above, made on the paper's four, checked on the three
-    # algorithms beyond them: each choice undone alone, against the preset's run
-    "ext_preset": ("", EXT_ALGOS, (), False),
+    # algorithms beyond them: each choice undone alone, against the preset's run as it stood
+    # then, PEMIRL at the shared epochs (_EXT_SHARED)
+    "ext_preset": ("", EXT_ALGOS, (_EXT_SHARED,), False),
     "ext_epochs_4": (
         "PPO generator's epochs (quick preset, beyond the paper)",
         EXT_ALGOS,
-        ("meta.airl.ppo.update_epochs=4",),
+        ("meta.airl.ppo.update_epochs=4", _EXT_SHARED),
         False,
     ),
     "ext_clip_value_off": (
         "PPO generator's value clipping (quick preset, beyond the paper)",
         EXT_ALGOS,
-        ("meta.airl.ppo.clip_value=false",),
+        ("meta.airl.ppo.clip_value=false", _EXT_SHARED),
         False,
     ),
     "ext_rnn_minibatches_4": (
         "recurrent PPO minibatches (quick preset, beyond the paper)",
         ("meta_rnn_reward", "meta_attention"),
-        ("meta.recurrent.minibatches=4",),
+        ("meta.recurrent.minibatches=4", _EXT_SHARED),
+        False,
+    ),
+    # the 4 epochs above for PEMIRL alone (they split the three), which the preset took
+    "pemirl_epochs_4": (
+        "PEMIRL's own PPO epochs (quick preset)",
+        ("pemirl",),
+        ("meta.pemirl.ppo_epochs=4",),
         False,
     ),
 }
@@ -359,6 +369,7 @@ REFERENCES = {
     "ext_epochs_4": "ext_preset",
     "ext_clip_value_off": "ext_preset",
     "ext_rnn_minibatches_4": "ext_preset",
+    "pemirl_epochs_4": "ext_preset",
     "rnn_trial_4": "ppo_preset",
     "quick_joint": "ppo_preset",
     "quick_two": "ppo_preset",

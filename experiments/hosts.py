@@ -224,13 +224,15 @@ def algo_overrides(first: dict, configs: dict[str, dict]) -> dict[str, dict]:
     return {a: d for a, d in per_algo.items() if d}
 
 
-def merge_algos(out: Path, parts: list[Path], report: bool = True) -> dict:
+def merge_algos(out: Path, parts: list[Path], report: bool = True, replace: bool = False) -> dict:
     """Merges run folders that ran *different algorithms* on the same config and data (e.g.
     one process per algorithm on one GPU, each with ``--experts`` from one expert run) into
     ``OUT/results.json`` (+ csv, timing, report). Rows keep their seeds; the demos' reference
     losses must be identical, the algorithms disjoint, and the configs identical but for
     ``meta.*`` hyperparameters (e.g. a Reptile step chosen per algorithm on validation tasks),
-    which the merged file records per algorithm under ``algo_overrides``."""
+    which the merged file records per algorithm under ``algo_overrides``. ``replace``: an
+    algorithm in several folders is taken from the last (one rerun after a value of its own
+    changed), not refused."""
 
     out = Path(out)
     res, timings = [], []
@@ -248,36 +250,39 @@ def merge_algos(out: Path, parts: list[Path], report: bool = True) -> dict:
             raise ConfigError(f"{p}: its config differs from {parts[0]}'s; cannot merge")
         if not same_experts(r["experts"], first["experts"]):
             raise ConfigError(f"{p}: its experts differ from {parts[0]}'s; cannot merge")
-    per_algo = algo_overrides(first["config"], {a: r["config"] for r in res for a in r["algos"]})
-    algos = [a for r in res for a in r["algos"]]
-    if len(set(algos)) != len(algos):
-        raise ConfigError(f"the folders share algorithms ({', '.join(algos)}); cannot merge")
+    every = [a for r in res for a in r["algos"]]
+    shared = sorted({a for a in every if every.count(a) > 1})
+    if shared and not replace:
+        raise ConfigError(
+            f"the folders share algorithms ({', '.join(shared)}); cannot merge (--replace takes "
+            "each from the last folder that has it)"
+        )
+    owner = {a: i for i, r in enumerate(res) for a in r["algos"]}  # the last folder with each
     order = registry.names()
-    algos = sorted(algos, key=lambda a: order.index(a) if a in order else len(order))
+    algos = sorted(owner, key=lambda a: order.index(a) if a in order else len(order))
+    per_algo = algo_overrides(first["config"], {a: res[i]["config"] for a, i in owner.items()})
     cfg = from_dict(first["config"])
     rows = sorted(
-        (row for r in res for row in r["rows"]),
+        (row for a, i in owner.items() for row in res[i]["rows"] if row["algo"] == a),
         key=lambda row: (algos.index(row["algo"]), row["seed"], row["test_task"], row["k"]),
     )
-    curves = {a: r["curves"][a] for r in res for a in r["algos"]}
     merged = {
         **first,
         "algos": algos,
         "rows": rows,
-        "curves": {a: curves[a] for a in algos},
+        "curves": {a: res[owner[a]]["curves"][a] for a in algos},
         "summary": summarize(rows, cfg),
     }
     if per_algo:  # "config" is the first folder's; these algorithms ran with their own values
         merged["algo_overrides"] = {a: per_algo[a] for a in algos if a in per_algo}
     atomic_write_json(out / "results.json", merged)
     # each algorithm with its part's times and machine (a resumed part's own, where it names one)
-    extras = {
-        a: {"timing": t["algos"][a], "machine": t.get("machines", {}).get(a, t["machine"])}
-        for t in timings
-        for a in t["algos"]
-    }
+    extras = {}
+    for a in algos:
+        t = timings[owner[a]]
+        extras[a] = {"timing": t["algos"][a], "machine": t.get("machines", {}).get(a, t["machine"])}
     timing = timing_record(
-        {a: extras[a] for a in algos},
+        extras,
         timings[0]["machine"],
         {"parts": [str(p) for p in parts], "data_s": max(t.get("data_s", 0.0) for t in timings)},
     )
@@ -297,16 +302,24 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--algos", nargs="+", metavar="DIR", help="run folders of single algorithms to merge"
     )
+    p.add_argument(
+        "--replace",
+        action="store_true",
+        help="with --algos: an algorithm in several folders comes from the last of them",
+    )
     return p
 
 
 def main(argv=None) -> int:
-    args = build_parser().parse_args(argv)  # --help and bad usage exit before any disk access
+    parser = build_parser()
+    args = parser.parse_args(argv)  # --help and bad usage exit before any disk access
+    if args.replace and not args.algos:
+        parser.error("--replace goes with --algos, the folders of algorithms to merge")
     target = Path(args.out)
     try:
         target.mkdir(parents=True, exist_ok=True)
         if args.algos:
-            merge_algos(target, [Path(d) for d in args.algos])
+            merge_algos(target, [Path(d) for d in args.algos], replace=args.replace)
         else:
             merge(target)
     except (ConfigError, FileNotFoundError, KeyError, json.JSONDecodeError) as e:

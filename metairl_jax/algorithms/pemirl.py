@@ -97,6 +97,10 @@ class PEMIRLOptions:
     # TRPO's fixed-KL steps turned 0.01 into an ever wider Gaussian ("At the paper preset")
     generator_reward: str = "f"
     entropy_bonus: float = 0.01
+    # the generator's epochs a batch for PEMIRL alone (meta.airl.ppo.update_epochs, which TRPO's
+    # value fit reads too); None: meta.airl's. The quick preset's 4, against the shared 10, was
+    # chosen on validation tasks (docs/algorithms/pemirl.md, "The quick preset's PPO epochs")
+    ppo_epochs: int | None = None
     # "normal": m ~ q(m | τ), KL to N(0, I); "point": m ≡ 0 for every task (PEMIRL reduces to
     # AIRL on s ⊕ 0, the reduction its test checks)
     prior: str = "normal"
@@ -117,6 +121,9 @@ class PEMIRLOptions:
         ):
             if getattr(self, name) < 0:
                 raise ValueError(f"{label}.{name}={getattr(self, name)} must be >= 0")
+        e = self.ppo_epochs
+        if e is not None and (not isinstance(e, int) or isinstance(e, bool) or e <= 0):
+            raise ValueError(f"{label}.ppo_epochs must be None or a positive integer, got {e!r}")
         choice(f"{label}.prior", self.prior, PRIORS)
         choice(f"{label}.info_target", self.info_target, INFO_TARGETS)
         choice(f"{label}.reward_inputs", self.reward_inputs, REWARD_INPUTS)
@@ -279,8 +286,12 @@ def airl_config(acfg: AIRLConfig, opts: PEMIRLOptions) -> AIRLConfig:
     """PEMIRL's AIRL on an MLP policy: r(s, m) for ``reward_inputs="state"`` (the public
     code's ``state_only=True``), else the inputs of ``acfg`` (``meta.airl.use_action``,
     ``use_next_state``), which the other IRL algorithms use; the generator's reward and
-    entropy bonus of ``opts`` unless ``generator_reward="airl"``."""
+    entropy bonus of ``opts`` unless ``generator_reward="airl"``; its ``ppo_epochs`` if set."""
     acfg = dataclasses.replace(acfg, policy_kind="mlp", context_reward="none")
+    if opts.ppo_epochs is not None:
+        acfg = dataclasses.replace(
+            acfg, ppo=dataclasses.replace(acfg.ppo, update_epochs=opts.ppo_epochs)
+        )
     if opts.generator_reward != "airl":
         acfg = dataclasses.replace(
             acfg,

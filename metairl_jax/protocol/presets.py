@@ -34,6 +34,9 @@ _QUICK_META = MetaConfig(
     policy_step=0.5,
     adapt_timesteps=200_000,
     eval_every=10,
+    # PEMIRL alone at 4 epochs: decidedly above the shared 10 on validation tasks, on two sets
+    # of seeds, where Meta-Attention was decidedly below (docs/algorithms/pemirl.md)
+    pemirl=PEMIRLOptions(ppo_epochs=4),
 )
 
 # PointMass experts of the paper presets: the batch, rate and minibatches of an expert sweep,

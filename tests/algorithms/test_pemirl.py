@@ -234,6 +234,19 @@ def test_options_check_their_fields():
         P.PEMIRLOptions(reward_inputs="sa").check()
     with pytest.raises(ValueError, match="meta.pemirl.disc_weight=-1 must be >= 0"):
         P.PEMIRLOptions(disc_weight=-1).check()
+    for bad in (0, 2.5, True, "4"):
+        with pytest.raises(ValueError, match="meta.pemirl.ppo_epochs must be None or a positive"):
+            P.PEMIRLOptions(ppo_epochs=bad).check()
+
+
+def test_its_own_epochs_are_the_shared_field_set_for_it_alone():
+    """``ppo_epochs`` gives PEMIRL's generator the AIRL config that ``meta.airl.ppo.update_epochs``
+    would (so a PEMIRL-only option runs what the shared one ran for it); None keeps meta.airl's."""
+    ten = dataclasses.replace(ACFG, ppo=dataclasses.replace(ACFG.ppo, update_epochs=10))
+    four = dataclasses.replace(ACFG, ppo=dataclasses.replace(ACFG.ppo, update_epochs=4))
+    own = P.airl_config(ten, dataclasses.replace(OPTS, ppo_epochs=4))
+    assert own == P.airl_config(four, OPTS)
+    assert P.airl_config(ten, OPTS).ppo.update_epochs == 10
 
 
 @pytest.mark.slow  # ~165 s on the 2-core CPU; docs/testing.md lists what keeps its path in CI

@@ -15,6 +15,7 @@ from experiments.hosts import (
     algo_overrides,
     config_differences,
     from_args,
+    main,
     mark_done,
     merge_algos,
     merge_timing,
@@ -202,3 +203,39 @@ def test_two_hosts_split_seeds_and_host_0_merges(tmp_path, tiny_cli_args):
         np.testing.assert_allclose(a["zero_shot_loss"], b["zero_shot_loss"], rtol=1e-5)
         np.testing.assert_allclose(a["loss"], b["loss"], rtol=0.1)
     assert set(merged["summary"]) == {"policy_meta_airl"}
+
+
+def test_a_later_folder_replaces_an_algorithm_only_when_asked(tmp_path, capsys):
+    """An algorithm rerun alone on the same experts (a preset value of its own changed) takes
+    the place of its rows in a folder of several with ``--replace``; without it the shared
+    algorithm is refused in one line. The others' rows, curves and times stay as they were."""
+    src = ROOT / "docs/reports/data/validation/paper_point_mass_meta_rnn/meta_rnn_preset"
+    res = json.loads((src / "results.json").read_text())
+    res["config"] = to_dict(from_dict(res["config"]))
+    timing = json.loads((src / "timing.json").read_text())
+    one = next(iter(timing["algos"].values()))
+    both = {**res, "algos": ["airl", "meta_rnn"]}
+    both["rows"] = [{**row, "algo": a} for a in ("airl", "meta_rnn") for row in res["rows"]]
+    both["curves"] = {a: res["curves"]["meta_rnn"] for a in ("airl", "meta_rnn")}
+    again = json.loads(json.dumps(res))
+    again["config"]["meta"]["meta_rnn"]["reward_step"] = 0.3
+    again["rows"] = [{**row, "loss": row["loss"] + 1.0} for row in again["rows"]]
+    for name, r, algos in (("both", both, ("airl", "meta_rnn")), ("rnn", again, ("meta_rnn",))):
+        (tmp_path / name).mkdir()
+        (tmp_path / name / "results.json").write_text(json.dumps(r))
+        t = {**timing, "algos": {a: {**one, "wall_s": float(len(name))} for a in algos}}
+        (tmp_path / name / "timing.json").write_text(json.dumps(t))
+    parts = [str(tmp_path / "both"), str(tmp_path / "rnn")]
+    assert main([str(tmp_path / "m"), "--algos", *parts]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and "meta_rnn" in err and "--replace" in err, err
+    merged = merge_algos(tmp_path / "m", [Path(p) for p in parts], report=False, replace=True)
+    assert merged["algos"] == ["airl", "meta_rnn"]
+    assert len(merged["rows"]) == 2 * len(res["rows"])
+    mine = {(r["seed"], r["test_task"], r["k"]): r["loss"] for r in res["rows"]}
+    for row in merged["rows"]:
+        want = mine[(row["seed"], row["test_task"], row["k"])] + (row["algo"] == "meta_rnn")
+        assert row["loss"] == want, row
+    assert merged["algo_overrides"] == {"meta_rnn": {"meta.meta_rnn.reward_step": 0.3}}
+    got = json.loads((tmp_path / "m" / "timing.json").read_text())["algos"]
+    assert (got["airl"]["wall_s"], got["meta_rnn"]["wall_s"]) == (4.0, 3.0)

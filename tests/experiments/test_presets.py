@@ -145,3 +145,21 @@ def test_from_dict_refuses_a_dict_that_is_no_config():
     with pytest.raises(ConfigError, match="under 'config'"):
         from_dict(wrapped)
     assert from_dict(wrapped["config"]) == preset("quick", "point_mass")
+
+
+def test_pemirl_alone_takes_4_ppo_epochs_in_the_quick_preset():
+    """PEMIRL's quick-preset generator runs 4 PPO epochs, its validation choice against the shared
+    10 (docs/algorithms/pemirl.md); every other algorithm keeps 10, and the paper presets' PEMIRL
+    (TRPO, whose value fit reads the same epochs) keeps meta.airl's. A run stored before the field
+    existed loads as it ran: with the shared epochs."""
+    from metairl_jax.algorithms.pemirl import airl_config
+    from metairl_jax.protocol import from_dict, preset, to_dict
+
+    for env in ("point_mass", "point_mass_friction"):
+        meta = preset("quick", env).meta
+        assert meta.airl.ppo.update_epochs == 10 and meta.pemirl.ppo_epochs == 4
+        assert airl_config(meta.airl, meta.pemirl).ppo.update_epochs == 4
+        assert preset("paper", env).meta.pemirl.ppo_epochs is None
+    d = to_dict(preset("quick", "point_mass"))
+    del d["meta"]["pemirl"]["ppo_epochs"]
+    assert from_dict(d).meta.pemirl.ppo_epochs is None
