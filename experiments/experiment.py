@@ -132,7 +132,7 @@ def meta_train(ctx: Context, spec, data, meta_from: str | None = None):
         shown.update(n)
         for tag, v in (("loss", loss), ("disc_loss", dl), ("env_steps_s", sps)):
             log.scalars(f"{algo}/meta_train/{tag}", v, it)
-        if c % max(1, n_chunks // 10) == 0 or c == n_chunks:
+        if c == 1 or c % max(1, n_chunks // 10) == 0 or c == n_chunks:  # the first: its compile
             log(
                 f"{algo} meta-iter {it}/{m.meta_iterations}: loss {loss:.3f} "
                 f"disc_loss {dl:.3f} env steps/s {sps:,.0f}"
@@ -149,6 +149,9 @@ def meta_train(ctx: Context, spec, data, meta_from: str | None = None):
         context_progress=context,
         context_ckpt_dir=pipeline.context_ckpt(out, algo, "train"),
         check=check,
+        init_progress=lambda s: log(
+            f"{algo}: initial meta-state (with any pretraining) in {s:.1f}s"
+        ),
     )
     shown.close()
     return ms, restored, time.perf_counter() - t0, context.ran()

@@ -178,6 +178,7 @@ def meta_train_all(
     context_progress=None,
     context_ckpt_dir=None,
     check=None,
+    init_progress=None,
 ):
     """Every seed's meta-training of ``spec``, ``cfg.chunk`` meta-iterations per jitted call.
 
@@ -185,7 +186,9 @@ def meta_train_all(
     restored); ``check(chunk, n, metrics)`` may raise on bad metrics before the chunk is kept.
     With ``ckpt_dir`` every chunk is checkpointed and a resumed call ends as an uninterrupted
     one would (each chunk's keys depend on its index only); ``context_progress`` and
-    ``context_ckpt_dir`` are those of the r̂ fits before it (``MetaTrainer.init``).
+    ``context_ckpt_dir`` are those of the r̂ fits before it (``MetaTrainer.init``);
+    ``init_progress(seconds)`` once the initial state is computed (not when restored), which
+    for some algorithms is itself a long fit (PEMIRL's pretraining).
 
     Returns ``(meta-states [seeds, ...], chunks restored)``.
     """
@@ -193,7 +196,10 @@ def meta_train_all(
     if ckpt_dir is not None and stages.has_checkpoint(ckpt_dir):
         ms = trainer.like()  # restored by the stage: the initial state (maybe costly) is skipped
     else:
-        ms = trainer.init(context_progress, context_ckpt_dir)
+        t0 = time.perf_counter()
+        ms = jax.block_until_ready(trainer.init(context_progress, context_ckpt_dir))
+        if init_progress is not None:
+            init_progress(time.perf_counter() - t0)
 
     def step(ms, c, _):
         n = min(cfg.chunk, cfg.meta.meta_iterations - c * cfg.chunk)

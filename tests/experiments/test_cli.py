@@ -290,7 +290,8 @@ def test_tiny_pipeline_run(tmp_path, capsys, tiny_cli_args, algo, request, monke
     assert (out / "results.csv").read_text().count("\n") == 9
     assert (out / "config.json").exists() and (out / "run.log").exists()
     log = (out / "run.log").read_text()
-    assert "meta-iter 2/2" in log
+    assert "meta-iter 1/2" in log and "meta-iter 2/2" in log  # the first chunk, and the last
+    assert re.search(rf"{algo}: initial meta-state \(with any pretraining\) in \d+\.\ds", log)
     assert f"{algo} adapt block 1/" in log and re.search(r"adapt block (\d+)/\1: mean loss", log)
 
 
