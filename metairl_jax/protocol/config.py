@@ -139,19 +139,21 @@ def _coerce(value: str, annotation: Any, current: Any) -> Any:
         parsed = ast.literal_eval(value)
     except (ValueError, SyntaxError):
         parsed = value  # bare strings
-    if value.strip() == "None" and "None" in str(annotation):  # an optional field's unset
+    optional = "None" in str(annotation)
+    if optional and value.strip().lower() in ("none", "null"):  # an optional field's unset
         return None
+    alt = " or None" if optional else ""
     if isinstance(current, bool):
         if value.lower() in ("true", "false"):
             return value.lower() == "true"
-        raise ConfigError(f"expected true or false, got {value!r}")
+        raise ConfigError(f"expected true or false{alt}, got {value!r}")
     if isinstance(current, int) and not isinstance(current, bool):
         if not isinstance(parsed, int) or isinstance(parsed, bool):
-            raise ConfigError(f"expected an integer, got {value!r}")
+            raise ConfigError(f"expected an integer{alt}, got {value!r}")
         return parsed
     if isinstance(current, float):
         if not isinstance(parsed, int | float) or isinstance(parsed, bool):
-            raise ConfigError(f"expected a number, got {value!r}")
+            raise ConfigError(f"expected a number{alt}, got {value!r}")
         return float(parsed)
     if isinstance(current, tuple) or (current is None and "tuple" in str(annotation)):
         if isinstance(parsed, int | float):

@@ -20,9 +20,15 @@ def test_set_none_unsets_an_optional_field_and_only_an_optional_one():
 
     cfg = preset("paper", "point_mass")
     assert cfg.meta.meta_rnn.reward_step == 0.5
-    assert apply_sets(cfg, ["meta.meta_rnn.reward_step=None"]).meta.meta_rnn.reward_step is None
+    for unset in ("None", "none", "null"):  # Python's, and the spelling of JSON configs
+        got = apply_sets(cfg, [f"meta.meta_rnn.reward_step={unset}"])
+        assert got.meta.meta_rnn.reward_step is None
     with pytest.raises(ConfigError, match="expected an integer, got 'None'"):
         apply_sets(cfg, ["seeds=None"])
+    quick = preset("quick", "point_mass")  # an optional field that is set: its error says so
+    with pytest.raises(ConfigError, match="expected an integer or None, got 'four'"):
+        apply_sets(quick, ["meta.pemirl.ppo_epochs=four"])
+    assert apply_sets(quick, ["meta.pemirl.ppo_epochs=null"]).meta.pemirl.ppo_epochs is None
 
 
 def _all_presets():
