@@ -533,32 +533,31 @@ def _setup_lines(res: dict) -> list[str]:
     ]
 
 
+def _section(heading: str, table: str, extra: str, intro: str) -> list[str]:
+    """A report section: heading and table, then ``extra`` after ``intro`` where there is one."""
+    return [heading, "", table] + ([intro, "", extra] if extra else [])
+
+
 def _score_lines(res: dict) -> list[str]:
     """The normalised score's table, then its IQM table where the results have one."""
-    iqm = iqm_table(res)
-    lines = ["## Normalised score (1 = reference, 0 = zero action)", "", score_table(res)]
-    if iqm:
-        lines += [
-            "Interquartile mean over all seed × task runs, [95 % stratified-bootstrap "
-            "interval] (rliable's estimate; experiments/stats.py):",
-            "",
-            iqm,
-        ]
-    return lines
+    return _section(
+        "## Normalised score (1 = reference, 0 = zero action)",
+        score_table(res),
+        iqm_table(res),
+        "Interquartile mean over all seed × task runs, [95 % stratified-bootstrap "
+        "interval] (rliable's estimate; experiments/stats.py):",
+    )
 
 
 def _table1_lines(res: dict) -> list[str]:
     """Table 1, then its ratios to the ground truth where there is a ground-truth row."""
-    ratios = table1_ratios(res)
-    lines = ["## Table 1: reoptimisation", "", table1(res)]
-    if ratios:
-        lines += [
-            "Each reoptimised loss over the ground truth's (1× = as good as PPO on the true "
-            "reward; lower is better):",
-            "",
-            ratios,
-        ]
-    return lines
+    return _section(
+        "## Table 1: reoptimisation",
+        table1(res),
+        table1_ratios(res),
+        "Each reoptimised loss over the ground truth's (1× = as good as PPO on the true "
+        "reward; lower is better):",
+    )
 
 
 def report_md(res: dict, timing: dict | None) -> str:

@@ -197,8 +197,9 @@ def meta_train_all(
         ms = trainer.like()  # restored by the stage: the initial state (maybe costly) is skipped
     else:
         t0 = time.perf_counter()
-        ms = jax.block_until_ready(trainer.init(context_progress, context_ckpt_dir))
+        ms = trainer.init(context_progress, context_ckpt_dir)
         if init_progress is not None:
+            jax.block_until_ready(ms)  # timed to its end, not to its dispatch
             init_progress(time.perf_counter() - t0)
 
     def step(ms, c, _):
