@@ -10,7 +10,9 @@ Why one folder an archive: the two then hold disjoint folders, and a finished ex
 stays byte-for-byte what was committed before (``git`` stores it once). The compile cache
 (``state_TAG_cache.tgz``) is not state and is refused. Before anything is replaced, the new
 archives are unpacked as a fresh checkout would (``_unpack_state``) and checked to give back
-every file; a folder too big for one archive is one line and exit status 2.
+every file. A run folder too big for one archive is split at its subfolders (the split
+parts unpack as one folder, ``_unpack_state``); a single file too big is one line and exit
+status 2.
 """
 
 from __future__ import annotations
@@ -55,6 +57,41 @@ def _groups(runs: Path) -> list[list[Path]]:
     return groups
 
 
+def _pack(part: Path, entries: list[Path], runs: Path) -> int:
+    """``entries`` (paths under ``runs``) in one archive; its size in bytes."""
+    # no time in the gzip header nor the members: the same folder, the same bytes
+    with gzip.GzipFile(part, "wb", mtime=0) as z, tarfile.open(fileobj=z, mode="w") as t:
+        for entry in entries:
+            t.add(entry, arcname=f"runs/{entry.relative_to(runs).as_posix()}", filter=_same_bytes)
+    return part.stat().st_size
+
+
+def _split(entries: list[Path], runs: Path, trial: Path, max_bytes: int) -> list[list[Path]]:
+    """``entries`` in consecutive parts that each pack under ``max_bytes``: a folder too big for
+    one part is split at its children, so a run with a large checkpoint still commits, and a
+    finished algorithm's checkpoints keep an archive of their own where they fit one."""
+    parts: list[list[Path]] = []
+    current: list[Path] = []
+    for entry in entries:
+        if _pack(trial, [*current, entry], runs) < max_bytes:
+            current.append(entry)
+            continue
+        if current:
+            parts.append(current)
+        current = []
+        size = _pack(trial, [entry], runs)
+        if size < max_bytes:
+            current = [entry]
+        elif entry.is_dir() and any(entry.iterdir()):
+            parts += _split(sorted(entry.iterdir()), runs, trial, max_bytes)
+        else:
+            raise ValueError(
+                f"{entry.relative_to(runs).as_posix()}: {size:,} bytes packed, not under "
+                f"{max_bytes:,}; leave out what it need not keep and pack it again"
+            )
+    return [*parts, current] if current else parts
+
+
 def repack(packed: list[Path], tag: str, state_dir: Path, max_bytes: int = MAX_BYTES) -> list[Path]:
     """The new committed archives (the old ones of ``tag`` removed); ValueError, with nothing
     replaced, where an archive would be ``max_bytes`` or more or would not unpack whole."""
@@ -69,19 +106,15 @@ def repack(packed: list[Path], tag: str, state_dir: Path, max_bytes: int = MAX_B
             gpu_grid._extract(p, src)
         new = work / "new"
         new.mkdir()
+        parts = [
+            part
+            for group in _groups(src)
+            for part in _split(group, src, work / "try.tgz", max_bytes)
+        ]
         made = []
-        for i, group in enumerate(_groups(src)):
-            part = new / f"state_{tag}_{i:02d}.tgz"
-            # no time in the gzip header nor the members: the same folder, the same bytes
-            with gzip.GzipFile(part, "wb", mtime=0) as z, tarfile.open(fileobj=z, mode="w") as t:
-                for entry in group:
-                    t.add(entry, arcname=f"runs/{entry.name}", filter=_same_bytes)
-            if part.stat().st_size >= max_bytes:
-                raise ValueError(
-                    f"{group[0].name}: {part.stat().st_size:,} bytes packed, not under "
-                    f"{max_bytes:,}; leave out what it need not keep and pack it again"
-                )
-            made.append(part)
+        for i, entries in enumerate(parts):
+            made.append(new / f"state_{tag}_{i:02d}.tgz")
+            _pack(made[-1], entries, src)
         check = work / "check" / "runs"
         check.mkdir(parents=True)
         gpu_grid._unpack_state(check, tag, new)

@@ -172,16 +172,20 @@ def _unpack_state(runs: Path, tag: str, committed: Path | None = None, also=()) 
     if committed is None or not committed.is_dir():
         return
     present = {d.relative_to(base).as_posix() for d in _run_folders(runs)}
-    for f in [a for t in dict.fromkeys((tag, *also)) for a in _archives(committed, t)]:
+    archives = [a for t in dict.fromkeys((tag, *also)) for a in _archives(committed, t)]
+    # over all archives: a run folder too big for one is committed split at its subfolders
+    owners: set[str] = set()
+    for f in archives:
         with tarfile.open(f) as t:
-            names = [m.name for m in _members(t, runs)]
-        folders = sorted((n[: -len("/config.json")] for n in names if n.endswith("/config.json")),
-                         key=len, reverse=True)  # fmt: skip
+            ends = (m.name for m in _members(t, runs) if m.name.endswith("/config.json"))
+            owners |= {n[: -len("/config.json")] for n in ends}
+    folders = sorted(owners, key=len, reverse=True)
 
-        def missing(m: tarfile.TarInfo, folders=folders) -> bool:
-            own = next((d for d in folders if m.name == d or m.name.startswith(d + "/")), None)
-            return own not in present if own else not (base / m.name).exists()
+    def missing(m: tarfile.TarInfo) -> bool:
+        own = next((d for d in folders if m.name == d or m.name.startswith(d + "/")), None)
+        return own not in present if own else not (base / m.name).exists()
 
+    for f in archives:
         _extract(f, runs, missing)
         print(f"unpacked the committed {f.name} (what {runs} lacks)", flush=True)
 

@@ -67,7 +67,7 @@ def test_a_folder_too_big_or_the_compile_cache_replaces_nothing(tmp_path, capsys
     args = ["--tag", "t", "--state-dir", str(state), "--max-bytes", "20000"]
     assert commit_state.main([str(packed), *args]) == 2
     err = capsys.readouterr().err.strip()
-    assert err.startswith("error: mj_t_x:") and "\n" not in err, err
+    assert err.startswith("error: mj_t_x/ckpt/state.bin:") and "\n" not in err, err
     assert [p.name for p in state.iterdir()] == ["state_t_00.tgz"]
     cache = tmp_path / "state_t_cache.tgz"
     packed.rename(cache)
@@ -75,3 +75,31 @@ def test_a_folder_too_big_or_the_compile_cache_replaces_nothing(tmp_path, capsys
     assert "compile cache" in capsys.readouterr().err
     assert commit_state.main([str(tmp_path / "nothing.tgz"), *args]) == 2
     assert (state / "state_t_00.tgz").read_bytes() == b"old"
+
+
+def test_a_run_folder_too_big_for_one_archive_is_split_at_its_subfolders(tmp_path):
+    """A cut run's checkpoints can outgrow one archive: it commits in parts, which a fresh
+    checkout unpacks whole and a warm machine holding the folder leaves alone."""
+    runs, packed = _packed(tmp_path, {"mj_exp_x": 1000, "mj_t_x": 9000})
+    for sub in ("a", "b"):  # two more checkpoints of the cut run, each alone under the limit
+        (runs / "mj_t_x" / "ckpt" / sub).mkdir()
+        (runs / "mj_t_x" / "ckpt" / sub / "state.bin").write_bytes(os.urandom(9000))
+    with tarfile.open(packed, "w:gz") as t:
+        t.add(runs, arcname="runs")
+    state = tmp_path / "state"
+    made = commit_state.repack([packed], "t", state, max_bytes=20_000)
+    assert len(made) >= 3 and all(p.stat().st_size < 20_000 for p in made), made
+    holding = [
+        p for p in made if any(n.startswith("runs/mj_t_x") for n in tarfile.open(p).getnames())
+    ]
+    assert len(holding) >= 2, "the big folder went into one archive"
+    fresh = tmp_path / "fresh" / "runs"
+    fresh.mkdir(parents=True)
+    gpu_grid._unpack_state(fresh, "t", state)
+    assert commit_state._files(fresh) == commit_state._files(runs)
+    warm = tmp_path / "warm" / "runs"
+    (warm / "mj_t_x").mkdir(parents=True)
+    (warm / "mj_t_x" / "config.json").write_text("{}")  # a newer copy of the run, on the card
+    gpu_grid._unpack_state(warm, "t", state)
+    assert sorted(p.name for p in (warm / "mj_t_x").iterdir()) == ["config.json"]
+    assert (warm / "mj_exp_x" / "ckpt" / "state.bin").is_file()
