@@ -8,16 +8,27 @@ from typing import Any
 from .point_mass import PointMass, PointMassFriction
 
 
-def _half_cheetah_vel(**kw: Any):
-    from .mjx_vel import HalfCheetahVel  # mujoco and brax load only for a MuJoCo env
+def _mjx_vel(env: str):
+    """``envs.mjx_vel``, which loads mujoco and brax: only for a MuJoCo env, and a broken
+    install is one clear error naming the missing module, not a traceback from deep inside."""
+    try:
+        from . import mjx_vel
+    except ModuleNotFoundError as e:
+        if (e.name or "").split(".")[0] not in ("mujoco", "brax"):
+            raise
+        raise ModuleNotFoundError(
+            f"env {env!r} needs {e.name}, which is not installed: pip install mujoco-mjx brax",
+            name=e.name,
+        ) from None
+    return mjx_vel
 
-    return HalfCheetahVel(**kw)
+
+def _half_cheetah_vel(**kw: Any):
+    return _mjx_vel("half_cheetah_vel").HalfCheetahVel(**kw)
 
 
 def _ant_vel(**kw: Any):
-    from .mjx_vel import AntVel  # mujoco and brax load only for a MuJoCo env
-
-    return AntVel(**kw)
+    return _mjx_vel("ant_vel").AntVel(**kw)
 
 
 _REGISTRY: dict[str, Callable[..., Any]] = {

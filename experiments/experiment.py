@@ -23,6 +23,7 @@ import numpy as np
 
 from metairl_jax import algorithms, protocol
 from metairl_jax.checkpoint import Checkpointer
+from metairl_jax.checks import MissingDependency
 from metairl_jax.demos import save_demos, task_dict
 from metairl_jax.evaluate import normalized_score
 from metairl_jax.fileio import atomic_write_json
@@ -532,6 +533,8 @@ def _checked_env(cfg: ExperimentConfig, algos) -> tuple:
         env = protocol.build_env(cfg)
     except ValueError as e:
         raise ConfigError(str(e)) from None
+    except ModuleNotFoundError as e:  # the env's own modules (envs.registry names them)
+        raise MissingDependency(str(e)) from None
     notes = pipeline.check_adaptation_budget(cfg, env, algos)
     return env, notes + pipeline.check_context_settings(cfg, algos)
 

@@ -217,8 +217,10 @@ def preset(name: str, env: str) -> ExperimentConfig:
         raise ConfigError(f"unknown preset {name!r}; valid presets: {', '.join(PRESETS)}")
     base = presets_from(env)
     if base not in PRESETS[name]:
+        has = [n for n in PRESETS if base in PRESETS[n]]
         raise ConfigError(
-            f"preset {name!r} has no config for env {env!r}; it covers: {', '.join(PRESETS[name])}"
+            f"preset {name!r} has no config for env {env!r}; it covers: "
+            f"{', '.join(PRESETS[name])}; presets of {env!r}: {', '.join(has) or 'none'}"
         )
     cfg = PRESETS[name][base]
     return cfg if base == env else dataclasses.replace(cfg, env=env)

@@ -16,6 +16,7 @@ BAD = [
     (["--algo", "extended,meta_rnn"], "'all', 'extended' and 'expert' cannot be combined"),
     (["--env", "moon"], "unknown env 'moon'; valid envs: point_mass"),
     (["--preset", "gpu"], "preset 'gpu' has no config for env 'point_mass_friction'"),
+    (["--env", "ant_vel"], "presets of 'ant_vel': paper, gpu"),
     (["--preset", "huge"], "unknown preset 'huge'; valid presets: quick, paper"),
     (["--shots", "0,1"], "shots must be positive integers"),
     (["--shots", "a,b"], "--shots must be comma-separated integers"),
@@ -432,3 +433,19 @@ def test_a_failing_report_is_one_line_and_keeps_the_results(
     assert code == 2 and len(errors) == 1 and not tracebacks, err
     assert "the report failed (IndexError" in errors[0] and "experiments.report" in errors[0]
     assert (run / "results.json").read_text() == before
+
+
+def test_a_mujoco_env_without_mujoco_is_one_line_exit_2(monkeypatch, capsys, tmp_path):
+    """An install without the MJX wheels (a bare GPU image): one line naming the module."""
+    import sys
+
+    monkeypatch.setitem(sys.modules, "mujoco", None)  # import mujoco now fails, as uninstalled
+    monkeypatch.delitem(sys.modules, "envs.mjx_vel", raising=False)
+    out = tmp_path / "run"
+    code, err = _run_cli(
+        ["--algo", "expert", "--env", "ant_vel", "--preset", "paper", "--out", str(out)], capsys
+    )
+    lines = [ln for ln in err.strip().splitlines() if ln]
+    assert code == 2 and len(lines) == 1, err
+    assert "'ant_vel' needs mujoco" in lines[0] and "pip install" in lines[0], lines[0]
+    assert not out.exists() or not any(out.iterdir())
