@@ -21,7 +21,7 @@ from metairl_jax.checkpoint import CheckpointError
 from metairl_jax.checks import ConfigError
 from metairl_jax.demos import DemoFileError
 from metairl_jax.envs import names as env_names
-from metairl_jax.protocol import apply_sets, flat_fields, preset, to_dict
+from metairl_jax.protocol import apply_sets, default_preset, flat_fields, preset, to_dict
 from metairl_jax.protocol.stage import Stop
 
 from . import hosts as hosts_mod
@@ -90,9 +90,10 @@ def _what_args(p, algo_choices) -> None:
     )
     p.add_argument(
         "--preset",
-        default="quick",
+        default=None,
         help="budget preset: quick (minutes on a laptop CPU; PointMass envs), paper (the "
-        "paper's budgets) or gpu (MuJoCo envs sized for one GPU). Default quick",
+        "paper's budgets) or gpu (MuJoCo envs sized for one GPU). Default: quick where the "
+        "env has it, else gpu",
     )
     p.add_argument(
         "--out",
@@ -287,7 +288,7 @@ def config_from_args(args):
 
     if env not in env_names():
         raise ConfigError(f"unknown env {env!r}; valid envs: {', '.join(env_names())}")
-    cfg = preset(args.preset, env)
+    cfg = preset(args.preset or default_preset(env), env)
     rep: dict = {}
     if args.seeds is not None:
         rep["seeds"] = args.seeds

@@ -54,7 +54,7 @@ from .experts import (
 )
 from .grid import GridResult, check_run, run_grid
 from .meta import MetaTrainer, fit_contexts, meta_chunks, meta_train_all
-from .presets import PRESETS, preset
+from .presets import PRESETS, default_preset, preset
 from .stage import Stage, Stop, has_checkpoint
 
 __all__ = [
@@ -91,6 +91,7 @@ __all__ = [
     "from_dict",
     "grid_index",
     "override",
+    "default_preset",
     "preset",
     "reference_losses",
     "reoptimize_all",

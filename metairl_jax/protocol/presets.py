@@ -210,6 +210,12 @@ for _name in ("paper", "gpu"):
         PRESETS[_name][_env] = _mjx_presets(_name, _env)
 
 
+def default_preset(env: str) -> str:
+    """The smallest preset ``env`` has: quick on the PointMass envs, gpu on the MuJoCo ones."""
+    base = presets_from(env)
+    return next((n for n in ("quick", "gpu", "paper") if base in PRESETS[n]), "quick")
+
+
 def preset(name: str, env: str) -> ExperimentConfig:
     """The preset ``name`` of ``env``; a registered plug-in env gets that of the built-in env
     it names (``metairl_jax.envs.register(..., presets_from=...)``)."""

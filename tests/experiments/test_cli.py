@@ -16,7 +16,7 @@ BAD = [
     (["--algo", "extended,meta_rnn"], "'all', 'extended' and 'expert' cannot be combined"),
     (["--env", "moon"], "unknown env 'moon'; valid envs: point_mass"),
     (["--preset", "gpu"], "preset 'gpu' has no config for env 'point_mass_friction'"),
-    (["--env", "ant_vel"], "presets of 'ant_vel': paper, gpu"),
+    (["--env", "ant_vel", "--preset", "quick"], "presets of 'ant_vel': paper, gpu"),
     (["--preset", "huge"], "unknown preset 'huge'; valid presets: quick, paper"),
     (["--shots", "0,1"], "shots must be positive integers"),
     (["--shots", "a,b"], "--shots must be comma-separated integers"),
@@ -364,6 +364,15 @@ def test_print_config_lists_every_set_field_and_touches_no_disk(tmp_path, capsys
         if not value.startswith(("(", "[", "None")):
             apply_sets(cfg, [f"{field}={value.strip(chr(39))}"])
 
+
+
+@pytest.mark.parametrize("env, want", [("point_mass", "quick"), ("half_cheetah_vel", "gpu")])
+def test_without_preset_an_env_gets_its_smallest(env, want, capsys):
+    """The quick preset covers only the PointMass envs: a MuJoCo env alone runs, on gpu."""
+    from experiments.run import main
+
+    assert main(["--algo", "airl", "--env", env, "--print-config"]) == 0
+    assert f"preset = '{want}'" in capsys.readouterr().out.splitlines()
 
 def test_the_metairl_console_script_dispatches(tiny_pma_run, capsys):
     from pathlib import Path
