@@ -17,8 +17,17 @@ KILL_AFTER_S = (
 )
 
 
+LEASE_END = "LEASE_END"  # set by benchmarks/lease_queue.py for its steps: the lease's end
+
+
 class Deadline:
+    """``seconds`` from now, but never past ``$LEASE_END`` (epoch seconds) where a lease queue
+    set it: a step that starts late in the lease stops with the lease, not after it."""
+
     def __init__(self, seconds: float):
+        lease = os.environ.get(LEASE_END)
+        if lease:
+            seconds = min(seconds, float(lease) - time.time())
         self.end = time.monotonic() + seconds
 
     def left(self) -> float:

@@ -4,13 +4,15 @@ each under ``--max-bytes``, and **replace** the committed ``state_TAG*.tgz`` in 
 
     python benchmarks/commit_state.py --tag paper PACKED.tgz [PACKED_01.tgz ...]
 
-Why replace and not add: ``gpu_grid._unpack_state`` decides once, before the first archive,
-which run folders ``runs/`` lacks, so an older state beside a newer one would mix their files.
-Why one folder an archive: the two then hold disjoint folders, and a finished experts' folder
-stays byte-for-byte what was committed before (``git`` stores it once). The compile cache
-(``state_TAG_cache.tgz``) is not state and is refused. Before anything is replaced, the new
-archives are unpacked as a fresh checkout would (``_unpack_state``) and checked to give back
-every file. A run folder too big for one archive is split at its subfolders (the split
+A top-level folder the call packed replaces the committed one whole; the committed folders it
+did not pack (another env's grid of the same tag, say) are kept as they were.
+Why whole folders: ``gpu_grid._unpack_state`` decides once, before the first archive, which
+run folders ``runs/`` lacks, so an older copy of a folder beside a newer one would mix files.
+Why one folder an archive: the archives then hold disjoint folders, and a finished experts'
+folder stays byte-for-byte what was committed before (``git`` stores it once). The compile
+cache (``state_TAG_cache.tgz``) is not state and is refused. Before anything is replaced, the
+new archives are unpacked as a fresh checkout would (``_unpack_state``) and checked to give
+back every file. A run folder too big for one archive is split at its subfolders (the split
 parts unpack as one folder, ``_unpack_state``); a single file too big is one line and exit
 status 2.
 """
@@ -104,6 +106,13 @@ def repack(packed: list[Path], tag: str, state_dir: Path, max_bytes: int = MAX_B
         src.mkdir(parents=True)
         for p in packed:
             gpu_grid._extract(p, src)
+        kept = work / "kept" / "runs"
+        kept.mkdir(parents=True)
+        for p in gpu_grid._archives(state_dir, tag):  # the committed: what the call did not pack
+            gpu_grid._extract(p, kept)
+        for entry in sorted(kept.iterdir()):
+            if not (src / entry.name).exists():
+                entry.rename(src / entry.name)
         new = work / "new"
         new.mkdir()
         parts = [

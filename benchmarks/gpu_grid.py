@@ -52,6 +52,7 @@ from metairl_jax.protocol import preset  # noqa: E402
 
 ENVS = ("point_mass", "point_mass_friction")
 ALGOS = ("airl", "meta_airl", "policy_meta_airl", "meta_rnn")
+MIN_LEFT_S = 240  # less leaves no time past the unpacking, the demos and a compile
 GRACE_S = 40  # a cut process gets SIGINT this long before the deadline, to checkpoint and exit
 STOP_BEFORE_S = 60  # and is asked to stop at a chunk boundary (--stop-after) this long before it
 # Neither the device machine nor a new checkout keeps ignored folders, so the state a grid
@@ -337,6 +338,9 @@ def run_env(runs: Path, *, deterministic: bool, base=None) -> dict[str, str]:
 
 def run_grid(args) -> int:
     deadline = Deadline(args.deadline)
+    if deadline.left() < MIN_LEFT_S:  # a queue's later step with the lease nearly spent
+        print(f"{deadline.left():.0f} s left of the lease, under {MIN_LEFT_S}: nothing run")
+        return 0
     runs, out = Path(args.runs), Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     runs.mkdir(parents=True, exist_ok=True)

@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import subprocess
 import sys
 import tarfile
@@ -36,7 +37,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from benchmarks._gpu import tail  # noqa: E402
+from benchmarks._gpu import LEASE_END, tail  # noqa: E402
 
 # what a pack keeps: the records a report is rebuilt from and the launchers' archives
 # (gpu_grid.py's state_*.tgz), not the checkpoints a run resumes from
@@ -52,10 +53,11 @@ def steps_of(queue: Path) -> list[str]:
     return [x for x in lines if x and not x.startswith("#")]
 
 
-def start(queue: Path, folder: Path) -> subprocess.Popen:
+def start(queue: Path, folder: Path, lease: float | None = None) -> subprocess.Popen:
     """Starts the queue detached from the caller (``setsid``), so that the end of the caller's
     process group does not end it, and returns at once; ``folder`` must not hold another
-    queue's record."""
+    queue's record. With ``lease`` (seconds from now) every step sees the lease's end as
+    ``$LEASE_END``, which ``gpu_grid.py``'s deadline never passes."""
     steps = steps_of(queue)
     if not steps:
         raise SystemExit(f"error: {queue} has no step (every line is blank or a # comment)")
@@ -63,6 +65,8 @@ def start(queue: Path, folder: Path) -> subprocess.Popen:
         raise SystemExit(f"error: {folder} already holds a queue; give another --dir")
     folder.mkdir(parents=True, exist_ok=True)
     (folder / "steps.json").write_text(json.dumps(steps, indent=1))
+    if lease is not None:
+        (folder / "lease_end").write_text(f"{time.time() + lease:.0f}\n")
     with open(folder / "queue.log", "w") as log:
         return subprocess.Popen(
             # the steps run in the repository root, so the folder is named from anywhere
@@ -75,12 +79,16 @@ def start(queue: Path, folder: Path) -> subprocess.Popen:
 def run_steps(folder: Path) -> None:
     """The queue itself: each step after the one before, its log and exit status recorded."""
     steps = json.loads((folder / "steps.json").read_text())
+    env = dict(os.environ)
+    if (folder / "lease_end").exists():
+        env[LEASE_END] = (folder / "lease_end").read_text().strip()
     for i, step in enumerate(steps):
         (folder / f"{i:02d}.started").write_text(f"{time.time():.0f}\n")
         with open(folder / f"{i:02d}.log", "w") as log:
             rc = subprocess.run(
-                ["bash", "-c", step], cwd=ROOT, stdout=log, stderr=subprocess.STDOUT, check=False
-            ).returncode
+                ["bash", "-c", step], cwd=ROOT, env=env, stdout=log, stderr=subprocess.STDOUT,
+                check=False,
+            ).returncode  # fmt: skip
         (folder / f"{i:02d}.rc").write_text(f"{rc}\n")
     (folder / "DONE").write_text(f"{time.time():.0f}\n")
 
@@ -119,7 +127,8 @@ def result_files(paths: list[Path]) -> list[Path]:
         for f in sorted(p for p in path.rglob("*") if p.is_file()):
             if f.suffix in RESULT_SUFFIXES and not set(SKIP_DIRS) & set(f.parts):
                 files.append(f)
-    return files
+    # a compile cache only saves time: last, so that no state is left out for want of a part
+    return sorted(files, key=lambda f: f.name.endswith("_cache.tgz"))
 
 
 def pack(paths: list[Path], out: Path, part_bytes: int = PART_BYTES) -> tuple[list, list]:
@@ -165,6 +174,10 @@ def main(argv=None) -> int:
     s = sub.add_parser("start", help="start the queue in the background, return at once")
     s.add_argument("queue", type=Path, help="one step per line")
     s.add_argument("--dir", type=Path, default=Path("runs/lease"))
+    s.add_argument(
+        "--lease", type=float, default=None, metavar="S",
+        help="the lease's seconds from now: no gpu_grid.py step runs past them",
+    )  # fmt: skip
     k = sub.add_parser("pack", help="wait for the queue, then pack what it finished")
     k.add_argument("paths", nargs="*", type=Path, help="folders or files whose results to pack")
     k.add_argument("--dir", type=Path, default=Path("runs/lease"))
@@ -176,7 +189,9 @@ def main(argv=None) -> int:
     if args.verb == "start":
         if not args.queue.is_file():
             p.error(f"queue file {args.queue} does not exist")
-        start(args.queue, args.dir)
+        if args.lease is not None and args.lease <= 0:
+            p.error(f"--lease must be more than 0 seconds, not {args.lease}")
+        start(args.queue, args.dir, args.lease)
         print(f"queue of {len(steps_of(args.queue))} steps started; records in {args.dir}")
         return 0
     if args.verb == "_run":

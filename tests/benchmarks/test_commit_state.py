@@ -22,22 +22,38 @@ def _packed(tmp_path, sizes):
     return runs, packed
 
 
+def _archive(path, runs, *names):
+    with tarfile.open(path, "w:gz") as t:
+        for n in names:
+            t.add(runs / n, arcname=f"runs/{n}")
+
+
 def test_the_state_is_repacked_a_folder_an_archive_replacing_the_old(tmp_path, capsys):
+    """A packed folder replaces the committed one whole; a committed folder the call did not
+    pack (another env's grid) is kept; every old archive of the tag goes, no other tag's."""
     runs, packed = _packed(tmp_path, {"mj_exp_x": 1000, "mj_t_x": 2000})
+    old = tmp_path / "old" / "runs"
+    for name in ("mj_t_x", "mj_exp_y"):  # an older copy of the run, and another env's experts
+        (old / name / "stale").mkdir(parents=True)
+        (old / name / "config.json").write_text("{}")
+        (old / name / "stale" / "ckpt.bin").write_bytes(os.urandom(500))
     state = tmp_path / "state"
     state.mkdir()
-    for old in ("state_t.tgz", "state_t_00.tgz", "state_t_02.tgz"):  # an older state, all of it
-        (state / old).write_bytes(b"old")
+    _archive(state / "state_t.tgz", old, "mj_t_x")
+    _archive(state / "state_t_03.tgz", old, "mj_exp_y")
     (state / "state_u_00.tgz").write_bytes(b"another tag")
     assert commit_state.main([str(packed), "--tag", "t", "--state-dir", str(state)]) == 0
     got = sorted(p.name for p in state.iterdir())
-    assert got == ["state_t_00.tgz", "state_t_01.tgz", "state_u_00.tgz"], got
-    names = [set(tarfile.open(state / n).getnames()) for n in got[:2]]
-    assert "runs/mj_exp_x.log" in names[0] and not names[0] & names[1]
+    assert got == ["state_t_00.tgz", "state_t_01.tgz", "state_t_02.tgz", "state_u_00.tgz"], got
+    names = [set(tarfile.open(state / n).getnames()) for n in got[:3]]
+    assert "runs/mj_exp_x.log" in names[0] and not names[0] & names[1] & names[2]
     fresh = tmp_path / "fresh" / "runs"
     fresh.mkdir(parents=True)
     gpu_grid._unpack_state(fresh, "t", state)
-    assert commit_state._files(fresh) == commit_state._files(runs)
+    (runs / "mj_exp_y").mkdir()
+    (old / "mj_exp_y").rename(runs / "mj_exp_y" / "x")  # what the fresh folder must hold
+    want = {k.replace("mj_exp_y/x/", "mj_exp_y/"): v for k, v in commit_state._files(runs).items()}
+    assert commit_state._files(fresh) == want  # no stale file of the older mj_t_x
     # the same folder packs to the same bytes: an unchanged experts' archive is no new blob
     again = tmp_path / "again"
     commit_state.repack([state / "state_t_00.tgz", state / "state_t_01.tgz"], "t", again)
@@ -63,7 +79,8 @@ def test_a_folder_too_big_or_the_compile_cache_replaces_nothing(tmp_path, capsys
     _, packed = _packed(tmp_path, {"mj_exp_x": 1000, "mj_t_x": 50_000})
     state = tmp_path / "state"
     state.mkdir()
-    (state / "state_t_00.tgz").write_bytes(b"old")
+    _archive(state / "state_t_00.tgz", tmp_path / "dev" / "runs", "mj_exp_x")
+    before = (state / "state_t_00.tgz").read_bytes()
     args = ["--tag", "t", "--state-dir", str(state), "--max-bytes", "20000"]
     assert commit_state.main([str(packed), *args]) == 2
     err = capsys.readouterr().err.strip()
@@ -74,7 +91,7 @@ def test_a_folder_too_big_or_the_compile_cache_replaces_nothing(tmp_path, capsys
     assert commit_state.main([str(cache), *args]) == 2
     assert "compile cache" in capsys.readouterr().err
     assert commit_state.main([str(tmp_path / "nothing.tgz"), *args]) == 2
-    assert (state / "state_t_00.tgz").read_bytes() == b"old"
+    assert (state / "state_t_00.tgz").read_bytes() == before
 
 
 def test_a_run_folder_too_big_for_one_archive_is_split_at_its_subfolders(tmp_path):

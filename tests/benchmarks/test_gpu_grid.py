@@ -20,14 +20,14 @@ ALGO_ONLY += ["--set", "meta.airl.ppo.n_envs=4", "--set", "meta.airl.ppo.num_min
 ALGO_ONLY += ["--set", "reoptimize=false"]
 
 
-def _grid(tmp_path: Path, tag: str, *more: str) -> subprocess.CompletedProcess:
+def _grid(tmp_path: Path, tag: str, *more: str, env=None) -> subprocess.CompletedProcess:
     root = Path(__file__).resolve().parents[2]
     cmd = [sys.executable, str(root / "benchmarks" / "gpu_grid.py"), "--deadline", "600"]
     cmd += ["--tag", tag, "--envs", "point_mass", "--algos", "airl", "policy_meta_airl"]
     cmd += ["--preset", "quick", "--runs", str(tmp_path / "runs"), "--out", str(tmp_path / "out")]
     cmd += ["--state-dir", str(tmp_path / "no_state")]  # not the repo's committed state
     cmd += ["--expert-flags", " ".join(TINY), *more, "--", *TINY, *ALGO_ONLY]
-    env = {"PYTHONPATH": str(root), "PATH": "/usr/bin:/bin"}
+    env = {"PYTHONPATH": str(root), "PATH": "/usr/bin:/bin", **(env or {})}
     return subprocess.run(cmd, capture_output=True, text=True, cwd=tmp_path, env=env, timeout=900)
 
 
@@ -65,6 +65,26 @@ def test_a_tiny_grid_runs_merges_packs_and_keeps_what_finished(tmp_path):
     assert r.returncode == 0, r.stdout + r.stderr
     assert "unpacked" in r.stdout and (fresh / "runs" / "state_t.tgz.done").is_file()
     assert (fresh / "runs" / "pm_t_point_mass" / "airl" / "results.json").is_file()
+
+
+def test_a_queue_step_started_with_the_lease_nearly_spent_runs_nothing(tmp_path):
+    """A lease queue's later step (``$LEASE_END`` near): one line, exit 0, nothing unpacked."""
+    import time
+
+    r = _grid(tmp_path, "t", env={"LEASE_END": f"{time.time() + 30:.0f}"})
+    assert r.returncode == 0 and "nothing run" in r.stdout, r.stdout + r.stderr
+    assert not (tmp_path / "runs").exists() and not (tmp_path / "out").exists()
+
+
+def test_the_deadline_never_passes_the_lease(monkeypatch):
+    import time
+
+    from benchmarks._gpu import Deadline
+
+    monkeypatch.delenv("LEASE_END", raising=False)
+    assert 590 < Deadline(600).left() <= 600
+    monkeypatch.setenv("LEASE_END", f"{time.time() + 100:.0f}")
+    assert 95 < Deadline(600).left() <= 101 and 40 < Deadline(50).left() <= 50
 
 
 def _cut_run(folder, payload: bytes) -> None:

@@ -113,3 +113,31 @@ def test_pack_stops_at_what_one_call_can_bring_back_and_names_the_rest(tmp_path,
         str(tmp_path / "r2.json"), str(tmp_path / "r3.json"),
     ]  # fmt: skip
     assert all("no part left" in x for x in left_out)
+
+
+def test_with_a_lease_every_step_sees_its_end(tmp_path, monkeypatch):
+    """``--lease S``: ``$LEASE_END`` (epoch seconds) in each step, which gpu_grid.py's
+    deadline never passes; without it the steps see none."""
+    monkeypatch.delenv("LEASE_END", raising=False)
+    mark = tmp_path / "mark"
+    q = _queue(tmp_path, f'echo "${{LEASE_END:-none}}" >> {mark}', f'echo "$LEASE_END" >> {mark}')
+    t0 = time.time()
+    lq.start(q, tmp_path / "lease", lease=600).wait()
+    ends = [float(x) for x in mark.read_text().split()]
+    assert len(ends) == 2 and ends[0] == ends[1] and abs(ends[0] - (t0 + 600)) < 5, ends
+    mark.unlink()
+    lq.start(_queue(tmp_path, f'echo "${{LEASE_END:-none}}" > {mark}'), tmp_path / "l2").wait()
+    assert mark.read_text().strip() == "none"
+    with pytest.raises(SystemExit):
+        lq.main(["start", str(q), "--dir", str(tmp_path / "l3"), "--lease", "0"])
+
+
+def test_a_compile_cache_is_packed_after_every_state(tmp_path):
+    out = tmp_path / "pack"
+    (out / "ant").mkdir(parents=True)
+    for f in ("ant/state_paper.tgz", "ant/state_paper_cache.tgz", "state_paper.tgz"):
+        (out / f).write_bytes(b"x")
+    (out / "state_beyond_cache.tgz").write_bytes(b"x")
+    got = [f.relative_to(out).as_posix() for f in lq.result_files([out])]
+    assert got == ["ant/state_paper.tgz", "state_paper.tgz", "ant/state_paper_cache.tgz",
+                   "state_beyond_cache.tgz"], got  # fmt: skip
