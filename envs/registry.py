@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib
 from collections.abc import Callable
 from typing import Any
 
@@ -11,8 +12,8 @@ from .point_mass import PointMass, PointMassFriction
 def _mjx_vel(env: str):
     """``envs.mjx_vel``, which loads mujoco and brax: only for a MuJoCo env, and a broken
     install is one clear error naming the missing module, not a traceback from deep inside."""
-    try:
-        from . import mjx_vel
+    try:  # by name: ``from . import`` would return a loaded module without importing it
+        mjx_vel = importlib.import_module(f"{__package__}.mjx_vel")
     except ModuleNotFoundError as e:
         if (e.name or "").split(".")[0] not in ("mujoco", "brax"):
             raise

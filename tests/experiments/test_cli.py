@@ -365,7 +365,6 @@ def test_print_config_lists_every_set_field_and_touches_no_disk(tmp_path, capsys
             apply_sets(cfg, [f"{field}={value.strip(chr(39))}"])
 
 
-
 @pytest.mark.parametrize("env, want", [("point_mass", "quick"), ("half_cheetah_vel", "gpu")])
 def test_without_preset_an_env_gets_its_smallest(env, want, capsys):
     """The quick preset covers only the PointMass envs: a MuJoCo env alone runs, on gpu."""
@@ -373,6 +372,7 @@ def test_without_preset_an_env_gets_its_smallest(env, want, capsys):
 
     assert main(["--algo", "airl", "--env", env, "--print-config"]) == 0
     assert f"preset = '{want}'" in capsys.readouterr().out.splitlines()
+
 
 def test_the_metairl_console_script_dispatches(tiny_pma_run, capsys):
     from pathlib import Path
@@ -444,16 +444,22 @@ def test_a_failing_report_is_one_line_and_keeps_the_results(
     assert (run / "results.json").read_text() == before
 
 
-def test_a_mujoco_env_without_mujoco_is_one_line_exit_2(monkeypatch, capsys, tmp_path):
-    """An install without the MJX wheels (a bare GPU image): one line naming the module."""
+def test_a_mujoco_env_without_mujoco_is_one_line_exit_2(
+    monkeypatch, capsys, tmp_path, tiny_cli_args
+):
+    """An install without the MJX wheels (a bare GPU image): one line naming the module,
+    whether or not an earlier test of this process loaded the MuJoCo envs."""
     import sys
 
+    from metairl_jax.envs import make
+
+    make("ant_vel")  # loaded before, as in a test process that ran the MuJoCo tests
     monkeypatch.setitem(sys.modules, "mujoco", None)  # import mujoco now fails, as uninstalled
-    monkeypatch.delitem(sys.modules, "envs.mjx_vel", raising=False)
+    for name in [m for m in sys.modules if m.endswith("envs.mjx_vel")]:  # envs., metairl_jax.envs.
+        monkeypatch.delitem(sys.modules, name)
     out = tmp_path / "run"
-    code, err = _run_cli(
-        ["--algo", "expert", "--env", "ant_vel", "--preset", "paper", "--out", str(out)], capsys
-    )
+    args = ["--algo", "expert", "--env", "ant_vel", "--preset", "paper", *tiny_cli_args]
+    code, err = _run_cli([*args, "--out", str(out)], capsys)  # tiny: were it to train
     lines = [ln for ln in err.strip().splitlines() if ln]
     assert code == 2 and len(lines) == 1, err
     assert "'ant_vel' needs mujoco" in lines[0] and "pip install" in lines[0], lines[0]
