@@ -24,6 +24,7 @@ import gzip
 import sys
 import tarfile
 import tempfile
+from collections.abc import Callable
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -142,17 +143,27 @@ def main(argv=None) -> int:
     p.add_argument("--state-dir", type=Path, default=ROOT / "benchmarks/results/gpu/state")
     p.add_argument("--max-bytes", type=int, default=MAX_BYTES)
     args = p.parse_args(argv)
-    missing = [str(f) for f in args.packed if not f.is_file()]
+
+    def work() -> list[str]:
+        made = repack(args.packed, args.tag, args.state_dir, args.max_bytes)
+        return [f"{f} {f.stat().st_size:,} bytes" for f in made]
+
+    return cli_call("packed", args.packed, work)
+
+
+def cli_call(name: str, files: list[Path], work: Callable[[], list[str]]) -> int:
+    """``work()``'s lines printed and exit 0; one ``error:`` line and exit 2 where one of
+    ``files`` (the argument ``name``) is missing or ``work`` finds an archive it cannot use."""
+    missing = [str(f) for f in files if not f.is_file()]
     if missing:
-        print(f"error: packed: no such file {', '.join(missing)}", file=sys.stderr)
+        print(f"error: {name}: no such file {', '.join(missing)}", file=sys.stderr)
         return 2
     try:
-        made = repack(args.packed, args.tag, args.state_dir, args.max_bytes)
+        lines = work()
     except (ValueError, tarfile.TarError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
-    for f in made:
-        print(f"{f} {f.stat().st_size:,} bytes")
+    print("\n".join(lines))
     return 0
 
 

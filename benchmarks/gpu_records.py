@@ -82,17 +82,9 @@ def main(argv=None) -> int:
     p.add_argument("packs", nargs="+", type=Path, help="pack_*.tgz, in the order they came")
     p.add_argument("--state-dir", type=Path, default=gpu_grid.STATE_DIR)
     args = p.parse_args(argv)
-    missing = [str(f) for f in args.packs if not f.is_file()]
-    if missing:
-        print(f"error: packs: no such file {', '.join(missing)}", file=sys.stderr)
-        return 2
-    try:
-        lines = record(args.records, args.packs, args.state_dir)
-    except (ValueError, tarfile.TarError) as e:
-        print(f"error: {e}", file=sys.stderr)
-        return 2
-    print("\n".join(lines))
-    return 0
+    return commit_state.cli_call(
+        "packs", args.packs, lambda: record(args.records, args.packs, args.state_dir)
+    )
 
 
 if __name__ == "__main__":
