@@ -1,15 +1,16 @@
-"""A lease's packs (``lease_queue.py pack``'s ``pack_*.tgz``) turned into the session's records
-and committed state, in one command::
+"""The packs a device lease returned (``lease_queue.py pack``'s ``pack_*.tgz``) turned into a
+records folder and the committed state, in one command (docs/reports/data/gpu/README.md,
+"The next calls (MuJoCo)")::
 
-    python benchmarks/gpu_records.py docs/reports/data/gpu/h100_run50 /work/.device/3/pack_*.tgz
+    python benchmarks/gpu_records.py docs/reports/data/gpu/NAME DEVICE_FILES/pack_*.tgz
 
 Into the records folder: ``card.txt`` (the first card the steps recorded), ``lease/`` (the
 queue's step logs and status), and each step's results archive (``gpu_grid.py``'s
 ``PREFIX_TAG.tgz``: run folders without checkpoints or demos), named by its pack folder
 (``mj_paper.tgz``, ``beyond_mj_beyond.tgz``, ``ant_mj_paper.tgz``). Then each tag's returned
 state (``state_TAG.tgz``, not the compile cache) goes to ``commit_state.repack``, which keeps
-the committed folders that did not come back. Later packs of the same lease hold newer files
-of the same names, so packs are read in the order given.
+the committed folders that did not come back. Later packs of one lease hold newer files of the
+same names, so packs are read in the order given.
 """
 
 from __future__ import annotations
@@ -78,7 +79,7 @@ def record(records: Path, packs: list[Path], state_dir: Path) -> list[str]:
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("records", type=Path, help="the session's folder, docs/reports/data/gpu/RUN")
+    p.add_argument("records", type=Path, help="the records folder, docs/reports/data/gpu/NAME")
     p.add_argument("packs", nargs="+", type=Path, help="pack_*.tgz, in the order they came")
     p.add_argument("--state-dir", type=Path, default=gpu_grid.STATE_DIR)
     args = p.parse_args(argv)

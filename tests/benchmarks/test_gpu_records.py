@@ -32,7 +32,7 @@ def test_a_lease_of_two_steps_becomes_records_and_state(tmp_path):
     _state(state / "state_paper_00.tgz", tmp_path / "old", "mj_paper_point_mass")  # kept
     parts, left = lq.pack([lease, out], tmp_path / "packs")
     assert not left
-    records = tmp_path / "records" / "h100_run99"
+    records = tmp_path / "records" / "card_a"
     assert gpu_records.main([str(records), *map(str, parts), "--state-dir", str(state)]) == 0
     got = sorted(p.relative_to(records).as_posix() for p in records.rglob("*") if p.is_file())
     assert got == ["ant_mj_paper.tgz", "card.txt", "lease/00.log", "lease/steps.json",
