@@ -72,19 +72,23 @@ def _pack(part: Path, entries: list[Path], runs: Path) -> int:
 def _split(entries: list[Path], runs: Path, trial: Path, max_bytes: int) -> list[list[Path]]:
     """``entries`` in consecutive parts that each pack under ``max_bytes``: a folder too big for
     one part is split at its children, so a run with a large checkpoint still commits, and a
-    finished algorithm's checkpoints keep an archive of their own where they fit one."""
+    finished algorithm's checkpoints keep an archive of their own where they fit one. Each
+    entry is packed once to learn its size; a part holds entries whose sizes sum under the
+    limit (one stream compresses no worse than its pieces apart; ``repack`` checks each part)."""
     parts: list[list[Path]] = []
     current: list[Path] = []
+    total = 0
     for entry in entries:
-        if _pack(trial, [*current, entry], runs) < max_bytes:
+        size = _pack(trial, [entry], runs)
+        if current and total + size < max_bytes:
             current.append(entry)
+            total += size
             continue
         if current:
             parts.append(current)
-        current = []
-        size = _pack(trial, [entry], runs)
+        current, total = [], 0
         if size < max_bytes:
-            current = [entry]
+            current, total = [entry], size
         elif entry.is_dir() and any(entry.iterdir()):
             parts += _split(sorted(entry.iterdir()), runs, trial, max_bytes)
         else:
@@ -124,7 +128,8 @@ def repack(packed: list[Path], tag: str, state_dir: Path, max_bytes: int = MAX_B
         made = []
         for i, entries in enumerate(parts):
             made.append(new / f"state_{tag}_{i:02d}.tgz")
-            _pack(made[-1], entries, src)
+            if _pack(made[-1], entries, src) >= max_bytes:  # sizes summed were under it
+                raise ValueError(f"{made[-1].name}: packed to {max_bytes:,} bytes or more")
         check = work / "check" / "runs"
         check.mkdir(parents=True)
         gpu_grid._unpack_state(check, tag, new)
