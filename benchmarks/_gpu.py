@@ -18,20 +18,31 @@ KILL_AFTER_S = (
 
 
 LEASE_END = "LEASE_END"  # set by benchmarks/lease_queue.py for its steps: the lease's end
+# and the file it comes from, read again at each look: `lease_queue.py cut` moves it earlier
+# when a later call finds less device time left than the lease was started with
+LEASE_FILE = "LEASE_FILE"
 
 
 class Deadline:
-    """``seconds`` from now, but never past ``$LEASE_END`` (epoch seconds) where a lease queue
-    set it: a step that starts late in the lease stops with the lease, not after it."""
+    """``seconds`` from now, but never past the lease's end (epoch seconds) where a lease queue
+    set one, ``$LEASE_END`` or, read at each look, the file ``$LEASE_FILE``: a step that
+    starts late in the lease stops with the lease, and one running stops when it is cut."""
 
     def __init__(self, seconds: float):
         lease = os.environ.get(LEASE_END)
         if lease:
             seconds = min(seconds, float(lease) - time.time())
         self.end = time.monotonic() + seconds
+        self._file = os.environ.get(LEASE_FILE)
 
     def left(self) -> float:
-        return self.end - time.monotonic()
+        left = self.end - time.monotonic()
+        if self._file:
+            try:
+                left = min(left, float(Path(self._file).read_text()) - time.time())
+            except (OSError, ValueError):  # no cut yet, or no number in it
+                pass
+        return left
 
 
 def start(cmd: list[str], log: Path, env: dict) -> subprocess.Popen:
@@ -40,9 +51,10 @@ def start(cmd: list[str], log: Path, env: dict) -> subprocess.Popen:
         return subprocess.Popen(cmd, stdout=f, stderr=subprocess.STDOUT, env=env)
 
 
-def wait_all(procs: list[subprocess.Popen], stop_at: float) -> None:
-    """Waits for ``procs``; at ``stop_at`` (monotonic) SIGINT to the rest, SIGKILL later."""
-    while any(p.poll() is None for p in procs) and time.monotonic() < stop_at:
+def wait_all(procs: list[subprocess.Popen], deadline: Deadline, margin: float) -> None:
+    """Waits for ``procs``; once ``deadline`` is ``margin`` seconds off (it may be moved
+    earlier meanwhile), SIGINT to the rest, SIGKILL later."""
+    while any(p.poll() is None for p in procs) and deadline.left() > margin:
         time.sleep(1.0)
     alive = [p for p in procs if p.poll() is None]
     for p in alive:

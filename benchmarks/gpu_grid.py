@@ -383,7 +383,7 @@ def run_grid(args) -> int:
                 *shlex.split(args.expert_flags),
             ]  # fmt: skip
         procs.append(start(cmd + stop_flag(), runs / f"{exp.name}.log", {**env, **mem}))
-    wait_all(procs, deadline.end - GRACE_S)
+    wait_all(procs, deadline, GRACE_S)
     ready = [e for e in args.envs if RunDir(experts_dir(e)).state == FINISHED]
     print(f"[{time.monotonic() - t0:.0f}s] experts ready: {' '.join(ready) or 'none'}", flush=True)
 
@@ -411,7 +411,7 @@ def run_grid(args) -> int:
             ]  # fmt: skip
         log = grid_dir(e) / f"{name}.log"
         procs.append(start(cmd + stop_flag(), log, {**env, "XLA_PYTHON_CLIENT_MEM_FRACTION": mem}))
-    wait_all(procs, deadline.end - GRACE_S)
+    wait_all(procs, deadline, GRACE_S)
     print(f"[{time.monotonic() - t0:.0f}s] algorithms done", flush=True)
     for e, name, _ in units:
         print(f"--- {e} {name} ({RunDir(grid_dir(e) / name).state})", flush=True)

@@ -12,6 +12,8 @@ docs/reports/data/gpu/README.md), so a lease spent as one queue wastes none of i
     python benchmarks/lease_queue.py pack --dir runs/lease --wait 540 --out $OUT runs/val
     # each later call, within the machine's idle time of the one before
     python benchmarks/lease_queue.py pack --dir runs/lease --wait 540 --out $OUT runs/val
+    # a call that finds less device time left than the lease: end it sooner, then pack
+    python benchmarks/lease_queue.py cut --dir runs/lease --in 90
 
 Each non-blank line of QUEUE.sh not starting with ``#`` is one step, run by ``bash -c`` in
 the repository root after the one before it ends, whatever its exit status; side-by-side work
@@ -37,7 +39,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from benchmarks._gpu import LEASE_END, tail  # noqa: E402
+from benchmarks._gpu import LEASE_END, LEASE_FILE, tail  # noqa: E402
 
 # what a pack keeps: the records a report is rebuilt from and the launchers' archives
 # (gpu_grid.py's state_*.tgz), not the checkpoints a run resumes from
@@ -79,7 +81,7 @@ def start(queue: Path, folder: Path, lease: float | None = None) -> subprocess.P
 def run_steps(folder: Path) -> None:
     """The queue itself: each step after the one before, its log and exit status recorded."""
     steps = json.loads((folder / "steps.json").read_text())
-    env = dict(os.environ)
+    env = {**os.environ, LEASE_FILE: str(folder / "lease_end")}  # `cut` may write it later
     if (folder / "lease_end").exists():
         env[LEASE_END] = (folder / "lease_end").read_text().strip()
     for i, step in enumerate(steps):
@@ -91,6 +93,20 @@ def run_steps(folder: Path) -> None:
             ).returncode  # fmt: skip
         (folder / f"{i:02d}.rc").write_text(f"{rc}\n")
     (folder / "DONE").write_text(f"{time.time():.0f}\n")
+
+
+def cut(folder: Path, seconds: float) -> float:
+    """Moves the lease's end to ``seconds`` from now, never later than it was: the running
+    ``gpu_grid.py`` step stops its runs and packs by then, and the later steps, with under
+    4 min left, run nothing. Returns the end (epoch seconds)."""
+    end = time.time() + seconds
+    mark = folder / "lease_end"
+    if mark.exists():
+        end = min(end, float(mark.read_text()))
+    tmp = mark.with_name(mark.name + ".tmp")
+    tmp.write_text(f"{end:.0f}\n")
+    tmp.replace(mark)  # whole at once: a step reading it never sees half a number
+    return end
 
 
 def status(folder: Path) -> list[dict]:
@@ -183,6 +199,9 @@ def main(argv=None) -> int:
     k.add_argument("--dir", type=Path, default=Path("runs/lease"))
     k.add_argument("--wait", type=float, default=0.0, help="seconds to wait at most")
     k.add_argument("--out", type=Path, required=True)
+    c = sub.add_parser("cut", help="end the lease sooner: S seconds from now")
+    c.add_argument("--dir", type=Path, default=Path("runs/lease"))
+    c.add_argument("--in", dest="seconds", type=float, required=True, metavar="S")
     r = sub.add_parser("_run")
     r.add_argument("--dir", type=Path, required=True)
     args = p.parse_args(argv)
@@ -199,6 +218,12 @@ def main(argv=None) -> int:
         return 0
     if not (args.dir / "steps.json").exists():
         p.error(f"--dir {args.dir} holds no queue (start one first)")
+    if args.verb == "cut":
+        if args.seconds < 0:
+            p.error(f"--in must be 0 or more seconds, not {args.seconds}")
+        end = cut(args.dir, args.seconds)
+        print(f"the lease now ends in {end - time.time():.0f} s")
+        return 0
     if args.wait < 0:
         p.error(f"--wait must be 0 or more seconds, not {args.wait}")
     done = wait(args.dir, args.wait)

@@ -87,6 +87,24 @@ def test_the_deadline_never_passes_the_lease(monkeypatch):
     assert 95 < Deadline(600).left() <= 101 and 40 < Deadline(50).left() <= 50
 
 
+def test_a_running_deadline_follows_the_lease_file_when_it_is_cut(tmp_path, monkeypatch):
+    """``$LEASE_FILE`` is read at each look (``lease_queue.py cut`` rewrites it); before a
+    cut it may not exist, and the deadline is then its own."""
+    import time
+
+    from benchmarks._gpu import Deadline
+
+    monkeypatch.delenv("LEASE_END", raising=False)
+    mark = tmp_path / "lease_end"
+    monkeypatch.setenv("LEASE_FILE", str(mark))
+    d = Deadline(600)
+    assert 590 < d.left() <= 600
+    mark.write_text(f"{time.time() + 30:.0f}\n")
+    assert 25 < d.left() <= 31
+    mark.write_text("")  # not a number: ignored (cut writes the file whole, by a rename)
+    assert 590 < d.left() <= 600
+
+
 def _cut_run(folder, payload: bytes) -> None:
     """A begun, unfinished run folder: a config, a checkpoint, no results."""
     (folder / "checkpoints").mkdir(parents=True)

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import os
+import sys
 import tarfile
 import time
 from pathlib import Path
@@ -141,3 +142,35 @@ def test_a_compile_cache_is_packed_after_every_state(tmp_path):
     got = [f.relative_to(out).as_posix() for f in lq.result_files([out])]
     assert got == ["ant/state_paper.tgz", "state_paper.tgz", "ant/state_paper_cache.tgz",
                    "state_beyond_cache.tgz"], got  # fmt: skip
+
+
+def test_a_cut_lease_stops_the_running_step_and_the_later_ones_see_it(tmp_path, monkeypatch):
+    """``cut --in S``: a later call that finds less device time left moves the lease's end
+    earlier; the running step's wait (gpu_grid.py's, ``_gpu.wait_all``) SIGINTs its child by
+    then, and the next step's deadline is the cut one, not the lease it was started with."""
+    monkeypatch.delenv("LEASE_END", raising=False)
+    monkeypatch.delenv("LEASE_FILE", raising=False)
+    py = f"{sys.executable} -c"
+    q = _queue(
+        tmp_path,
+        f'{py} "import subprocess; from benchmarks._gpu import Deadline, wait_all; '
+        f"d = Deadline(600); p = subprocess.Popen(['sleep', '600']); wait_all([p], d, 2); "
+        f"print('stopped', p.returncode)\"",
+        f"{py} \"from benchmarks._gpu import Deadline; print('left', Deadline(600).left())\"",
+    )
+    folder = tmp_path / "lease"
+    proc = lq.start(q, folder, lease=600)
+    time.sleep(1.0)
+    assert not lq.wait(folder, 0)  # the first step waits on its 600 s child
+    t0 = time.monotonic()
+    assert lq.main(["cut", "--dir", str(folder), "--in", "4"]) == 0
+    assert lq.wait(folder, 30), (folder / "00.log").read_text()
+    proc.wait()
+    assert time.monotonic() - t0 < 15
+    assert "stopped" in (folder / "00.log").read_text()
+    left = float((folder / "01.log").read_text().split()[-1])
+    assert left < 4, left  # the cut end, though $LEASE_END still says 600 s
+    end = float((folder / "lease_end").read_text())
+    assert lq.cut(folder, 1000) == end  # never later than it was
+    with pytest.raises(SystemExit):
+        lq.main(["cut", "--dir", str(folder), "--in", "-1"])
