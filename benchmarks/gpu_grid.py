@@ -207,13 +207,17 @@ def _big_demos(name: str, size: int) -> bool:
 
 
 def _spent_checkpoints(run: Path) -> list[Path]:
-    """The resume points of the algorithms a cut run has finished (its results keep them):
-    their adaptation and context checkpoints, and every meta-training step but the last, which
-    holds the meta-learned parameters that ``--meta-from`` and ``experiments.trace`` read."""
+    """The resume points of what a cut run has finished (its results keep them): Table 1's
+    ground-truth row's, and of each finished algorithm its adaptation, reoptimisation and
+    context checkpoints and every meta-training step but the last, which holds the
+    meta-learned parameters that ``--meta-from`` and ``experiments.trace`` read."""
     ckpts = run / "checkpoints"
     spent = []
+    if (run / "reopt_ground_truth.json").exists():
+        spent += sorted(ckpts.glob("ground_truth_reopt"))
     for a in RunDir(run).finished_algos():
-        spent += sorted(ckpts.glob(f"{a}_adapt")) + sorted(ckpts.glob(f"{a}_context_*"))
+        spent += sorted(ckpts.glob(f"{a}_adapt")) + sorted(ckpts.glob(f"{a}_reopt"))
+        spent += sorted(ckpts.glob(f"{a}_context_*"))
         steps = sorted(
             (d for d in ckpts.glob(f"{a}/*") if d.name.isdigit()), key=lambda d: int(d.name)
         )

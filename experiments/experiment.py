@@ -214,6 +214,18 @@ def adapt(ctx: Context, spec, data, ms):
     return states, res, restored[0], timed, adapt_s, adapt_steps
 
 
+def _reopt_report(log, algo: str):
+    """Table 1's reoptimisation in the log: the PPO iterations done after each block, and
+    where a checkpoint was resumed."""
+
+    def report(done, n_it, restored):
+        how = "resumed after" if restored else "reoptimisation:"
+        what = "the true reward" if algo == "ground truth:" else "the learned rewards"
+        log(f"{algo} {how} {done}/{n_it} PPO iterations on {what}")
+
+    return report
+
+
 def run_algo(ctx: Context, spec, data, meta_from: str | None = None):
     """Meta-trains (or restores from ``meta_from``), adapts and reoptimises one algorithm;
     returns its results rows and ``{"timing", "curves"}``."""
@@ -223,7 +235,10 @@ def run_algo(ctx: Context, spec, data, meta_from: str | None = None):
     reopt, reopt_s = None, 0.0
     if cfg.reoptimize and cfg.reoptimize_shots:
         t0 = time.perf_counter()
-        reopt = protocol.reoptimize_all(spec, cfg, env, data, states, ctx.mesh)
+        reopt = protocol.reoptimize_all(
+            spec, cfg, env, data, states, ctx.mesh,
+            ckpt_dir=pipeline.reopt_ckpt(ctx.out, algo), progress=_reopt_report(ctx.log, algo),
+        )  # fmt: skip
         reopt_s = time.perf_counter() - t0
         ctx.log(f"{algo}: reoptimised PPO on learned rewards in {reopt_s:.1f}s")
     t0 = time.perf_counter()
@@ -315,7 +330,10 @@ def ground_truth_reopt(ctx: Context, data, shared: Path | None = None) -> None:
 def _ground_truth_here(ctx: Context, data, path: Path) -> None:
     cfg = ctx.cfg
     t0 = time.perf_counter()
-    loss = protocol.reoptimize_ground_truth(cfg, ctx.env, data, ctx.mesh)
+    loss = protocol.reoptimize_ground_truth(
+        cfg, ctx.env, data, ctx.mesh, ckpt_dir=pipeline.reopt_ckpt(ctx.out, "ground_truth"),
+        progress=_reopt_report(ctx.log, "ground truth:"),
+    )  # fmt: skip
     per_seed = loss.mean(1)
     atomic_write_json(
         path,

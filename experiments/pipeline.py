@@ -314,3 +314,9 @@ def context_ckpt(out: Path, algo: str, part: str) -> Path:
 def adapt_ckpt(out: Path, algo: str) -> Path:
     """Where a run folder keeps ``algo``'s checkpoint of the k-shot adaptation."""
     return Path(out) / "checkpoints" / f"{algo}_adapt"
+
+
+def reopt_ckpt(out: Path, algo: str) -> Path:
+    """Where a run folder keeps ``algo``'s checkpoint of Table 1's reoptimisation (``algo``
+    ``ground_truth``: its row of fresh PPO on the true reward)."""
+    return Path(out) / "checkpoints" / f"{algo}_reopt"

@@ -56,6 +56,18 @@ def make_expert(cfg: ExpertConfig, env, reward_fn=None):
     ``(init(key) -> PPOState, chunk(state, task, key, n, reward_vars=None) -> (state,
     metrics [n]), final_loss(state, task, key) -> deterministic loss)``.
     """
+    init, steps, final_loss = make_expert_steps(cfg, env, reward_fn)
+
+    def chunk(state: PPOState, task: Any, key: jax.Array, n: int, reward_vars=None):
+        return steps(state, task, jax.random.split(key, n), reward_vars)
+
+    return init, chunk, final_loss
+
+
+def make_expert_steps(cfg: ExpertConfig, env, reward_fn=None):
+    """``make_expert``'s triple with ``steps(state, task, keys [n], reward_vars=None)``, one
+    PPO iteration per key, in place of ``chunk``: a run cut into pieces of the keys that
+    ``chunk`` would split ends as that one call does (Table 1's checkpointed reoptimisation)."""
     policy = expert_policy(cfg, env)
     ppo_cfg = cfg.annealed_ppo
 
@@ -70,16 +82,13 @@ def make_expert(cfg: ExpertConfig, env, reward_fn=None):
         metrics["loss"] = -episode_returns(traj, env.episode_length).mean()
         return state, metrics
 
-    def chunk(state: PPOState, task: Any, key: jax.Array, n: int, reward_vars=None):
-        def body(s, k):
-            return iteration(s, task, k, reward_vars)
-
-        return jax.lax.scan(body, state, jax.random.split(key, n))
+    def steps(state: PPOState, task: Any, keys: jax.Array, reward_vars=None):
+        return jax.lax.scan(lambda s, k: iteration(s, task, k, reward_vars), state, keys)
 
     def final_loss(state: PPOState, task: Any, key: jax.Array):
         return policy_loss(policy, state.policy, env, task, key, n_episodes=cfg.eval_episodes)[-1]
 
-    return init, chunk, final_loss
+    return init, steps, final_loss
 
 
 def make_expert_train(cfg: ExpertConfig, env, reward_fn=None):

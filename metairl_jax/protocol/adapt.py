@@ -12,7 +12,7 @@ import numpy as np
 
 from metairl_jax import algorithms, epic
 from metairl_jax.algorithms import AlgorithmSpec
-from metairl_jax.expert import make_expert
+from metairl_jax.expert import make_expert_steps
 from metairl_jax.parallel import halving_on_oom, make_mesh, map_runs, run_group, sharded
 
 from . import stage as stages
@@ -181,30 +181,78 @@ def adapt_all(
     return unflat_grid(cfg, len(cfg.shots), states), unflat_grid(cfg, len(cfg.shots), res)
 
 
-def reoptimize_ground_truth(cfg: ExperimentConfig, env, data: Data, mesh=None) -> np.ndarray:
+REOPT_BLOCKS = 10  # Table 1's PPO checkpoints about this often: MuJoCo's runs ~7 min on a card
+
+
+def _reopt_block(iterations: int) -> int:
+    """Iterations a block: the largest divisor of ``iterations`` up to a ``REOPT_BLOCKS``th
+    of them, so that every block is one compiled program (a shorter last one would compile a
+    second, minutes on MuJoCo)."""
+    top = max(1, iterations // REOPT_BLOCKS)
+    return max(d for d in range(1, top + 1) if iterations % d == 0)
+
+
+def _fresh_ppo(cfg, env, name, keys, tasks, reward_fn=None, rvars=None, *, mesh, ckpt, progress):
+    """One fresh PPO with the reoptimisation budget (``cfg.reopt``) per run (``keys``,
+    ``tasks``, and with ``reward_fn`` each run's ``rvars``), in blocks of iterations
+    (``progress(done, iterations, restored)`` after each, and once for a restored count).
+    With ``ckpt`` the PPO states are checkpointed between blocks (see ``SAVE_EVERY_S``) and a
+    rerun continues from the latest one; each iteration's key is the one an uncut run would
+    use, so either ends the same. Returns each run's final ground-truth loss."""
+    init, steps, final_loss = make_expert_steps(cfg.reopt, env, reward_fn)
+    n_it = cfg.reopt.iterations
+    keys = jax.vmap(lambda k: jax.random.split(k, 3))(keys)
+    it_keys = jax.vmap(lambda k: jax.random.split(k, n_it))(keys[:, 1])  # [runs, n_it]
+    shared = () if rvars is None else (rvars,)
+    run = sharded(jax.vmap(lambda s, t, ks, *rv: steps(s, t, ks, *rv)[0]), 3 + len(shared), mesh)
+
+    def step(states, done, n):
+        return run(states, tasks, it_keys[:, done : done + n], *shared), None
+
+    def report(done, _info, dt):
+        if progress is not None:
+            progress(done, n_it, dt is None)
+
+    stage = stages.Stage(name, n_it, _reopt_block(n_it), ckpt, stages.SAVE_EVERY_S)
+    states = stage.run(sharded(jax.vmap(init), 1, mesh)(keys[:, 0]), step, progress=report)
+    return sharded(jax.vmap(final_loss), 3, mesh)(states, tasks, keys[:, 2])
+
+
+def reoptimize_ground_truth(
+    cfg: ExperimentConfig, env, data: Data, mesh=None, *, ckpt_dir=None, progress=None
+) -> np.ndarray:
     """Table 1's ground-truth row: a fresh PPO with the reoptimisation budget (``cfg.reopt``)
     on the true reward, per seed × adaptation task, so the learned rewards are compared with
     the true one under the same planner and budget (not with the experts' longer training).
+    ``ckpt_dir`` and ``progress`` as ``reoptimize_all``'s.
 
     Returns the ground-truth losses, ``[S, P]``.
     """
-    init, chunk, final_loss = make_expert(cfg.reopt, env)
-    s_i, p_i, _ = grid_index(cfg, 1)
-
-    def one(key, task):
-        k1, k2, k3 = jax.random.split(key, 3)
-        state, _ = chunk(init(k1), task, k2, cfg.reopt.iterations)
-        return final_loss(state, task, k3)
-
+    _, p_i, _ = grid_index(cfg, 1)
     keys = grid_keys(cfg, 15, 0, 1)  # one reference for every algorithm: index 0's keys
-    out = sharded(jax.vmap(one), 2, mesh)(keys, take(data.test_tasks, p_i))
+    tasks = take(data.test_tasks, p_i)
+    out = _fresh_ppo(
+        cfg, env, "ground-truth reoptimisation", keys, tasks,
+        mesh=mesh, ckpt=ckpt_dir, progress=progress,
+    )  # fmt: skip
     return np.asarray(out).reshape(cfg.seeds, cfg.n_eval_tasks)
 
 
 def reoptimize_all(
-    spec: AlgorithmSpec, cfg: ExperimentConfig, env, data: Data, airl_states, mesh=None
+    spec: AlgorithmSpec,
+    cfg: ExperimentConfig,
+    env,
+    data: Data,
+    airl_states,
+    mesh=None,
+    *,
+    ckpt_dir=None,
+    progress=None,
 ):
-    """A fresh PPO on each learned (base) reward of the chosen k's.
+    """A fresh PPO on each learned (base) reward of the chosen k's, in blocks of iterations
+    (``progress(done, iterations, restored)`` after each, and once for a restored count).
+    With ``ckpt_dir`` the PPO states are checkpointed between blocks and a rerun continues
+    from the latest one, to the same losses as an uncut run.
 
     Returns the ground-truth losses, ``[S, P, R]``.
     """
@@ -218,15 +266,10 @@ def reoptimize_all(
         reward = algorithms.learned_reward(spec, cfg.meta, state)
         return reward(traj.obs, traj.action, traj.next_obs, traj.terminated)[1]
 
-    init, chunk, final_loss = make_expert(cfg.reopt, env, reward_fn=g)
-
-    def one(key, task, rv):
-        k1, k2, k3 = jax.random.split(key, 3)
-        state, _ = chunk(init(k1), task, k2, cfg.reopt.iterations, rv)
-        return final_loss(state, task, k3)
-
-    keys = grid_keys(cfg, 14, spec.rng_index, R)
-    out = sharded(jax.vmap(one), 3, mesh)(keys, take(data.test_tasks, p_i), rvars)
+    out = _fresh_ppo(
+        cfg, env, f"{spec.name} reoptimisation", grid_keys(cfg, 14, spec.rng_index, R),
+        take(data.test_tasks, p_i), g, rvars, mesh=mesh, ckpt=ckpt_dir, progress=progress,
+    )  # fmt: skip
     return np.asarray(unflat_grid(cfg, R, out))
 
 

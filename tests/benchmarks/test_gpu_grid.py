@@ -142,8 +142,9 @@ def test_a_state_too_big_for_one_archive_comes_back_in_parts_that_unpack(tmp_pat
 
 def test_a_cut_run_leaves_out_the_resume_points_of_the_algorithms_it_finished(tmp_path):
     """One process running several algorithms is cut in the second: the first one's results
-    are kept, so its adaptation and context checkpoints and its older meta-training step are
-    dead weight and stay behind; its last meta-training step (the meta-learned parameters) and
+    are kept, so its adaptation, reoptimisation and context checkpoints, its older
+    meta-training step and the finished ground-truth row's checkpoint are dead weight and stay
+    behind; its last meta-training step (the meta-learned parameters) and
     the cut one's checkpoints all come back."""
     import tarfile
 
@@ -151,11 +152,15 @@ def test_a_cut_run_leaves_out_the_resume_points_of_the_algorithms_it_finished(tm
 
     run = tmp_path / "runs" / "mj_t_half_cheetah_vel" / "all"
     ckpts = run / "checkpoints"
-    for d in ("meta_airl", "meta_airl_adapt", "meta_airl_context_0", "meta_rnn", "meta_rnn_adapt"):
+    for d in (
+        "meta_airl", "meta_airl_adapt", "meta_airl_reopt", "meta_airl_context_0",
+        "meta_rnn", "meta_rnn_adapt", "meta_rnn_reopt", "ground_truth_reopt",
+    ):  # fmt: skip
         for step in ("9", "10"):  # orbax keeps the last two steps of each
             (ckpts / d / step).mkdir(parents=True)
             (ckpts / d / step / "state.bin").write_bytes(b"x" * 100)
     (run / "config.json").write_text('{"algos": ["meta_airl", "meta_rnn"]}')
+    (run / "reopt_ground_truth.json").write_text("{}")  # Table 1's ground-truth row is done
     (run / "results.json").write_text('{"algos": ["meta_airl"]}')
     out = tmp_path / "out"
     out.mkdir()
@@ -164,6 +169,7 @@ def test_a_cut_run_leaves_out_the_resume_points_of_the_algorithms_it_finished(tm
     got = {"/".join(n.split("/")[4:6]) for n in names if n.endswith("/state.bin")}
     # the finished one's meta-learned parameters are its last step; the cut one keeps both
     want = {"meta_airl/10", "meta_rnn/9", "meta_rnn/10", "meta_rnn_adapt/9", "meta_rnn_adapt/10"}
+    want |= {"meta_rnn_reopt/9", "meta_rnn_reopt/10"}
     assert got == want, names
     assert "runs/mj_t_half_cheetah_vel/all/results.json" in names
 

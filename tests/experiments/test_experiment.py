@@ -139,6 +139,44 @@ def test_interrupted_adaptation_resumes_to_the_same_results(
     assert "| PolicyMetaAIRL * |" in md and "\\* resumed: the times and env steps" in md, md
 
 
+def test_an_interrupted_reoptimisation_resumes_to_the_same_results(
+    tmp_path, capsys, monkeypatch, tiny_cli_args, tiny_pma_run
+):
+    """Table 1's reoptimisation (minutes of one device call on MuJoCo) checkpoints between
+    its blocks of PPO iterations: a run interrupted after its first block's save resumes
+    there and ends with the results of an uninterrupted run (the shared tiny run)."""
+    from metairl_jax import checkpoint
+
+    monkeypatch.setattr(stages, "SAVE_EVERY_S", 0.0)  # a save after every block
+    real, calls = checkpoint.Checkpointer.save, []
+
+    def save(self, step, tree):
+        real(self, step, tree)
+        if self.directory.name == "policy_meta_airl_reopt":
+            calls.append(step)
+            raise KeyboardInterrupt
+
+    monkeypatch.setattr(checkpoint.Checkpointer, "save", save)
+    cut = tmp_path / "cut"
+    args = ["--algo", "policy_meta_airl", "--out", str(cut), *tiny_cli_args, "--no-report"]
+    code, err = _run_cli(args, capsys)
+    assert code == 130 and calls == [1] and not (cut / "results.json").exists(), err
+    monkeypatch.setattr(checkpoint.Checkpointer, "save", real)
+    assert _run_cli(["--resume", str(cut)], capsys)[0] == 0
+    log = (cut / "run.log").read_text()
+    assert "policy_meta_airl resumed after 1/2 PPO iterations on the learned rewards" in log, log
+    a, b = (json.loads((d / "results.json").read_text()) for d in (tiny_pma_run, cut))
+    assert a == b
+
+
+def test_reoptimisation_blocks_divide_its_iterations():
+    """One compiled program a block: no shorter last block to compile again."""
+    from metairl_jax.protocol.adapt import _reopt_block
+
+    for n, want in ((150, 15), (100, 10), (2, 1), (7, 1), (33, 3), (29, 1)):
+        assert _reopt_block(n) == want and n % want == 0
+
+
 def test_sigterm_stops_like_an_interrupt(tmp_path, capsys, monkeypatch):
     """SIGTERM (a scheduler's pre-emption) takes the interrupt's way out, with exit 143."""
     import signal
