@@ -90,6 +90,25 @@ def test_interrupted_expert_training_resumes_to_the_same_experts(tmp_path, capsy
             np.testing.assert_array_equal(da[k], db[k])
 
 
+def _interrupt_after_save(monkeypatch, stage_dir: str, at: int) -> list[int]:
+    """A save after every block, and once a KeyboardInterrupt right after the checkpoint
+    ``at`` of the stage kept in ``stage_dir``; returns the steps saved there until then."""
+    from metairl_jax import checkpoint
+
+    monkeypatch.setattr(stages, "SAVE_EVERY_S", 0.0)
+    real, calls = checkpoint.Checkpointer.save, []
+
+    def save(self, step, tree):
+        real(self, step, tree)
+        if self.directory.name == stage_dir and at not in calls:
+            calls.append(step)
+            if step == at:
+                raise KeyboardInterrupt
+
+    monkeypatch.setattr(checkpoint.Checkpointer, "save", save)
+    return calls
+
+
 def test_interrupted_adaptation_resumes_to_the_same_results(
     tmp_path, capsys, monkeypatch, tiny_cli_args, tiny_pma_run
 ):
@@ -97,23 +116,10 @@ def test_interrupted_adaptation_resumes_to_the_same_results(
     block's save keeps its finished meta-training and those two blocks, and its resume ends
     with the results of an uninterrupted run (the shared tiny run), counting in timing.json
     only the blocks it ran."""
-    from metairl_jax import checkpoint
-
-    monkeypatch.setattr(stages, "SAVE_EVERY_S", 0.0)  # a save after every block
-    real, calls = checkpoint.Checkpointer.save, []
-
-    def save(self, step, tree):
-        real(self, step, tree)
-        if self.directory.name == "policy_meta_airl_adapt":
-            calls.append(step)
-            if step == 2:
-                raise KeyboardInterrupt
-
-    monkeypatch.setattr(checkpoint.Checkpointer, "save", save)
+    calls = _interrupt_after_save(monkeypatch, "policy_meta_airl_adapt", 2)
     cut = tmp_path / "cut"
     code, err = _run_cli(["--algo", "policy_meta_airl", "--out", str(cut), *tiny_cli_args], capsys)
     assert code == 130 and calls == [1, 2] and not (cut / "results.json").exists(), err
-    monkeypatch.setattr(checkpoint.Checkpointer, "save", real)
     # --stop-after 0: one more block, saved, then a planned stop (a device call's end)
     code, err = _run_cli(["--resume", str(cut), "--stop-after", "0"], capsys)
     assert code == 130 and "stopped: finished results and checkpoints are kept" in err, err
@@ -145,23 +151,11 @@ def test_an_interrupted_reoptimisation_resumes_to_the_same_results(
     """Table 1's reoptimisation (minutes of one device call on MuJoCo) checkpoints between
     its blocks of PPO iterations: a run interrupted after its first block's save resumes
     there and ends with the results of an uninterrupted run (the shared tiny run)."""
-    from metairl_jax import checkpoint
-
-    monkeypatch.setattr(stages, "SAVE_EVERY_S", 0.0)  # a save after every block
-    real, calls = checkpoint.Checkpointer.save, []
-
-    def save(self, step, tree):
-        real(self, step, tree)
-        if self.directory.name == "policy_meta_airl_reopt":
-            calls.append(step)
-            raise KeyboardInterrupt
-
-    monkeypatch.setattr(checkpoint.Checkpointer, "save", save)
+    calls = _interrupt_after_save(monkeypatch, "policy_meta_airl_reopt", 1)
     cut = tmp_path / "cut"
     args = ["--algo", "policy_meta_airl", "--out", str(cut), *tiny_cli_args, "--no-report"]
     code, err = _run_cli(args, capsys)
     assert code == 130 and calls == [1] and not (cut / "results.json").exists(), err
-    monkeypatch.setattr(checkpoint.Checkpointer, "save", real)
     assert _run_cli(["--resume", str(cut)], capsys)[0] == 0
     log = (cut / "run.log").read_text()
     assert "policy_meta_airl resumed after 1/2 PPO iterations on the learned rewards" in log, log
