@@ -66,8 +66,9 @@ def make_expert(cfg: ExpertConfig, env, reward_fn=None):
 
 def make_expert_steps(cfg: ExpertConfig, env, reward_fn=None):
     """``make_expert``'s triple with ``steps(state, task, keys [n], reward_vars=None)``, one
-    PPO iteration per key, in place of ``chunk``: a run cut into pieces of the keys that
-    ``chunk`` would split ends as that one call does (Table 1's checkpointed reoptimisation)."""
+    PPO iteration per key, in place of ``chunk``: a run in pieces (Table 1's checkpointed
+    reoptimisation) takes each iteration's key from one split of the run's key, so where it
+    is cut changes no key."""
     policy = expert_policy(cfg, env)
     ppo_cfg = cfg.annealed_ppo
 

@@ -197,8 +197,9 @@ def _fresh_ppo(cfg, env, name, keys, tasks, reward_fn=None, rvars=None, *, mesh,
     ``tasks``, and with ``reward_fn`` each run's ``rvars``), in blocks of iterations
     (``progress(done, iterations, restored)`` after each, and once for a restored count).
     With ``ckpt`` the PPO states are checkpointed between blocks (see ``SAVE_EVERY_S``) and a
-    rerun continues from the latest one; each iteration's key is the one an uncut run would
-    use, so either ends the same. Returns each run's final ground-truth loss."""
+    rerun continues from the latest one, ending as an uninterrupted run does: every block is
+    one program, and each iteration keeps its key wherever the run was cut. Returns each run's
+    final ground-truth loss."""
     init, steps, final_loss = make_expert_steps(cfg.reopt, env, reward_fn)
     n_it = cfg.reopt.iterations
     keys = jax.vmap(lambda k: jax.random.split(k, 3))(keys)
@@ -252,7 +253,7 @@ def reoptimize_all(
     """A fresh PPO on each learned (base) reward of the chosen k's, in blocks of iterations
     (``progress(done, iterations, restored)`` after each, and once for a restored count).
     With ``ckpt_dir`` the PPO states are checkpointed between blocks and a rerun continues
-    from the latest one, to the same losses as an uncut run.
+    from the latest one, to the losses of an uninterrupted run.
 
     Returns the ground-truth losses, ``[S, P, R]``.
     """
