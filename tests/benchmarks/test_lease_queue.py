@@ -166,7 +166,7 @@ def test_a_cut_lease_stops_the_running_step_and_the_later_ones_see_it(tmp_path, 
     assert lq.main(["cut", "--dir", str(folder), "--in", "4"]) == 0
     assert lq.wait(folder, 30), (folder / "00.log").read_text()
     proc.wait()
-    assert time.monotonic() - t0 < 15
+    assert time.monotonic() - t0 < 120  # not the 600 s it was started with (a loaded CI: 24 s)
     assert "stopped" in (folder / "00.log").read_text()
     left = float((folder / "01.log").read_text().split()[-1])
     assert left < 4, left  # the cut end, though $LEASE_END still says 600 s
