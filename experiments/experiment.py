@@ -214,14 +214,13 @@ def adapt(ctx: Context, spec, data, ms):
     return states, res, restored[0], timed, adapt_s, adapt_steps
 
 
-def _reopt_report(log, algo: str):
+def _reopt_report(log, label: str, reward: str = "the learned rewards"):
     """Table 1's reoptimisation in the log: the PPO iterations done after each block, and
     where a checkpoint was resumed."""
 
     def report(done, n_it, restored):
         how = "resumed after" if restored else "reoptimisation:"
-        what = "the true reward" if algo == "ground truth:" else "the learned rewards"
-        log(f"{algo} {how} {done}/{n_it} PPO iterations on {what}")
+        log(f"{label} {how} {done}/{n_it} PPO iterations on {reward}")
 
     return report
 
@@ -332,7 +331,7 @@ def _ground_truth_here(ctx: Context, data, path: Path) -> None:
     t0 = time.perf_counter()
     loss = protocol.reoptimize_ground_truth(
         cfg, ctx.env, data, ctx.mesh, ckpt_dir=pipeline.reopt_ckpt(ctx.out, "ground_truth"),
-        progress=_reopt_report(ctx.log, "ground truth:"),
+        progress=_reopt_report(ctx.log, "ground truth:", "the true reward"),
     )  # fmt: skip
     per_seed = loss.mean(1)
     atomic_write_json(
