@@ -34,8 +34,8 @@ RUNS = [
     ),
     (
         "## Results (HalfCheetahVel, paper preset, one card)",
-        "h200_run47/half_cheetah_vel_airl_meta_airl",
-        ("airl", "meta_airl"),
+        "h100_run51/half_cheetah_vel_three",
+        ("airl", "meta_airl", "policy_meta_airl"),
     ),
 ]
 NUM = re.compile(r"[−-]?\d+\.\d+")
@@ -81,6 +81,23 @@ def test_mujoco_gpu_tables_are_the_stored_results(heading, run, algos):
             losses = [r["loss"] for r in res["rows"] if r["algo"] == algo and r["k"] == k]
             assert len(losses) == res["config"]["seeds"] * res["config"]["n_test_tasks"]
             assert abs(np.mean(losses) - ours[NAMES[algo]][0][3 * j]) < 0.006, (run, algo, k)
+
+
+def test_mujoco_paper_preset_iqm_and_table1_rows_are_the_report_lines():
+    """The IQM and Table 1 rows under the paper-preset heading are lines of the stored report,
+    cell for cell (the loss and score tables are checked against results.json above)."""
+    heading = "### HalfCheetahVel at the paper preset: IQM, the claims and Table 1"
+    run = next(r for h, r, _ in RUNS if h.startswith("## Results (HalfCheetahVel, paper preset"))
+    report = (ROOT / "docs" / "reports" / "data" / "gpu" / run / "report.md").read_text()
+    body = (ROOT / "docs" / "reports" / "results-mujoco.md").read_text()
+    body = body[body.index(heading) :]
+    body = body[: body.find("\n## ", 1)]
+    labels = (*NAMES.values(), "ground truth")
+    rows = [line for line in body.splitlines() if line.startswith("| ") and "---" not in line]
+    rows = [r for r in rows if r[2:].startswith(labels)]
+    assert len(rows) >= 2 * len(RUNS[-1][2]) + 1, rows  # each algorithm's IQM and Table 1 rows
+    lines = set(report.splitlines())
+    assert [r for r in rows if r not in lines] == []
 
 
 def _score_row(report: str, name: str) -> str:
