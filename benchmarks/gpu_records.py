@@ -7,9 +7,10 @@ records folder and the committed state, in one command (docs/reports/data/gpu/RE
 Into the records folder: ``card.txt`` (the first card the steps recorded), ``lease/`` (the
 queue's step logs and status), and each step's results archive (``gpu_grid.py``'s
 ``PREFIX_TAG.tgz``: run folders without checkpoints or demos), named by its pack folder
-(``mj_paper.tgz``, ``beyond_mj_beyond.tgz``, ``ant_mj_paper.tgz``). Then each tag's returned
-state (``state_TAG.tgz``, not the compile cache) goes to ``commit_state.repack``, which keeps
-the committed folders that did not come back. Later packs of one lease hold newer files of the
+(``pemirl_mj_pemirl.tgz``, ``mj_paper.tgz``, ``beyond_mj_beyond.tgz``,
+``ant_mj_paper.tgz``). Then each tag's returned state (``state_TAG.tgz``, not the compile
+cache) goes to ``commit_state.repack``, which keeps the committed folders that did not come
+back. Later packs of one lease hold newer files of the
 same names, so packs are read in the order given.
 """
 

@@ -210,7 +210,10 @@ def adapt(ctx: Context, spec, data, ms):
     timed = n_runs * (
         budget.context_run * context.ran() + block_steps * (n_blocks - restored[0]) / n_blocks
     )
-    log(f"{algo}: adapted in {adapt_s:.1f}s ({timed / adapt_s:,.0f} env steps/s)")
+    if timed:
+        log(f"{algo}: adapted in {adapt_s:.1f}s ({timed / adapt_s:,.0f} env steps/s)")
+    else:  # every block restored: the time is the restore's, and no step ran to rate
+        log(f"{algo}: adaptation restored whole in {adapt_s:.1f}s")
     return states, res, restored[0], timed, adapt_s, adapt_steps
 
 

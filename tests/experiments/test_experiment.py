@@ -159,6 +159,9 @@ def test_an_interrupted_reoptimisation_resumes_to_the_same_results(
     assert _run_cli(["--resume", str(cut)], capsys)[0] == 0
     log = (cut / "run.log").read_text()
     assert "policy_meta_airl resumed after 1/2 PPO iterations on the learned rewards" in log, log
+    # the adaptation, done before the cut, is restored, not rated at 0 env steps/s
+    assert "policy_meta_airl: adaptation restored whole in" in log, log
+    assert "(0 env steps/s)" not in log, log
     a, b = (json.loads((d / "results.json").read_text()) for d in (tiny_pma_run, cut))
     assert a == b
 
