@@ -68,3 +68,31 @@ def test_oom_halving_runs_a_group_that_fits_whole_and_equals_each_run_alone(tmp_
     record = json.loads(out.read_text())
     assert record["groups_tried"] == [4] and record["equal_to_runs_alone"] is True
     assert record["runs"] == 4 and record["mib_per_run"] == 1
+
+
+def test_reopt_by_task_samples_the_run_s_goals_and_fits_the_loss_line(tmp_path, capsys):
+    """The study samples the run's test tasks again (their goals are the zero action's loss
+    per step, which the run measured) and fits the reoptimised loss per step over v_g: on
+    losses made as 0.5 + v_g a step the line is 0.50 + 1.00 · v_g."""
+    import json
+    import shutil
+
+    sys.path.insert(0, str(STUDIES))
+    import reopt_by_task
+
+    run = STUDIES.parents[1] / "docs/reports/data/gpu/h100_run51/half_cheetah_vel_three"
+    v_g, env, T = reopt_by_task.goal_velocities(run)
+    v_g = [float(v) for v in v_g]
+    res = json.loads((run / "results.json").read_text())
+    zero = {r["test_task"]: r["zero_action_loss"] / T for r in res["rows"]}
+    assert env == "half_cheetah_vel" and T == 150 and len(v_g) == len(zero) == 5
+    assert max(abs(zero[t] - v) for t, v in enumerate(v_g)) < 0.05, (zero, v_g)
+    shutil.copy(run / "config.json", tmp_path / "config.json")
+    rows = [
+        {"algo": "airl", "test_task": t, "k": 1, "zero_action_loss": T * v, "loss": T * v,
+         "reopt_loss": T * (0.5 + v) + d}
+        for t, v in enumerate(v_g) for d in (-3.0, 3.0)
+    ]  # fmt: skip
+    (tmp_path / "results.json").write_text(json.dumps({"algos": ["airl"], "rows": rows}))
+    assert reopt_by_task.main([str(tmp_path)]) == 0
+    assert "reoptimised per step ≈ 0.50 + 1.00 · v_g" in capsys.readouterr().out
