@@ -203,7 +203,9 @@ def _fresh_ppo(cfg, env, name, keys, tasks, reward_fn=None, rvars=None, *, mesh,
     init, steps, final_loss = make_expert_steps(cfg.reopt, env, reward_fn)
     n_it = cfg.reopt.iterations
     keys = jax.vmap(lambda k: jax.random.split(k, 3))(keys)
-    it_keys = jax.vmap(lambda k: jax.random.split(k, n_it))(keys[:, 1])  # [runs, n_it]
+    # [runs, n_it] on the host: a block's slice of a device array would compile a slice op
+    # for every block's offset
+    it_keys = np.asarray(jax.vmap(lambda k: jax.random.split(k, n_it))(keys[:, 1]))
     shared = () if rvars is None else (rvars,)
     run = sharded(jax.vmap(lambda s, t, ks, *rv: steps(s, t, ks, *rv)[0]), 3 + len(shared), mesh)
 
