@@ -87,7 +87,8 @@ def test_mujoco_paper_preset_iqm_and_table1_rows_are_the_report_lines():
     """The IQM and Table 1 rows under the paper-preset heading are lines of the stored report,
     cell for cell (the loss and score tables are checked against results.json above)."""
     heading = "### HalfCheetahVel at the paper preset: IQM, the claims and Table 1"
-    run = next(r for h, r, _ in RUNS if h.startswith("## Results (HalfCheetahVel, paper preset"))
+    paper = "## Results (HalfCheetahVel, paper preset"
+    run, algos = next((r, a) for h, r, a in RUNS if h.startswith(paper))
     report = (ROOT / "docs" / "reports" / "data" / "gpu" / run / "report.md").read_text()
     body = (ROOT / "docs" / "reports" / "results-mujoco.md").read_text()
     body = body[body.index(heading) :]
@@ -95,7 +96,7 @@ def test_mujoco_paper_preset_iqm_and_table1_rows_are_the_report_lines():
     labels = (*NAMES.values(), "ground truth")
     rows = [line for line in body.splitlines() if line.startswith("| ") and "---" not in line]
     rows = [r for r in rows if r[2:].startswith(labels)]
-    assert len(rows) >= 2 * len(RUNS[-1][2]) + 1, rows  # each algorithm's IQM and Table 1 rows
+    assert len(rows) >= 2 * len(algos) + 1, rows  # each algorithm's IQM and Table 1 rows
     lines = set(report.splitlines())
     assert [r for r in rows if r not in lines] == []
 
