@@ -9,8 +9,9 @@
 python benchmarks/gpu_grid.py --deadline 1500 --tag pemirl --state-from paper --prefix mj --wheels .whl --envs half_cheetah_vel --algos pemirl --preset paper --one-process --keep-state --deterministic --out /tmp/pack/pemirl
 # 2. HalfCheetahVel, the paper's four algorithms (three finished; Meta-RNN resumes).
 python benchmarks/gpu_grid.py --deadline 1500 --tag paper --prefix mj --wheels .whl --envs half_cheetah_vel --algos airl meta_airl policy_meta_airl meta_rnn --preset paper --one-process --keep-state --deterministic --out /tmp/pack
-# 3. Then Meta-RNN-reward and Meta-Attention on the same experts: a grid of its own (the
+# 3. Then AntVel's experts, before the two beyond the paper: Ant is the paper's Table 1 and half
+#    of its Figure 3 (its grid comes after them; 20 seeds are to be measured first).
+python benchmarks/gpu_grid.py --deadline 1500 --tag paper --prefix mj --wheels .whl --envs ant_vel --algos --preset paper --one-process --keep-state --deterministic --out /tmp/pack/ant
+# 4. Then Meta-RNN-reward and Meta-Attention on HalfCheetahVel's experts: a grid of its own (the
 #    four's folder, once finished, is skipped), the experts from the paper state.
 python benchmarks/gpu_grid.py --deadline 1500 --tag beyond --state-from paper --prefix mj --wheels .whl --envs half_cheetah_vel --algos meta_rnn_reward meta_attention --preset paper --one-process --keep-state --deterministic --out /tmp/pack/beyond
-# 4. Then AntVel's experts (its grid comes after them; 20 seeds are to be measured first).
-python benchmarks/gpu_grid.py --deadline 1500 --tag paper --prefix mj --wheels .whl --envs ant_vel --algos --preset paper --one-process --keep-state --deterministic --out /tmp/pack/ant
